@@ -11,10 +11,16 @@ gives the same run, and it runs as fast as the stages allow.
     runner = LockstepRunner(cfg, [my_stage, ...])
     result = runner.run(seconds=10.0)          # or frames=..., until=lambda frame: ...
     print(result.realtime_factor)
+
+Two hosts (placement): ``LockstepRunner(cfg, robot_stages, workstation_stages=[...], encode=True)``
+gives the robot and the workstation a Bus each, joined by a :class:`HostLink` that CDR-encodes
+and decodes every message crossing between them — exactly what the wire would carry, images
+as JPEG and compressedDepth — and counts the bytes per topic and direction.
 """
 
 from __future__ import annotations
 
+import collections
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Sequence
@@ -25,8 +31,10 @@ from common.camera import Intrinsics, camera_info
 from common.codecs import ImageCodec
 from common.config import HeelerConfig
 from common.frames import FRAME, CameraFrame
+from common.keys import Topic
 from common.stage import Bus, Stage
 from robot_side.base.loop import BaseLoop
+from robot_side.devices import lidar_mount
 from robot_side.safety.layer import SafetyLayer
 from robot_side.sim.devices import SimBase
 from robot_side.sim.robot import Collision
@@ -53,13 +61,71 @@ class LockstepResult:
         return self.sim_s / self.wall_s if self.wall_s > 0 else float("inf")
 
 
+# What a workstation shows its operator whatever runs where (the UI subscribes to these).
+WATCHED = (keys.TARGET, keys.DETECTIONS, keys.ODOM)
+
+
+class _LinkPublisher:
+    """One topic of one host to the other: encode, count, decode, deliver there."""
+
+    def __init__(self, link: "HostLink", topic: Topic, far: Bus, direction: str) -> None:
+        self.link, self.topic, self.far, self.direction = link, topic, far, direction
+
+    @property
+    def has_subscribers(self) -> bool:
+        return self.far.consumes(self.topic) or self.topic.name in self.link.watched.get(self.direction, ())
+
+    def publish(self, msg: Any, *, frame: int | None = None) -> int:
+        data = m.encode(msg)
+        key = (self.direction, self.topic.name)
+        self.link.bytes[key] += len(data)
+        self.link.messages[key] += 1
+        self.far.receive(self.topic, m.decode(data, self.topic.type))
+        return len(data)
+
+
+class _LinkEnd:
+    """What one host's Bus has as its wire: the far host, through the link."""
+
+    def __init__(self, link: "HostLink", far: Bus, direction: str) -> None:
+        self.link, self.far, self.direction = link, far, direction
+        self._pubs: dict[str, _LinkPublisher] = {}
+
+    def publisher(self, topic: Topic) -> _LinkPublisher:
+        if topic.name not in self._pubs:
+            self._pubs[topic.name] = _LinkPublisher(self.link, topic, self.far, self.direction)
+        return self._pubs[topic.name]
+
+
+class HostLink:
+    """The network between the robot's and the workstation's Bus in lockstep, with byte counts.
+
+    A message crosses when the far host consumes its topic (a stage input or a tap) or watches it
+    (``watched``: what the workstation's operator view subscribes to regardless of placement).
+    """
+
+    def __init__(self, robot: Bus, workstation: Bus, *, watched: Sequence[Topic] = WATCHED) -> None:
+        self.watched = {"robot→workstation": {t.name for t in watched}}
+        self.bytes: collections.Counter[tuple[str, str]] = collections.Counter()
+        self.messages: collections.Counter[tuple[str, str]] = collections.Counter()
+        robot.wire = _LinkEnd(self, workstation, "robot→workstation")  # type: ignore[assignment]
+        workstation.wire = _LinkEnd(self, robot, "workstation→robot")  # type: ignore[assignment]
+
+    def total(self, *, exclude: Sequence[Topic] = ()) -> int:
+        """Bytes that crossed, both directions, leaving out ``exclude`` (e.g. the simulator's own truth)."""
+        skip = {t.name for t in exclude}
+        return sum(n for (_d, name), n in self.bytes.items() if name not in skip)
+
+
 class LockstepRunner:
     """Advances a SimWorld and a list of stages together, frame by frame."""
 
     def __init__(self, cfg: HeelerConfig, stages: Iterable[Stage] = (), *, world: SimWorld | None = None,
-                 encode: bool = False, start_ns: int = START_NS) -> None:
-        """``encode``: publish JPEG/PNG COLOR and DEPTH messages (as the robot does; add a FramePairer
-        stage) instead of decoded frames on ``local/camera/frame``."""
+                 encode: bool = False, start_ns: int = START_NS,
+                 workstation_stages: Iterable[Stage] | None = None) -> None:
+        """``stages`` run on the robot. ``encode``: publish JPEG/PNG COLOR and DEPTH messages (as the robot
+        does; add a FramePairer stage where they are used) instead of decoded frames on ``local/camera/frame``.
+        ``workstation_stages`` (even empty): a second host, linked to the robot's by a :class:`HostLink`."""
         self.cfg = cfg
         self.world = world or SimWorld.from_config(cfg)
         self.start_ns = start_ns
@@ -68,7 +134,14 @@ class LockstepRunner:
         for stage in stages:
             self.bus.add(stage)
         self.bus.produces(keys.COLOR, keys.DEPTH, FRAME, keys.SCAN, keys.ODOM, keys.SIM_TRUTH, keys.CAMERA_INFO)
-        self.safety = SafetyLayer(cfg.safety)
+        self.workstation_bus: Bus | None = None
+        self.link: HostLink | None = None
+        if workstation_stages is not None:
+            self.workstation_bus = Bus(None, clock_ns=lambda: self.now_ns)
+            for stage in workstation_stages:
+                self.workstation_bus.add(stage)
+            self.link = HostLink(self.bus, self.workstation_bus)
+        self.safety = SafetyLayer(cfg.safety, lidar_mount=lidar_mount(cfg.lidar) if cfg.lidar.kind != "none" else None)
         self.base = SimBase(self.world)
         self.base_loop = BaseLoop(None, self.base, self.safety, cfg.base)  # type: ignore[arg-type]  # tick() only
         self.bus.tap(keys.CMD_VEL, self._on_cmd_vel)
@@ -82,6 +155,7 @@ class LockstepRunner:
         self.frames = 0
         self.scans = 0
         self.last_frame: SimFrame | None = None
+        self.sim_wall_s = 0.0  # wall time spent simulating (kinematics, scans, rendering), not in the stages
         self._started = False
 
     @property
@@ -110,7 +184,9 @@ class LockstepRunner:
             self._count[name] += 1
             self.now_ns = self.start_ns + t
             if name == "base":
+                t0 = time.perf_counter()
                 self.base_loop.tick(self.sim_s, (t - self._last_base_ns) / _NS)
+                self.sim_wall_s += time.perf_counter() - t0
                 self._last_base_ns = t
             elif name == "odom":
                 s = self.base_loop.state
@@ -118,12 +194,18 @@ class LockstepRunner:
                                                        self.cfg.base.base_frame, s.x, s.y, s.yaw, s.vx, s.wz))
             elif name == "scan":
                 self.scans += 1
-                self.bus.publish(keys.SCAN, self.world.scan(self.now_ns))
+                t0 = time.perf_counter()
+                scan = self.world.scan(self.now_ns)
+                self.sim_wall_s += time.perf_counter() - t0
+                self.safety.on_scan(scan, self.sim_s)
+                self.bus.publish(keys.SCAN, scan)
             else:
                 return self._frame()
 
     def _frame(self) -> SimFrame:
+        t0 = time.perf_counter()
         f = self.world.render(self.now_ns)
+        self.sim_wall_s += time.perf_counter() - t0
         self.frames += 1
         self.last_frame = f
         self.bus.publish(keys.SIM_TRUTH, f.truth)  # before the images, so an oracle has it in time
@@ -132,8 +214,11 @@ class LockstepRunner:
             # Depth first: a FramePairer then pairs on the color, even before it has seen any depth.
             self.bus.publish(keys.DEPTH, self.codec.depth_message(f.depth_mm, self.now_ns, cam.frame_id))
             self.bus.publish(keys.COLOR, self.codec.color_message(f.color, self.now_ns, cam.frame_id))
-        else:
-            self.bus.publish(FRAME, CameraFrame(self.now_ns, f.frame, f.color, f.depth_mm, cam.frame_id))
+        else:  # decoded frames are local to a host: hand them to both (no bytes counted for them)
+            frame = CameraFrame(self.now_ns, f.frame, f.color, f.depth_mm, cam.frame_id)
+            self.bus.publish(FRAME, frame)
+            if self.workstation_bus is not None:
+                self.workstation_bus.publish(FRAME, frame)
         return f
 
     def run(self, *, frames: int | None = None, seconds: float | None = None,

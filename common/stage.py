@@ -84,6 +84,15 @@ class Bus:
     def stages(self) -> list[Stage]:
         return [s.stage for s in self._slots]
 
+    def consumes(self, topic: Topic) -> bool:
+        """Whether a stage or a tap of this process takes ``topic``."""
+        return bool(self._taps.get(topic.name)) or any(
+            any(t.name == topic.name for t in slot.stage.inputs) for slot in self._slots)
+
+    def receive(self, topic: Topic, msg: Any, info: SampleInfo | None = None) -> None:
+        """A message from another process: to this process's stages and taps only (never back out)."""
+        self._deliver(topic, msg, self._clock(), info)
+
     def connect(self) -> list[Topic]:
         """Subscribe on the wire to the inputs nobody here produces; returns those topics."""
         wanted: dict[str, Topic] = {}
@@ -100,7 +109,7 @@ class Bus:
         def deliver(msg: Any, info: SampleInfo) -> None:
             if self._observer is not None:
                 self._observer(topic, msg, info)
-            self._deliver(topic, msg, self._clock(), info)
+            self.receive(topic, msg, info)
 
         return deliver
 

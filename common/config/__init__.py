@@ -13,6 +13,7 @@ from typing import Sequence
 
 from common.config.access import AccessControlSection
 from common.config.camera import CameraSection, CodecSection
+from common.config.follow import ControlSection, PerceptionSection
 from common.config.identifier import IdentifierSection
 from common.config.loader import build, describe, load, section
 from common.config.perception import DetectorSection, TrackerSection
@@ -44,6 +45,8 @@ class HeelerConfig:
     oracle: OracleSection = section(OracleSection, doc="Oracle detector: boxes from the simulator's truth")
     access_control: AccessControlSection = section(AccessControlSection, doc="Who may drive or watch which robot")
     identifier: IdentifierSection = section(IdentifierSection, doc="Target identifier: features, online boosting, decisions")
+    perception: PerceptionSection = section(PerceptionSection, doc="Perception stage: target selection and what the identifier sees")
+    control: ControlSection = section(ControlSection, doc="Follow controller: distance, turning, limits, search")
 
 
 def load_config(path: str | Path | None, *, overrides: Sequence[str] = ()) -> HeelerConfig:

@@ -56,5 +56,6 @@ class OracleSection:
     false_positive_rate: float = setting(0.02, ge=0.0, le=5.0, doc="Mean false-positive boxes per frame (Poisson)")
     border_px: float = setting(4.0, ge=0.0, le=200.0, unit="px",
                                doc="A box this close to the image border counts as truncated")
-    border_miss: float = setting(0.15, ge=0.0, le=1.0, doc="Extra miss probability of a truncated box")
+    border_miss: float = setting(0.15, ge=0.0, le=1.0, doc="Extra miss probability of a truncated box (cut at a side "
+                                                            "or the top, or cut at the bottom with under half the person in view)")
     score_noise: float = setting(0.05, ge=0.0, le=1.0, doc="Std of the detection score")

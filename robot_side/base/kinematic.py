@@ -5,14 +5,8 @@ from __future__ import annotations
 import math
 
 from common.config.robot import BaseSection
+from common.ramps import approach
 from robot_side.base import OdomState
-
-
-def approach(current: float, target: float, max_step: float) -> float:
-    """Move ``current`` towards ``target`` by at most ``max_step``."""
-    if target > current:
-        return min(target, current + max_step)
-    return max(target, current - max_step)
 
 
 class KinematicBase:

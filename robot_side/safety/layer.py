@@ -29,8 +29,8 @@ from typing import Any, Callable
 
 from common import messages as m
 from common.config.robot import SafetySection
+from common.ramps import ramp
 from common.status import OK, WARN
-from robot_side.base.kinematic import approach
 from robot_side.safety.estop import EStopLatch
 from robot_side.safety.watchdog import CommandWatchdog
 from robot_side.safety.zones import Pose2D, ScanMemory, ZoneCheck, check_zones
@@ -59,12 +59,6 @@ class Decision:
     @property
     def reason(self) -> str | None:
         return self.stop_reason or ("; ".join(self.limits) if self.limits else None)
-
-
-def ramp(current: float, target: float, up: float, down: float) -> float:
-    """Move ``current`` towards ``target``: by at most ``up`` while speeding up, ``down`` while slowing down."""
-    speeding_up = abs(target) > abs(current) and (current == 0.0 or (target > 0) == (current > 0))
-    return approach(current, target, up if speeding_up else down)
 
 
 class SafetyLayer:

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from common.config.robot import BaseSection
+from common.ramps import approach
 from robot_side.base import OdomState
-from robot_side.base.kinematic import approach, integrate_pose
+from robot_side.base.kinematic import integrate_pose
 from robot_side.sim.floorplan import FloorPlan, point_segment_distance
 from robot_side.sim.people import BODY_RADIUS_M
 

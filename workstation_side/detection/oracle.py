@@ -3,8 +3,8 @@
 A COCO detector does not see rendered figures, so in the simulator perception takes its
 boxes from ``sim/truth`` instead — with the faults of a real detector, seeded so a run is
 repeatable: edge jitter proportional to the box size, misses that grow with occlusion and
-distance, truncated boxes at the image border that are missed more often, and occasional
-false positives. ``truth_ids`` says which person each box came from (-1 for a false
+distance, boxes truncated at the image border (at a side or the top, or most of the person
+out of view) that are missed more often, and occasional false positives. ``truth_ids`` says which person each box came from (-1 for a false
 positive), for evaluation only.
 
 The noise of frame n depends only on (seed, n), not on which frames came before, so a
@@ -42,8 +42,11 @@ class OracleDetector:
                     or box[2] <= box[0]):
                 rng.random(6)  # keep the stream of draws per person aligned
                 continue
+            # Cut at a side or the top, or less than half of them in the image. A box cut only at the bottom
+            # is how a person 1–3 m ahead of a camera 1.47 m up always looks (the feet leave the view below
+            # ~3.2 m) and a COCO detector sees them; counting it as truncated missed a followed target 1 frame in 6.
             truncated = (box[0] <= c.border_px or box[1] <= c.border_px or box[2] >= self.width - c.border_px
-                         or box[3] >= self.height - c.border_px)
+                         or (box[3] >= self.height - c.border_px and p.in_image < 0.5))
             far = max(0.0, p.distance_m - c.distance_ref_m)
             p_miss = c.miss_rate + c.miss_occlusion * (1.0 - unoccluded) ** 2 + c.miss_per_m * far \
                 + c.border_miss * truncated

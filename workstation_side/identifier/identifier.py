@@ -280,9 +280,10 @@ class TargetIdentifier:
     def reidentify(self, frame: Frame) -> int | None:
         """The target's track is gone: the best candidate that has scored as the target long enough.
 
-        The target's own track coming back is taken at once soon after the loss (the tracker says it is
-        the same person; a detector missing someone for a frame is common), later if it clearly
-        outscores the other candidates. So is a track first seen since the target vanished, at least two
+        The target's own track coming back is taken at once soon after the loss when it scores as the
+        target (the tracker says it is the same person; a detector missing someone for a frame is
+        common), without asking for its windowed height evidence — the followed track is not asked
+        for it either; later only if it clearly outscores the other candidates. So is a track first seen since the target vanished, at least two
         frames ago, that clearly outscores the others (the tracker gave the target a new id). Any
         other track needs ``reid_frames`` consecutive frames scoring as the target *since the loss* (a
         track that scored well beside the target was a rival, not the target). All need a windowed
@@ -294,10 +295,13 @@ class TargetIdentifier:
         ids = frame.obs.track_ids.tolist()
         lost = self.memory.frames_lost
         eligible = np.array([t not in self.memory.companions and self._looks_like_target(t) for t in ids], dtype=bool)
+        own = frame.index_of(self.memory.track_id)
+        if own is not None and s[own] >= cfg.accept_score and lost <= cfg.window_frames:
+            return own  # its own track, back at once: as if it had been followed on (no height evidence asked)
         best, best_s = None, cfg.accept_score
         for k in np.flatnonzero(eligible & (s >= cfg.accept_score)).tolist():
             tid = ids[k]
-            if tid == self.memory.track_id and (lost <= cfg.window_frames or self._clear_winner(s, eligible, k)):
+            if tid == self.memory.track_id and self._clear_winner(s, eligible, k):
                 return k
             rec = self.evidence.get(tid)
             if lost >= 2 and rec.first_seen > self.frame_no - lost and self._clear_winner(s, eligible, k):

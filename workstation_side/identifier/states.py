@@ -80,7 +80,10 @@ class Lost(State):
     name = "lost"
 
     def update(self, ident: "TargetIdentifier", frame: "Frame") -> State:
-        if frame.index_of(ident.memory.track_id) is None and frame.frame_no != ident.last_missed_frame:
+        # Every frame without a confirmed target counts, its own track in view or not: the reference
+        # (angle slack, IoU box) must move on while the classifier doubts that track, or a stale box
+        # and angle would keep it from ever being taken back.
+        if frame.frame_no != ident.last_missed_frame:
             ident.memory.missed()
             ident.last_missed_frame = frame.frame_no
         k = ident.reidentify(frame)

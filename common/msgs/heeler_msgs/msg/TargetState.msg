@@ -21,3 +21,12 @@ float32 angle_rad
 float32 confidence
 # Every person of the frame with their features.
 heeler_msgs/PersonFeatures[] people
+# --- added by perception (appended; older readers ignore nothing they knew) ---
+# The target's learnt height (m; median of its confirmed heights), NaN before it is known. A
+# controller estimates the distance from it and the box when depth is missing.
+float32 target_height_m
+# Frames since the target was last seen (0 while it is in view).
+uint32 frames_lost
+# Wall-clock time (ns) of the selection this verdict follows; 0 before any selection. A new value
+# means the operator (or auto-select) chose a target again.
+uint64 selection_epoch

@@ -1,0 +1,280 @@
+"""Judging a following run: per-frame records from the simulator's truth and perception's verdict → the
+row of the paper's Tables 2–5.
+
+The evaluator is a client like any other: it reads ``sim/truth`` and ``target`` (matched by stamp;
+a frame's truth and images share one), so it works the same in lockstep and over Zenoh. It never
+looks inside perception: which true person the identifier names is found by matching the target's
+box against the truth's visible boxes.
+
+Definitions (docs/follow.md):
+
+* **N** — frames from the selection (the first verdict that is not "waiting") until the target
+  arrives (has walked its whole path).
+* **N_m** — of those, frames in which the true target was among the identifier's people with a
+  valid depth: the frames the paper gives its model. **Lost due to noise** = N − N_m.
+* A frame is **successfully tracked** when the identifier's target is the true target or — when the
+  true target is not visible enough to be detected (the oracle's own limits: unoccluded share,
+  box height, range) — when the identifier names nobody; never when it names someone else.
+  **n** counts them over all N (heeler decides on frames without depth too), **n_m** over N_m;
+  **lost by model** = N_m − n_m; rates n/N and n_m/N_m (the paper's "for model").
+* **Success** (O): the target arrived; ``settle_s`` later the robot is inside the destination region,
+  within ``arrive_distance_m`` of the target, the identifier's last named person is the true target,
+  and the robot never collided.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from common import messages as m
+from common.config.sim import OracleSection
+from workstation_side.perception.messages import has_target, state_name
+
+ARRIVE_DISTANCE_M = 3.0   # the robot ends at most this far from the arrived target
+SETTLE_S = 4.0            # judged this long after the target's arrival (the robot closes up)
+MATCH_IOU = 0.3           # a box names a true person when it overlaps that person's visible box this much
+ARRIVED_SLACK_M = 0.05    # the target has arrived when it walked its path up to this
+
+
+def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of one box ``a`` with each row of ``b`` (u_min, v_min, u_max, v_max)."""
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
+    iw = np.clip(np.minimum(a[2], b[:, 2]) - np.maximum(a[0], b[:, 0]), 0, None)
+    ih = np.clip(np.minimum(a[3], b[:, 3]) - np.maximum(a[1], b[:, 1]), 0, None)
+    inter = iw * ih
+    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) - inter
+    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+
+
+def truth_boxes(truth: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Ids and visible boxes of the people the camera shows in a SimTruth."""
+    rows = [(p.id, (p.u_min, p.v_min, p.u_max, p.v_max)) for p in truth.people if p.u_max > p.u_min]
+    ids = np.array([r[0] for r in rows], dtype=np.int64)
+    return ids, np.array([r[1] for r in rows], dtype=np.float64).reshape(-1, 4)
+
+
+def who(box: np.ndarray, ids: np.ndarray, boxes: np.ndarray) -> int:
+    """The true person a box shows (-1: nobody — a false positive)."""
+    if not len(ids):
+        return -1
+    iou = box_iou(np.asarray(box, dtype=np.float64), boxes)
+    k = int(np.argmax(iou))
+    return int(ids[k]) if iou[k] >= MATCH_IOU else -1
+
+
+def detectable(p: Any, oracle: OracleSection) -> bool:
+    """Whether a detector could see this person at all (the oracle's deterministic limits)."""
+    unoccluded = p.visibility / p.in_image if p.in_image > 0 else 0.0
+    return (p.u_max > p.u_min and unoccluded >= oracle.min_visibility and p.v_max - p.v_min >= oracle.min_box_height_px
+            and p.distance_m <= oracle.max_distance_m)
+
+
+@dataclass
+class FrameRecord:
+    """One frame of a run, as judged."""
+
+    frame: int
+    time_s: float
+    state: str
+    named: int | None          # true id of the identifier's target (-1 someone unknown, None nobody)
+    visible: bool              # the true target could be detected
+    in_model: bool             # the true target was among the identifier's people with valid depth
+    tracked: bool
+    robot_xy: tuple[float, float]
+    target_xy: tuple[float, float]
+    people: list[dict] = field(default_factory=list)  # per person: truth id, features, measurements (plots)
+
+
+@dataclass
+class RunRow:
+    """One run as a column of the paper's tables (plus what heeler adds)."""
+
+    scenario: str
+    features: int
+    seed: int
+    success: bool
+    reason: str
+    target_m: float
+    robot_m: float
+    robot_time_s: float
+    mean_speed: float
+    N: int
+    N_m: int
+    n: int
+    n_m: int
+    wrong: int               # frames naming someone else
+    fps: float
+    camera_fps: float
+    final_distance_m: float
+    collisions: int
+    sim_ms: float = math.nan  # simulator cost per frame (render, scan, kinematics), reported apart
+
+    @property
+    def status(self) -> str:
+        return "O" if self.success else "X"
+
+    @property
+    def lost_model(self) -> int:
+        return self.N_m - self.n_m
+
+    @property
+    def lost_noise(self) -> int:
+        return self.N - self.N_m
+
+    @property
+    def lost(self) -> int:
+        return self.N - self.n
+
+    @property
+    def rate(self) -> float:
+        return self.n / self.N if self.N else math.nan
+
+    @property
+    def rate_model(self) -> float:
+        return self.n_m / self.N_m if self.N_m else math.nan
+
+    @property
+    def tracked_s(self) -> float:
+        return self.n / self.camera_fps
+
+    @property
+    def lost_s(self) -> float:
+        return self.lost / self.camera_fps
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d.update(status=self.status, lost_model=self.lost_model, lost_noise=self.lost_noise, rate=self.rate,
+                 rate_model=self.rate_model)
+        return d
+
+
+class RunEvaluator:
+    """Collects truth and verdicts of one run and judges it."""
+
+    def __init__(self, oracle: OracleSection, *, camera_fps: float = 30.0, keep_people: bool = False,
+                 arrive_distance_m: float = ARRIVE_DISTANCE_M, settle_s: float = SETTLE_S) -> None:
+        self.oracle, self.camera_fps, self.keep_people = oracle, camera_fps, keep_people
+        self.arrive_distance_m, self.settle_s = arrive_distance_m, settle_s
+        self.records: list[FrameRecord] = []
+        self._truth: collections.OrderedDict[int, Any] = collections.OrderedDict()
+        self.first_truth: Any = None
+        self.last_truth: Any = None
+        self.selected_truth: Any = None
+        self.arrived_truth: Any = None
+        self.last_named: int | None = None
+        self._moved: list[tuple[float, float]] = []  # (time, odometer) whenever the robot moved
+
+    # -- inputs ------------------------------------------------------------------------------------
+    def on_truth(self, truth: Any) -> None:
+        self._truth[m.stamp_ns(truth.header.stamp)] = truth
+        while len(self._truth) > 64:
+            self._truth.popitem(last=False)
+        if self.first_truth is None:
+            self.first_truth = truth
+        prev = self.last_truth
+        self.last_truth = truth
+        if prev is not None and truth.robot_travelled_m > prev.robot_travelled_m + 1e-4:
+            self._moved.append((truth.sim_time_s, truth.robot_travelled_m))
+        if self.arrived_truth is None and self.selected_truth is not None and self._arrived(truth):
+            self.arrived_truth = truth
+
+    def on_target(self, msg: Any) -> FrameRecord | None:
+        """A TargetState; judged against the truth of its frame (None when that truth is not here)."""
+        truth = self._truth.get(m.stamp_ns(msg.header.stamp))
+        if truth is None:
+            return None
+        state = state_name(msg)
+        if self.selected_truth is None:
+            if state == "waiting":
+                return None
+            self.selected_truth = truth
+        if self.arrived_truth is not None:
+            self._note_named(msg, truth)
+            return None
+        rec = self._record(msg, truth, state)
+        self.records.append(rec)
+        return rec
+
+    def _note_named(self, msg: Any, truth: Any) -> None:
+        ids, boxes = truth_boxes(truth)
+        if has_target(msg):
+            self.last_named = who(np.array([msg.u_min, msg.v_min, msg.u_max, msg.v_max]), ids, boxes)
+
+    def _record(self, msg: Any, truth: Any, state: str) -> FrameRecord:
+        ids, boxes = truth_boxes(truth)
+        tid = int(truth.target_id)
+        target = truth.people[tid]
+        named = who(np.array([msg.u_min, msg.v_min, msg.u_max, msg.v_max]), ids, boxes) if has_target(msg) else None
+        if named is not None:
+            self.last_named = named
+        visible = detectable(target, self.oracle)
+        in_model, people = False, []
+        for p in msg.people:
+            pid = who(np.array([p.u_min, p.v_min, p.u_max, p.v_max]), ids, boxes)
+            if pid == tid and math.isfinite(p.distance_m):
+                in_model = True
+            if self.keep_people:
+                people.append({"id": pid, "target": bool(p.is_target), "color": p.color, "height": p.height,
+                               "location": p.location, "iou": p.iou, "height_m": p.height_m,
+                               "angle_deg": p.angle_h_deg, "score": p.score})
+        tracked = named == tid or (named is None and not visible)
+        return FrameRecord(int(truth.frame), float(truth.sim_time_s), state, named, visible, in_model, tracked,
+                           (truth.robot_x, truth.robot_y), (target.x, target.y), people)
+
+    def _arrived(self, truth: Any) -> bool:
+        return truth.target_walked_m >= truth.target_path_m - ARRIVED_SLACK_M
+
+    # -- judging -----------------------------------------------------------------------------------
+    @property
+    def finished(self) -> bool:
+        """The target arrived ``settle_s`` ago: the run can be judged."""
+        a, last = self.arrived_truth, self.last_truth
+        return a is not None and last is not None and last.sim_time_s - a.sim_time_s >= self.settle_s
+
+    def row(self, *, scenario: str, features: int, seed: int, fps: float, sim_ms: float = math.nan) -> RunRow:
+        recs, last = self.records, self.last_truth
+        start = self.selected_truth or self.first_truth
+        target = last.people[int(last.target_id)] if last is not None else None
+        final = math.hypot(last.robot_x - target.x, last.robot_y - target.y) if target is not None else math.nan
+        in_goal = last is not None and (last.goal_x_min <= last.robot_x <= last.goal_x_max
+                                        and last.goal_y_min <= last.robot_y <= last.goal_y_max)
+        reasons = []
+        if self.selected_truth is None:
+            reasons.append("never selected")
+        if self.arrived_truth is None:
+            reasons.append("the target never arrived")
+        if not in_goal:
+            reasons.append("robot not in the destination region")
+        if not final <= self.arrive_distance_m:
+            reasons.append(f"robot {final:.1f} m from the target")
+        if self.last_named != (int(last.target_id) if last is not None else None):
+            reasons.append(f"following {'nobody' if self.last_named is None else f'person {self.last_named}'}")
+        if last is not None and last.collisions:
+            reasons.append(f"{last.collisions} collision(s), last with {last.last_collision}")
+        end = self.arrived_truth or last
+        target_m = (end.target_walked_m - start.target_walked_m) if start is not None and end is not None else math.nan
+        robot_m, robot_s = self._travel(start)
+        return RunRow(
+            scenario=scenario, features=features, seed=seed, success=not reasons, reason="; ".join(reasons) or "ok",
+            target_m=target_m, robot_m=robot_m, robot_time_s=robot_s,
+            mean_speed=robot_m / robot_s if robot_s > 0 else math.nan, N=len(recs),
+            N_m=sum(r.in_model for r in recs), n=sum(r.tracked for r in recs),
+            n_m=sum(r.tracked and r.in_model for r in recs),
+            wrong=sum(r.named is not None and r.named != int(self.selected_truth.target_id) for r in recs)
+            if self.selected_truth is not None else 0,
+            fps=fps, camera_fps=self.camera_fps, final_distance_m=final,
+            collisions=int(last.collisions) if last is not None else 0, sim_ms=sim_ms)
+
+    def _travel(self, start: Any) -> tuple[float, float]:
+        """The robot's odometer and time from its first to its last movement after the selection."""
+        t0 = start.sim_time_s if start is not None else 0.0
+        moved = [(t, d) for t, d in self._moved if t >= t0]
+        if not moved:
+            return 0.0, 0.0
+        base = start.robot_travelled_m if start is not None else 0.0
+        return moved[-1][1] - base, moved[-1][0] - moved[0][0]

@@ -1,0 +1,129 @@
+"""The follow controller stage: the target's distance and angle in, cmd_vel out, continuously.
+
+A command goes out on every ``target`` message and on odometry whenever the last one is older
+than ``1 / rate_hz`` — so the robot's watchdog (0.3 s) stays fed while perception is alive, and
+the base stops when it is not. Limits and acceleration come from ``[control]``; the robot's
+safety layer applies its own on top.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Iterable
+
+from common import keys
+from common import messages as m
+from common.camera import CameraModel
+from common.config import HeelerConfig
+from common.ramps import ramp
+from common.stage import Output
+from common.status import OK, WARN
+from workstation_side.control.geometry import distance_from_box
+from workstation_side.control.states import Idle, Sight, State
+from workstation_side.control.trail import Pose, Trail
+from workstation_side.perception.messages import has_target, state_name
+
+MAX_RAMP_DT_S = 0.2  # a gap in the inputs must not turn into one big step of the command
+OUTLIER_SLACK_M = 0.3  # a sighting may be this much off the last one whatever the time between them
+
+
+class FollowController:
+    """Stage: TargetState (and odometry, for the rate) in, geometry_msgs/Twist on cmd_vel out."""
+
+    name = "control"
+    inputs = (keys.TARGET, keys.ODOM)
+    outputs = (keys.CMD_VEL,)
+
+    def __init__(self, cfg: HeelerConfig) -> None:
+        self.cfg = cfg.control
+        self.camera = CameraModel.from_config(cfg.camera)
+        self.state: State = Idle()
+        self.command = (0.0, 0.0)
+        self.commands = 0
+        self.estimated = 0          # target messages whose distance was estimated from the box
+        self.outliers = 0           # sightings refused: the target would have moved impossibly fast
+        self._msg_s: float | None = None
+        self._selected = False
+        self._seen_s = -math.inf
+        self._angle = math.nan
+        self._distance = math.nan
+        self._distance_s = -math.inf
+        self._seen_now = False
+        self._sent_s: float | None = None
+        self._epoch = 0
+        self.pose: Pose | None = None   # from odometry; without it the robot steers straight at the target
+        self.trail = Trail()
+
+    def handle(self, topic: Any, msg: Any, now_ns: int) -> Iterable[Output]:
+        now = now_ns / 1e9
+        if topic.name == keys.TARGET.name:
+            self._observe(msg, now)
+        else:
+            p = msg.pose.pose
+            self.pose = Pose(float(p.position.x), float(p.position.y), m.yaw_of(p.orientation))
+            if self._sent_s is not None and now - self._sent_s < 1.0 / self.cfg.rate_hz:
+                return ()
+        return [(keys.CMD_VEL, self._step(now))]
+
+    def _observe(self, msg: Any, now: float) -> None:
+        self._msg_s = now
+        self._selected = state_name(msg) != "waiting"
+        if int(msg.selection_epoch) != self._epoch:  # a new selection: the old trail is someone else's
+            self._epoch = int(msg.selection_epoch)
+            self.trail.clear()
+        self._seen_now = has_target(msg)
+        if not self._seen_now:
+            return
+        self._seen_s = now
+        self._angle = float(msg.angle_rad)
+        d = float(msg.distance_m)
+        if not math.isfinite(d) and self.cfg.estimate_distance:
+            d = distance_from_box(self.camera, (msg.u_min, msg.v_min, msg.u_max, msg.v_max), float(msg.target_height_m))
+            self.estimated += math.isfinite(d)
+        if not math.isfinite(d):
+            return
+        point = self.pose.to_world(d, d * math.tan(self._angle)) if self.pose is not None else None
+        last = self.trail.last
+        if point is not None and last is not None and \
+                math.dist(point, last) > OUTLIER_SLACK_M + self.cfg.max_target_speed * (now - self._distance_s):
+            self.outliers += 1
+            return
+        self._distance, self._distance_s = d, now
+        if point is not None and self.cfg.trail:
+            self.trail.add(*point)
+
+    def sight(self, now: float) -> Sight:
+        fresh = self._msg_s is not None and now - self._msg_s <= self.cfg.target_timeout_s
+        held = now - self._distance_s <= max(self.cfg.hold_distance_s, self.cfg.lost_coast_s)
+        distance, aim, last_seen, last_seen_m = (self._distance if held else math.nan), self._angle, self._angle, math.nan
+        pose, trail = self.pose, self.trail
+        if pose is not None and trail.last is not None:
+            trail.prune(pose)
+            point = trail.aim(pose, self.cfg.lookahead_m)
+            aim = pose.bearing(*point)
+            last_seen = pose.bearing(*trail.last)
+            last_seen_m = trail.length_from(pose)
+            if held:
+                distance = last_seen_m
+        return Sight(now, fresh, self._selected, fresh and self._seen_now, now - self._seen_s, distance, aim,
+                     last_seen, last_seen_m)
+
+    def _step(self, now: float) -> Any:
+        s = self.sight(now)
+        self.state = self.state.update(self.cfg, s)
+        want_v, want_w = self.state.command(self.cfg, s)
+        dt = 0.0 if self._sent_s is None else min(max(now - self._sent_s, 0.0), MAX_RAMP_DT_S)
+        c, (v, w) = self.cfg, self.command
+        self.command = (ramp(v, want_v, c.accel_linear * dt, c.decel_linear * dt),
+                        ramp(w, want_w, c.accel_angular * dt, c.accel_angular * dt))
+        self._sent_s = now
+        self.commands += 1
+        return m.twist(*self.command)
+
+    def status(self) -> Any:
+        v, w = self.command
+        return m.diagnostic_status("control", WARN if self.state.name == "searching" else OK,
+                                   f"{self.state.name}: {v:.2f} m/s, {w:.2f} rad/s",
+                                   {"state": self.state.name, "vx": v, "wz": w, "commands": self.commands,
+                                    "distance_m": self._distance, "estimated_distances": self.estimated,
+                                    "outlier_sightings": self.outliers})

@@ -1,0 +1,107 @@
+"""The follow controller's states, one small class each; ``update()`` returns the next state.
+
+idle ⇄ following → searching → following | idle. A state also says what to command:
+``command()`` gives the wanted (forward speed, turn rate) before limits and ramps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from common.config.follow import ControlSection
+
+
+@dataclass(frozen=True)
+class Sight:
+    """What the controller knows of the target at one instant."""
+
+    now_s: float
+    fresh: bool          # perception spoke within target_timeout_s
+    selected: bool       # a target is selected (perception is not waiting)
+    seen: bool           # the target is in perception's latest frame
+    since_seen_s: float  # time since it was last in a frame (inf: never)
+    distance_m: float    # distance to keep (along the trail, or forward), NaN when unknown
+    aim_rad: float       # where to steer: the trail's aim point or the target, positive to the left (NaN: nowhere)
+    last_seen_rad: float  # bearing of where the target was last seen (NaN: never seen)
+    last_seen_m: float = math.nan  # distance along the trail to where it was last seen (NaN: unknown)
+
+
+def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float) -> tuple[float, float]:
+    """Keep ``follow_distance_m`` and turn toward the aim; slower forward the more it is to the side."""
+    a = aim_rad if math.isfinite(aim_rad) else 0.0
+    dead = math.radians(cfg.angle_deadband_deg)
+    turn = 0.0 if abs(a) <= dead else cfg.angle_gain * (a - math.copysign(dead, a))
+    turn = max(-cfg.max_angular, min(cfg.max_angular, turn))
+    if not math.isfinite(distance_m):
+        return 0.0, turn  # no idea how far: turn toward it, do not drive
+    v = cfg.distance_gain * (distance_m - cfg.follow_distance_m)
+    v = max(-cfg.max_reverse, min(cfg.max_linear, v))
+    v *= max(0.0, 1.0 - abs(a) / math.radians(cfg.slow_turn_deg))
+    return v, turn
+
+
+class State:
+    name = "?"
+
+    def update(self, cfg: "ControlSection", s: Sight) -> "State":
+        raise NotImplementedError
+
+    def command(self, cfg: "ControlSection", s: Sight) -> tuple[float, float]:
+        return 0.0, 0.0
+
+
+class Idle(State):
+    """Nothing to follow (no selection, or perception silent): stand still."""
+
+    name = "idle"
+
+    def update(self, cfg: "ControlSection", s: Sight) -> State:
+        return Following() if s.fresh and s.selected and s.seen else self
+
+
+class Following(State):
+    """The target is in view (or was a moment ago): keep the distance, face it."""
+
+    name = "following"
+
+    def update(self, cfg: "ControlSection", s: Sight) -> State:
+        if not (s.fresh and s.selected):
+            return Idle()
+        if s.seen or s.since_seen_s < cfg.lost_coast_s:
+            return self
+        return Searching(s.now_s - s.since_seen_s)
+
+    def command(self, cfg: "ControlSection", s: Sight) -> tuple[float, float]:
+        return pursue(cfg, s.distance_m, s.aim_rad)
+
+
+class Searching(State):
+    """The target is lost: stop, wait a moment, then turn slowly toward where it was last seen."""
+
+    name = "searching"
+
+    def __init__(self, lost_at_s: float) -> None:
+        self.lost_at_s = lost_at_s
+
+    def update(self, cfg: "ControlSection", s: Sight) -> State:
+        if not (s.fresh and s.selected):
+            return Idle()
+        if s.seen:
+            return Following()
+        if s.now_s - self.lost_at_s >= cfg.search_max_s:
+            return Idle()
+        return self
+
+    def command(self, cfg: "ControlSection", s: Sight) -> tuple[float, float]:
+        if not cfg.search or s.now_s - self.lost_at_s < cfg.search_delay_s:
+            return 0.0, 0.0
+        a = s.last_seen_rad
+        if math.isfinite(s.last_seen_m) and s.last_seen_m > cfg.follow_distance_m and cfg.search_speed > 0:
+            v, w = pursue(cfg, s.last_seen_m, s.aim_rad)  # along the trail to where it was last seen, slowly
+            return min(v, cfg.search_speed), max(-cfg.search_rate, min(cfg.search_rate, w))
+        if math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
+            return 0.0, 0.0  # facing where it was: nothing to turn to
+        return 0.0, (-1.0 if math.isfinite(a) and a < 0 else 1.0) * cfg.search_rate

@@ -1,0 +1,88 @@
+"""The target's trail in the odometry frame: the robot drives where the target walked, not straight at it.
+
+Pure pursuit of the person cuts every corner — through a door and round into a corridor it aims at
+the wall between them. So each sighting is put into the odometry frame (robot pose ⊕ the target's
+forward distance and angle) and the robot steers at the first trail point one lookahead ahead
+of it, as a path follower does, while its speed keeps the distance along that trail.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A planar pose in the odometry frame."""
+
+    x: float
+    y: float
+    yaw: float
+
+    def to_world(self, forward: float, left: float) -> tuple[float, float]:
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return self.x + c * forward - s * left, self.y + s * forward + c * left
+
+    def bearing(self, x: float, y: float) -> float:
+        """Angle (rad, positive to the left) of a point seen from this pose."""
+        a = math.atan2(y - self.y, x - self.x) - self.yaw
+        return math.atan2(math.sin(a), math.cos(a))
+
+    def distance(self, x: float, y: float) -> float:
+        return math.hypot(x - self.x, y - self.y)
+
+
+class Trail:
+    """Where the target walked, oldest first, pruned as the robot passes it."""
+
+    def __init__(self, *, spacing_m: float = 0.25, keep: int = 400) -> None:
+        self.spacing_m = spacing_m
+        self.points: collections.deque[tuple[float, float]] = collections.deque(maxlen=keep)
+
+    def add(self, x: float, y: float) -> None:
+        """A sighting of the target (odometry frame). The newest point follows the target; it stays on the
+        trail once it is ``spacing_m`` past the point before it."""
+        pts = self.points
+        if len(pts) >= 2 and math.hypot(x - pts[-2][0], y - pts[-2][1]) < self.spacing_m:
+            pts[-1] = (x, y)
+        else:
+            pts.append((x, y))
+
+    def clear(self) -> None:
+        self.points.clear()
+
+    @property
+    def last(self) -> tuple[float, float] | None:
+        return self.points[-1] if self.points else None
+
+    def prune(self, pose: Pose) -> None:
+        """Forget the trail points the robot has passed: those behind it, and those it is already beyond
+        measured along the trail's next segment (a long segment where the target was not seen as well)."""
+        pts = self.points
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        while len(pts) >= 2:
+            (x0, y0), (x1, y1) = pts[0], pts[1]
+            behind = c * (x0 - pose.x) + s * (y0 - pose.y) < 0.0
+            beyond = (pose.x - x0) * (x1 - x0) + (pose.y - y0) * (y1 - y0) > 0.0
+            if not (behind or beyond):
+                return
+            pts.popleft()
+
+    def aim(self, pose: Pose, lookahead_m: float) -> tuple[float, float] | None:
+        """The first trail point at least ``lookahead_m`` from the robot (else the newest point)."""
+        for p in self.points:
+            if pose.distance(*p) >= lookahead_m:
+                return p
+        return self.last
+
+    def length_from(self, pose: Pose) -> float:
+        """Distance from the robot along the trail to its newest point."""
+        if not self.points:
+            return math.nan
+        pts = list(self.points)
+        total = pose.distance(*pts[0])
+        for a, b in zip(pts, pts[1:]):
+            total += math.hypot(b[0] - a[0], b[1] - a[1])
+        return total

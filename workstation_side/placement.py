@@ -1,0 +1,32 @@
+"""Which of the placeable stages a host runs (``[placement]``: "robot" or "workstation")."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from common.config import HeelerConfig
+from common.stage import Stage
+
+PLACEABLE = ("perception", "control")
+
+
+def placed_on(cfg: HeelerConfig, host: str) -> list[str]:
+    """The names of the stages ``[placement]`` puts on ``host``, in pipeline order."""
+    return [name for name in PLACEABLE if getattr(cfg.placement, name) == host]
+
+
+def build_stages(cfg: HeelerConfig, names: Sequence[str], *, detector=None) -> list[Stage]:
+    """The stages called ``names`` (pipeline order kept); ValueError for an unknown name."""
+    unknown = sorted(set(names) - set(PLACEABLE))
+    if unknown:
+        raise ValueError(f"unknown stage(s) {', '.join(unknown)}; placeable stages are {', '.join(PLACEABLE)}")
+    stages: list[Stage] = []
+    if "perception" in names:
+        from workstation_side.perception import PerceptionStage
+
+        stages.append(PerceptionStage(cfg, detector=detector))
+    if "control" in names:
+        from workstation_side.control import FollowController
+
+        stages.append(FollowController(cfg))
+    return stages
