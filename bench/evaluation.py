@@ -209,10 +209,13 @@ class RunEvaluator:
         ids, boxes = truth_boxes(truth)
         tid = int(truth.target_id)
         target = truth.people[tid]
-        named = who(np.array([msg.u_min, msg.v_min, msg.u_max, msg.v_max]), ids, boxes) if has_target(msg) else None
+        box = np.array([msg.u_min, msg.v_min, msg.u_max, msg.v_max])
+        named = who(box, ids, boxes) if has_target(msg) else None
         if named is not None:
             self.last_named = named
         visible = detectable(target, self.oracle)
+        if msg.predicted:  # the tracker bridging a detector miss: on the target if its prediction is
+            named = tid if (not visible or who(box, ids, boxes) == tid) else who(box, ids, boxes)
         in_model, people = False, []
         for p in msg.people:
             pid = who(np.array([p.u_min, p.v_min, p.u_max, p.v_max]), ids, boxes)

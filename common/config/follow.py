@@ -22,6 +22,9 @@ class PerceptionSection:
                                      "around the middle (wider: the most central person is taken)")
     confirmed_only: bool = setting(True, doc="Give the identifier only confirmed tracks (min_hits matches), "
                                              "not tentative ones that may be false positives")
+    coast_frames: int = setting(2, ge=0, le=30, unit="frames",
+                                doc="When the detector misses the target for up to this many frames, report where its "
+                                    "coasting track is predicted (TargetState predicted = true; state stays lost)")
 
 
 @dataclass(frozen=True)

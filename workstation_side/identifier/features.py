@@ -16,6 +16,7 @@ from common.camera import CameraModel, box_centres, box_depth_m
 
 COLOR, HEIGHT, LOCATION, IOU = range(4)
 N_FEATURES = 4
+EDGE_PX = 3.0  # a box within this of the image's left or right edge is cut there
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,8 @@ def measure(camera: CameraModel, boxes: np.ndarray, depth_mm: np.ndarray | None,
 
     ``depth_stride`` > 1 reads every n-th depth pixel in both directions (a view, no copy): the
     medians of a torso patch stay the same, for a fraction of the work. A box whose top touches
-    the image's top edge has no height: the head is cut off.
+    the image's top edge has no height: the head is cut off; nor does one at a side edge: what is left of
+    a person half out of the view (a shoulder, an arm) need not reach up to the head.
     """
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     if depth_mm is not None and len(b):
@@ -52,7 +54,9 @@ def measure(camera: CameraModel, boxes: np.ndarray, depth_mm: np.ndarray | None,
     else:
         z = np.zeros(len(b))
     heights = camera.heights_m(b, z)
-    heights = np.where(b[:, 1] > 1.0, heights, np.nan)
+    width = camera.intrinsics.width
+    cut = (b[:, 1] <= 1.0) | (b[:, 0] <= EDGE_PX) | (b[:, 2] >= width - EDGE_PX)
+    heights = np.where(cut, np.nan, heights)
     angles = camera.horizontal_angle_deg(box_centres(b)[:, 0])
     return Measurements(np.where(z > 0, z, np.nan), heights, angles)
 

@@ -19,8 +19,11 @@ def _f(x: float) -> float:
 
 
 def target_state(verdict: Verdict, boxes: np.ndarray, *, stamp_ns: int, frame: int, frame_id: str = "",
-                 target_height_m: float = math.nan, selection_epoch: int = 0) -> Any:
-    """TargetState of one frame; ``boxes`` are the observation's (the verdict's arrays follow its order)."""
+                 target_height_m: float = math.nan, selection_epoch: int = 0,
+                 predicted: tuple[int, np.ndarray, float] | None = None) -> Any:
+    """TargetState of one frame; ``boxes`` are the observation's (the verdict's arrays follow its order).
+
+    ``predicted`` (track id, box, horizontal angle in degrees): the lost target's coasting track."""
     t = m.msg_class
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     people = []
@@ -32,15 +35,18 @@ def target_state(verdict: Verdict, boxes: np.ndarray, *, stamp_ns: int, frame: i
             angle_h_deg=_f(verdict.angle_h_deg[k]), color=_f(f[0]), height=_f(f[1]), location=_f(f[2]), iou=_f(f[3]),
             score=_f(verdict.scores[k]), is_target=bool(verdict.is_target[k])))
     i = verdict.target_index
+    track_id = int(verdict.target_track_id) if verdict.target_track_id is not None else -1
     box = b[i] if i is not None else np.zeros(4)
+    angle = math.radians(float(verdict.angle_h_deg[i])) if i is not None else math.nan
+    if i is None and predicted is not None:
+        track_id, box, angle = int(predicted[0]), np.asarray(predicted[1], dtype=np.float64), math.radians(predicted[2])
     return t(m.TARGET_STATE)(
         header=m.header(stamp_ns, frame_id), frame=int(frame) & 0xFFFFFFFF, state=STATES[verdict.state],
-        track_id=int(verdict.target_track_id) if verdict.target_track_id is not None else -1,
-        u_min=float(box[0]), v_min=float(box[1]), u_max=float(box[2]), v_max=float(box[3]),
-        distance_m=_f(verdict.distance_m[i]) if i is not None else math.nan,
-        angle_rad=math.radians(float(verdict.angle_h_deg[i])) if i is not None else math.nan,
+        track_id=track_id, u_min=float(box[0]), v_min=float(box[1]), u_max=float(box[2]), v_max=float(box[3]),
+        distance_m=_f(verdict.distance_m[i]) if i is not None else math.nan, angle_rad=angle,
         confidence=float(verdict.confidence), people=people, target_height_m=float(target_height_m),
-        frames_lost=int(verdict.frames_lost), selection_epoch=int(selection_epoch))
+        frames_lost=int(verdict.frames_lost), selection_epoch=int(selection_epoch),
+        predicted=i is None and predicted is not None)
 
 
 def state_name(msg: Any) -> str:

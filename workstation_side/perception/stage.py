@@ -156,13 +156,25 @@ class PerceptionStage:
         self._last_state = verdict.state
         out.insert(0, (keys.TARGET, target_state(
             verdict, boxes, stamp_ns=frame.stamp_ns, frame=frame.frame, frame_id=frame.frame_id,
-            target_height_m=self.identifier.memory.height_m, selection_epoch=self.selection_epoch)))
+            target_height_m=self.identifier.memory.height_m, selection_epoch=self.selection_epoch,
+            predicted=self._coasting(verdict, tracks))))
         out.insert(1, (keys.DETECTIONS, detections_message(found, stamp_ns=frame.stamp_ns, frame_id=frame.frame_id,
                                                            tracks=tracks)))
         self.last = FrameResult(frame.stamp_ns, frame.frame, verdict, people, boxes)
         if self.on_frame is not None:
             self.on_frame(self.last)
         return out
+
+    def _coasting(self, verdict: Verdict, tracks: list[Track]) -> tuple[int, np.ndarray, float] | None:
+        """The lost target's track while the tracker bridges a short detector miss: (id, box, angle)."""
+        n = self.pcfg.coast_frames
+        if verdict.state != "lost" or not 0 < verdict.frames_lost <= n:
+            return None
+        tid = self.identifier.memory.track_id
+        for t in tracks:
+            if t.track_id == tid and 0 < t.misses <= n:
+                return tid, t.box, float(self.camera.horizontal_angle_deg((t.box[0] + t.box[2]) / 2.0))
+        return None
 
     # -- selection ---------------------------------------------------------------------------------
     def _select(self, obs: Observation, stamp_ns: int, out: list[Output]) -> Verdict | None:

@@ -30,3 +30,6 @@ uint32 frames_lost
 # Wall-clock time (ns) of the selection this verdict follows; 0 before any selection. A new value
 # means the operator (or auto-select) chose a target again.
 uint64 selection_epoch
+# The detector missed the target in this frame but its track coasts on (at most [perception]
+# coast_frames): state is LOST, and track_id and the box say where the tracker predicts it.
+bool predicted
