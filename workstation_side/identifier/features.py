@@ -16,7 +16,8 @@ from common.camera import CameraModel, box_centres, box_depth_m
 
 COLOR, HEIGHT, LOCATION, IOU = range(4)
 N_FEATURES = 4
-EDGE_PX = 3.0  # a box within this of the image's left or right edge is cut there
+PERSON_WIDTH_M = 0.45  # a person's width with the arms, as a box shows it
+PARTIAL_WIDTH = 0.5    # a box narrower than this share of that at its distance shows only part of a person
 
 
 @dataclass(frozen=True)
@@ -44,8 +45,9 @@ def measure(camera: CameraModel, boxes: np.ndarray, depth_mm: np.ndarray | None,
 
     ``depth_stride`` > 1 reads every n-th depth pixel in both directions (a view, no copy): the
     medians of a torso patch stay the same, for a fraction of the work. A box whose top touches
-    the image's top edge has no height: the head is cut off; nor does one at a side edge: what is left of
-    a person half out of the view (a shoulder, an arm) need not reach up to the head.
+    the image's top edge has no height: the head is cut off; nor does one much narrower than a person at
+    its distance (a sliver at the image's side or beside a door frame): what is left of a person half out
+    of view (a shoulder, an arm) need not reach up to the head.
     """
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     if depth_mm is not None and len(b):
@@ -54,9 +56,8 @@ def measure(camera: CameraModel, boxes: np.ndarray, depth_mm: np.ndarray | None,
     else:
         z = np.zeros(len(b))
     heights = camera.heights_m(b, z)
-    width = camera.intrinsics.width
-    cut = (b[:, 1] <= 1.0) | (b[:, 0] <= EDGE_PX) | (b[:, 2] >= width - EDGE_PX)
-    heights = np.where(cut, np.nan, heights)
+    partial = (b[:, 2] - b[:, 0]) < PARTIAL_WIDTH * camera.intrinsics.fx * PERSON_WIDTH_M / np.where(z > 0, z, np.inf)
+    heights = np.where((b[:, 1] > 1.0) & ~partial, heights, np.nan)
     angles = camera.horizontal_angle_deg(box_centres(b)[:, 0])
     return Measurements(np.where(z > 0, z, np.nan), heights, angles)
 
