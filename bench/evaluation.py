@@ -39,6 +39,7 @@ ARRIVE_DISTANCE_M = 3.0   # the robot ends at most this far from the arrived tar
 SETTLE_S = 4.0            # judged this long after the target's arrival (the robot closes up)
 MATCH_IOU = 0.3           # a box names a true person when it overlaps that person's visible box this much
 ARRIVED_SLACK_M = 0.05    # the target has arrived when it walked its path up to this
+TRUTH_TOLERANCE_NS = 15_000_000  # a live frame's truth is at most this far from its images' stamp
 
 
 def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -109,7 +110,7 @@ class RunRow:
     n_m: int
     wrong: int               # frames naming someone else
     fps: float
-    camera_fps: float
+    camera_fps: float        # frames judged per second (tracked_s = n / camera_fps)
     final_distance_m: float
     collisions: int
     sim_ms: float = math.nan  # simulator cost per frame (render, scan, kinematics), reported apart
@@ -167,6 +168,7 @@ class RunEvaluator:
         self.selected_truth: Any = None
         self.arrived_truth: Any = None
         self.last_named: int | None = None
+        self.unmatched = 0  # verdicts whose frame's truth never came
         self._moved: list[tuple[float, float]] = []  # (time, odometer) whenever the robot moved
 
     # -- inputs ------------------------------------------------------------------------------------
@@ -183,10 +185,20 @@ class RunEvaluator:
         if self.arrived_truth is None and self.selected_truth is not None and self._arrived(truth):
             self.arrived_truth = truth
 
+    def truth_of(self, stamp_ns: int) -> Any:
+        """The truth of the frame stamped ``stamp_ns``: the same stamp in lockstep; from a live robot the
+        nearest within ``TRUTH_TOLERANCE_NS`` (the truth is stamped at render time, the images just after)."""
+        truth = self._truth.get(stamp_ns)
+        if truth is None and self._truth:
+            best = min(self._truth, key=lambda st: abs(st - stamp_ns))
+            truth = self._truth[best] if abs(best - stamp_ns) <= TRUTH_TOLERANCE_NS else None
+        return truth
+
     def on_target(self, msg: Any) -> FrameRecord | None:
         """A TargetState; judged against the truth of its frame (None when that truth is not here)."""
-        truth = self._truth.get(m.stamp_ns(msg.header.stamp))
+        truth = self.truth_of(m.stamp_ns(msg.header.stamp))
         if truth is None:
+            self.unmatched += 1
             return None
         state = state_name(msg)
         if self.selected_truth is None:
@@ -270,8 +282,15 @@ class RunEvaluator:
             n_m=sum(r.tracked and r.in_model for r in recs),
             wrong=sum(r.named is not None and r.named != int(self.selected_truth.target_id) for r in recs)
             if self.selected_truth is not None else 0,
-            fps=fps, camera_fps=self.camera_fps, final_distance_m=final,
+            fps=fps, camera_fps=self._frame_rate(), final_distance_m=final,
             collisions=int(last.collisions) if last is not None else 0, sim_ms=sim_ms)
+
+    def _frame_rate(self) -> float:
+        """Frames judged per second of simulated time (the camera's rate in lockstep; live, what perception kept up with)."""
+        recs = self.records
+        if len(recs) < 2 or recs[-1].time_s <= recs[0].time_s:
+            return self.camera_fps
+        return (len(recs) - 1) / (recs[-1].time_s - recs[0].time_s)
 
     def _travel(self, start: Any) -> tuple[float, float]:
         """The robot's odometer and time from its first to its last movement after the selection."""

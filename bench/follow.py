@@ -19,7 +19,7 @@ from common.config import HeelerConfig, load_config
 from common.frames import FramePairer
 from bench.evaluation import RunEvaluator, RunRow
 from bench.lockstep import LockstepResult, LockstepRunner
-from workstation_side.placement import build_stages, placed_on
+from workstation_side.placement import build_stages
 
 
 def follow_config(base: str | None = None, *, scenario: str = "corridor_blue", seed: int | None = None,
@@ -62,8 +62,8 @@ class FollowRun:
 
 
 def _hosts(cfg: HeelerConfig, encode: bool, detector: Any) -> tuple[list, list, Any, Any]:
-    robot = build_stages(cfg, placed_on(cfg, "robot"), detector=detector)
-    ws = build_stages(cfg, placed_on(cfg, "workstation"), detector=detector)
+    robot = build_stages(cfg, cfg.placement.on("robot"), detector=detector)
+    ws = build_stages(cfg, cfg.placement.on("workstation"), detector=detector)
     stages = {s.name: s for s in robot + ws}
     if encode:  # the images are decoded where perception runs
         host = robot if cfg.placement.perception == "robot" else ws
@@ -74,14 +74,19 @@ def _hosts(cfg: HeelerConfig, encode: bool, detector: Any) -> tuple[list, list, 
 
 def lockstep_follow(cfg: HeelerConfig, *, encode: bool = False, keep_people: bool = False,
                     max_s: float | None = None, detector: Any = None,
-                    on_frame: Callable[[Any], None] | None = None) -> FollowRun:
-    """Run ``[sim]``'s scenario until the run can be judged (or its duration, or ``max_s``); judge it."""
+                    on_frame: Callable[[Any], None] | None = None,
+                    on_target: Callable[[Any], None] | None = None) -> FollowRun:
+    """Run ``[sim]``'s scenario until the run can be judged (or its duration, or ``max_s``); judge it.
+
+    ``on_frame(SimFrame)`` after each frame, ``on_target(TargetState)`` for each verdict (live status)."""
     robot, ws, perception, control = _hosts(cfg, encode, detector)
     runner = LockstepRunner(cfg, robot, workstation_stages=ws, encode=encode)
     ev = RunEvaluator(cfg.oracle, camera_fps=cfg.camera.fps, keep_people=keep_people)
     runner.bus.tap(keys.SIM_TRUTH, ev.on_truth)
     assert runner.workstation_bus is not None
     runner.workstation_bus.tap(keys.TARGET, ev.on_target)
+    if on_target is not None:
+        runner.workstation_bus.tap(keys.TARGET, on_target)
     limit = max_s if max_s is not None else runner.world.scenario.spec.duration_s
     result = runner.run(until=lambda f: ev.finished or runner.sim_s >= limit - 1e-9, on_frame=on_frame)
     spec = runner.world.scenario

@@ -345,6 +345,13 @@ class Wire:
         self._subscriptions.append(sub)
         return sub
 
+    def bytes_received(self) -> dict[str, int]:
+        """Payload bytes received so far, per subscribed key expression (what crossed the network to us)."""
+        out: dict[str, int] = {}
+        for sub in self._subscriptions:
+            out[sub.key] = out.get(sub.key, 0) + sub.bytes_received
+        return out
+
     def latch(self, topic: Topic, provide: Callable[[], Any]) -> None:
         """Answer queries on ``topic`` with ``provide()`` (a latched value such as camera_info)."""
         k = self.key(topic)

@@ -16,7 +16,8 @@ def _run(args: argparse.Namespace) -> int:
     from robot_side.process import RobotProcess
 
     cfg = load_config_from_args(args)
-    RobotProcess(cfg, config_path=args.config or "--set").run(threading.Event())
+    RobotProcess(cfg, config_path=args.config or "--set", config_file=args.config,
+                 overrides=args.overrides).run(threading.Event())
     return 0
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from typing import Any
+from typing import Any, Sequence
 
 from common import keys
 from common import messages as m
@@ -18,6 +18,7 @@ from common.stage import Bus
 from common.status import OK, WARN, StatusReporter
 from common.transport import SampleInfo, Wire
 from robot_side.base.loop import BaseLoop
+from robot_side.companion import Companion, companion_command
 from robot_side.camera.streamer import CameraStreamer
 from robot_side.devices import build_devices, lidar_mount
 from robot_side.safety.estop import JoystickEStop
@@ -30,7 +31,10 @@ log = logging.getLogger(__name__)
 class RobotProcess:
     """Everything that runs on the robot, wired to one Zenoh session."""
 
-    def __init__(self, cfg: HeelerConfig, *, config_path: str = "config") -> None:
+    def __init__(self, cfg: HeelerConfig, *, config_path: str = "config", config_file: str | None = None,
+                 overrides: Sequence[str] = ()) -> None:
+        """``config_file`` and ``overrides`` are what ``cfg`` was loaded from: a companion process running the
+        stages placed on the robot (``[placement]``) is started with them."""
         self.cfg = cfg
         self.devices = build_devices(cfg, config_path=config_path)
         self.wire = Wire.open(cfg, "robot")
@@ -69,6 +73,9 @@ class RobotProcess:
             self.bus.produces(keys.SIM_TRUTH)
             self.status.add(self.devices.sim.status)
         self.cmd_vel_received = 0
+        stages = cfg.placement.on("robot")
+        self.companion = Companion(companion_command(cfg, stages, config_path=config_file, overrides=overrides)) \
+            if stages else None
 
     def _on_cmd_vel(self, msg: Any, info: SampleInfo) -> None:
         self.cmd_vel_received += 1
@@ -111,10 +118,14 @@ class RobotProcess:
             self.joystick.start()
         self.streamer.start()
         self.status.start()
+        if self.companion is not None:
+            self.companion.start()
         log.info("robot %s up: listening on %s", self.cfg.robot.namespace, list(self.cfg.zenoh.robot.listen))
         return self
 
     def stop(self) -> None:
+        if self.companion is not None:
+            self.companion.stop()
         self.streamer.stop()
         if self.joystick is not None:
             self.joystick.stop()

@@ -14,13 +14,26 @@ def _add_workstation_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--save-frames", metavar="DIR", type=Path,
                         help="write every decoded color/depth frame as PNG into DIR (debugging)")
     parser.add_argument("--duration", metavar="SECONDS", type=float, help="exit after this long")
+    parser.add_argument("--stages", metavar="NAMES",
+                        help="run these stages (comma-separated: perception, control) instead of those [placement] "
+                             "puts on the workstation; the robot starts its companion process this way")
 
 
 def _run_workstation(args: argparse.Namespace) -> int:
+    from common.config.workstation import PLACEABLE
+    from common.errors import ConfigError
     from workstation_side.process import WorkstationProcess
 
     cfg = load_config_from_args(args)
-    WorkstationProcess(cfg, save_frames=args.save_frames).run(threading.Event(), duration_s=args.duration)
+    stages = None
+    if args.stages is not None:
+        stages = [s.strip() for s in args.stages.split(",") if s.strip()]
+        unknown = sorted(set(stages) - set(PLACEABLE))
+        if unknown:
+            raise ConfigError("--stages", ",".join(unknown), f"unknown stage(s); placeable: {', '.join(PLACEABLE)}")
+    WorkstationProcess(cfg, save_frames=args.save_frames, stages=stages,
+                       role="workstation" if stages is None else "companion").run(threading.Event(),
+                                                                                  duration_s=args.duration)
     return 0
 
 

@@ -1,18 +1,12 @@
-"""Which of the placeable stages a host runs (``[placement]``: "robot" or "workstation")."""
+"""The placeable stages by name (``[placement]`` says which host runs which: ``cfg.placement.on(host)``)."""
 
 from __future__ import annotations
 
 from typing import Sequence
 
 from common.config import HeelerConfig
+from common.config.workstation import PLACEABLE
 from common.stage import Stage
-
-PLACEABLE = ("perception", "control")
-
-
-def placed_on(cfg: HeelerConfig, host: str) -> list[str]:
-    """The names of the stages ``[placement]`` puts on ``host``, in pipeline order."""
-    return [name for name in PLACEABLE if getattr(cfg.placement, name) == host]
 
 
 def build_stages(cfg: HeelerConfig, names: Sequence[str], *, detector=None) -> list[Stage]:

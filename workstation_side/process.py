@@ -6,7 +6,7 @@ import logging
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import cv2
 
@@ -17,6 +17,8 @@ from common.frames import FRAME, CameraFrame, FramePairer
 from common.stage import Bus
 from common.status import OK, WARN, StatusReporter
 from common.transport import Wire
+from workstation_side.monitor import FollowMonitor
+from workstation_side.placement import build_stages
 from workstation_side.stream_stats import StreamStats
 
 log = logging.getLogger(__name__)
@@ -62,22 +64,38 @@ class FrameCounter:
 
 
 class RobotPipeline:
-    """What the workstation runs for one robot: its streams, pairing, the placed stages, its status."""
+    """What the workstation runs for one robot: its streams, pairing, the placed stages, its status.
 
-    def __init__(self, cfg: HeelerConfig, wire: Wire, *, save_frames: Path | None = None) -> None:
+    ``stages`` names the placeable stages to run here (default: those ``[placement]`` puts on the
+    workstation). Camera frames are received and paired only where perception runs (or frames are
+    saved): with perception on the robot no image crosses the network.
+    """
+
+    def __init__(self, cfg: HeelerConfig, wire: Wire, *, save_frames: Path | None = None,
+                 stages: Sequence[str] | None = None, role: str = "workstation") -> None:
         self.cfg = cfg
         self.wire = wire
         self.namespace = wire.namespace
+        self.role = role
+        self.stage_names = list(cfg.placement.on("workstation") if stages is None else stages)
         self.stats = StreamStats(window_s=cfg.streams.report_period_s)
         self.bus = Bus(self.wire, observer=self.stats.observe)
-        self.pairer = self.bus.add(FramePairer(tolerance_s=cfg.streams.pair_tolerance_s,
-                                               window=cfg.streams.pair_window,
-                                               shape=(cfg.camera.height, cfg.camera.width)))
-        self.counter = self.bus.add(FrameCounter())
+        self.pairer: FramePairer | None = None
+        self.counter = FrameCounter()
+        if "perception" in self.stage_names or save_frames is not None:
+            self.pairer = self.bus.add(FramePairer(tolerance_s=cfg.streams.pair_tolerance_s,
+                                                   window=cfg.streams.pair_window,
+                                                   shape=(cfg.camera.height, cfg.camera.width)))
+            self.bus.add(self.counter)
         if save_frames is not None:
             self.bus.add(FrameSaver(save_frames))
+        self.stages = {s.name: self.bus.add(s) for s in build_stages(cfg, self.stage_names)}
+        self.monitor = self.bus.add(FollowMonitor(status_name=f"{role}/follow"))
         self.status = StatusReporter(self.wire, period_s=cfg.status.period_s)
         self.status.add(self._streams_status)
+        self.status.add(self.monitor.status)
+        for stage in self.stages.values():
+            self.status.add(stage.status)
         self._robot_alive: dict[str, bool] = {}
 
     def _on_robot(self, key: str, alive: bool) -> None:
@@ -89,9 +107,13 @@ class RobotPipeline:
         return any(self._robot_alive.values())
 
     def _streams_status(self) -> Any:
+        received = self.wire.bytes_received()
         values: dict[str, Any] = {"frames": self.counter.frames, "frames_with_depth": self.counter.with_depth,
-                                  "pairs_dropped_unpaired": self.pairer.unpaired_dropped,
-                                  "robot_alive": self.robot_alive}
+                                  "pairs_dropped_unpaired": self.pairer.unpaired_dropped if self.pairer else 0,
+                                  "robot_alive": self.robot_alive, "stages": ",".join(self.stage_names),
+                                  "bytes_received": sum(received.values())}
+        values.update({f"bytes:{keys.split_key(self.namespace, k) if k.startswith(self.namespace + '/') else k}": n
+                       for k, n in received.items()})
         for r in self.stats.reports():
             name = keys.split_key(self.wire.namespace, r.key) if r.key.startswith(self.wire.namespace + "/") else r.key
             values.update({f"{name}/fps": r.fps, f"{name}/bytes_per_s": r.bytes_per_s,
@@ -100,11 +122,11 @@ class RobotPipeline:
         bad = self.wire.bad_input.counts
         values.update({f"bad:{k}": v for k, v in bad.items()})
         level = WARN if bad or not self.robot_alive else OK
-        return m.diagnostic_status("workstation/streams", level,
+        return m.diagnostic_status(f"{self.role}/streams", level,
                                    f"{self.counter.frames} frames, {sum(bad.values())} bad input(s)", values)
 
     def start(self) -> None:
-        self.wire.announce("workstation")
+        self.wire.announce(self.role)
         self.wire.watch_alive("robot", self._on_robot)
         self.bus.connect()
         self.status.start()
@@ -117,14 +139,18 @@ class RobotPipeline:
 class WorkstationProcess:
     """Serves one robot, or several on one Zenoh session (``[robot] namespaces``): one pipeline each."""
 
-    def __init__(self, cfg: HeelerConfig, *, save_frames: Path | None = None) -> None:
+    def __init__(self, cfg: HeelerConfig, *, save_frames: Path | None = None, stages: Sequence[str] | None = None,
+                 role: str = "workstation") -> None:
+        """``stages``: run these placeable stages (default: those placed on the workstation); ``role``: the
+        liveliness role ("companion" for the stages placed on the robot, which the link guard ignores)."""
         self.cfg = cfg
         served = cfg.robot.served
         first = Wire.open(cfg, "workstation", namespace=served[0])
         wires = [first] + [first.sharing(ns) for ns in served[1:]]
         # With several robots each pipeline saves into its own subfolder, named by namespace.
         self.pipelines = [RobotPipeline(cfg, w, save_frames=None if save_frames is None else
-                                        (save_frames if len(served) == 1 else save_frames / w.namespace))
+                                        (save_frames if len(served) == 1 else save_frames / w.namespace),
+                                        stages=stages, role=role)
                           for w in wires]
         self._stop = threading.Event()
         self._reporter = threading.Thread(target=self._log_loop, name="report", daemon=True)
@@ -143,7 +169,7 @@ class WorkstationProcess:
         return self.pipelines[0].counter
 
     @property
-    def pairer(self) -> FramePairer:
+    def pairer(self) -> FramePairer | None:
         return self.pipelines[0].pairer
 
     @property
@@ -164,6 +190,7 @@ class WorkstationProcess:
                 for r in p.stats.reports():
                     log.info("%s: %.1f fps, %.2f MB/s, latency p50 %.1f ms p99 %.1f ms, skipped %d",
                              r.key, r.fps, r.bytes_per_s / 1e6, r.latency_p50_ms, r.latency_p99_ms, r.skipped)
+                log.info("%s: %s", p.namespace, p.monitor.line())
                 if p.wire.bad_input.total:
                     log.info("bad input so far (%s): %s", p.namespace, p.wire.bad_input.counts)
 

@@ -17,6 +17,13 @@ class PlacementSection:
     perception: Host = setting("workstation", doc="Process that runs detect → track → features → identify")
     control: Host = setting("workstation", doc="Process that runs the follow controller")
 
+    def on(self, host: str) -> list[str]:
+        """The stages placed on ``host`` ("robot" or "workstation"), in pipeline order."""
+        return [name for name in PLACEABLE if getattr(self, name) == host]
+
+
+PLACEABLE = ("perception", "control")  # the stages [placement] places, in pipeline order
+
 
 @dataclass(frozen=True)
 class StreamsSection:

@@ -24,9 +24,8 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--list", action="store_true", help="list the shipped scenarios and exit")
 
 
-def _config(args: argparse.Namespace, *, as_robot: bool):  # -> HeelerConfig
-    from common.config import load_config
-
+def _sets(args: argparse.Namespace, *, as_robot: bool) -> list[str]:
+    """The overrides this command applies on top of --config (--set, the sim devices, --scenario, --seed)."""
     sets = list(args.overrides)
     if as_robot:
         sets += ['camera_source.kind="sim"', 'base.kind="sim"', 'lidar.kind="sim"']
@@ -34,7 +33,13 @@ def _config(args: argparse.Namespace, *, as_robot: bool):  # -> HeelerConfig
         sets.append(f'sim.scenario="{args.scenario}"')
     if args.seed is not None:
         sets.append(f"sim.seed={args.seed}")
-    return load_config(args.config, overrides=sets)
+    return sets
+
+
+def _config(args: argparse.Namespace, *, as_robot: bool):  # -> HeelerConfig
+    from common.config import load_config
+
+    return load_config(args.config, overrides=_sets(args, as_robot=as_robot))
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -63,7 +68,8 @@ def _run(args: argparse.Namespace) -> int:
     from robot_side.process import RobotProcess
 
     cfg = _config(args, as_robot=True)
-    RobotProcess(cfg, config_path=args.config or "--set").run(threading.Event())
+    RobotProcess(cfg, config_path=args.config or "--set", config_file=args.config,
+                 overrides=_sets(args, as_robot=True)).run(threading.Event())
     return 0
 
 

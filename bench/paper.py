@@ -1,0 +1,249 @@
+"""``heeler bench paper``: the paper's §4.3 experiments in lockstep, as its Tables 1–5, side by side.
+
+Groups (13 seeded runs each by default): corridor_blue, corridor_white and corridor_black with four
+features, and corridor_black with two (color + height, paper §4.3.2). Every run is a lockstep
+run of the simulated robot and heeler's perception and control (oracle detector), judged by
+:mod:`bench.evaluation`. Runs go to ``--jobs`` worker processes; the same seed is always the same run.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing as mp
+import statistics
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+from bench.evaluation import RunRow
+from bench.paper_data import NO_TOTAL, PAPER, ROWS, SUCCESSFUL_ONLY, TABLE1
+
+DEFAULT_GROUPS = (("corridor_blue", 4), ("corridor_white", 4), ("corridor_black", 4), ("corridor_black", 2))
+PLOT_SEED = 0  # the run of each color that is plotted (Figs. 10–14)
+
+
+@dataclass(frozen=True)
+class Job:
+    scenario: str
+    features: int
+    seed: int
+    keep_people: bool = False
+    config: str | None = None
+    overrides: tuple[str, ...] = ()
+
+    @property
+    def group(self) -> str:
+        return f"{self.scenario}/{self.features}"
+
+
+def run_job(job: Job) -> tuple[Job, RunRow, list | None]:
+    """One lockstep run (in a worker process): its row, and its frame records when they are to be plotted."""
+    import cv2
+
+    from bench.follow import follow_config, lockstep_follow
+
+    cv2.setNumThreads(1)  # the workers are the parallelism
+    cfg = follow_config(job.config, scenario=job.scenario, seed=job.seed, features=job.features,
+                        overrides=job.overrides)
+    run = lockstep_follow(cfg, keep_people=job.keep_people)
+    return job, run.row, (run.evaluator.records if job.keep_people else None)
+
+
+def jobs_for(groups: Sequence[tuple[str, int]], runs: int, *, plots: bool, config: str | None = None,
+             overrides: Sequence[str] = ()) -> list[Job]:
+    plotted: set[str] = set()
+    out = []
+    for scenario, features in groups:
+        for seed in range(runs):
+            keep = plots and seed == PLOT_SEED and features == 4 and scenario not in plotted
+            if keep:
+                plotted.add(scenario)
+            out.append(Job(scenario, features, seed, keep, config, tuple(overrides)))
+    return out
+
+
+def run_all(jobs: list[Job], *, workers: int, progress: bool = True) -> list[tuple[Job, RunRow, list | None]]:
+    """Every job, in ``workers`` processes, with a progress bar on stderr."""
+    bar = _progress(len(jobs), progress)
+    done: list[tuple[Job, RunRow, list | None]] = []
+    if workers <= 1:
+        results: Iterable = map(run_job, jobs)
+        pool = None
+    else:
+        pool = mp.get_context("spawn").Pool(workers)
+        results = pool.imap_unordered(run_job, jobs)
+    try:
+        for job, row, recs in results:
+            done.append((job, row, recs))
+            bar.update(f"{job.group} seed {job.seed}: {row.status} rate {row.rate:.3f}")
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+        bar.close()
+    order = {(j.group, j.seed): k for k, j in enumerate(jobs)}
+    return sorted(done, key=lambda d: order[(d[0].group, d[0].seed)])
+
+
+class _progress:
+    """tqdm when installed (the bench extra), else a line per run; both on stderr."""
+
+    def __init__(self, total: int, enabled: bool) -> None:
+        self.total, self.n, self.enabled, self._bar = total, 0, enabled, None
+        self._t0 = time.monotonic()
+        if enabled:
+            try:
+                from tqdm import tqdm
+
+                self._bar = tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
+            except ImportError:
+                pass
+
+    def update(self, text: str) -> None:
+        self.n += 1
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.set_postfix_str(text, refresh=False)
+            self._bar.update(1)
+        else:
+            print(f"[{self.n}/{self.total} {time.monotonic() - self._t0:.0f} s] {text}", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+# -- statistics and tables --------------------------------------------------------------------------
+
+def _value(row: RunRow, key: str) -> float:
+    return float(getattr(row, key))
+
+
+def group_stats(rows: Sequence[RunRow], key: str) -> tuple[float | None, float, float]:
+    """(total, mean, sample std) of one table row over a group; rates over the successful runs, as the paper."""
+    use = [r for r in rows if r.success] if key in SUCCESSFUL_ONLY else list(rows)
+    vals = [_value(r, key) for r in use if math.isfinite(_value(r, key))]
+    total = None if key in NO_TOTAL else sum(_value(r, key) for r in rows)
+    mean = statistics.fmean(vals) if vals else math.nan
+    std = statistics.stdev(vals) if len(vals) > 1 else math.nan
+    return total, mean, std
+
+
+def summary(rows: Sequence[RunRow]) -> dict[str, Any]:
+    """The JSON summary of a group: runs, successes, tracking rates."""
+    n, N = sum(r.n for r in rows), sum(r.N for r in rows)
+    n_m, N_m = sum(r.n_m for r in rows), sum(r.N_m for r in rows)
+    return {"runs": len(rows), "successes": sum(r.success for r in rows),
+            "tracking_rate": n / N if N else math.nan,               # Σn / ΣN over every run
+            "tracking_rate_model": n_m / N_m if N_m else math.nan,
+            "mean_rate_successful": group_stats(rows, "rate")[1],    # the paper's "average" row
+            "min_rate": min((r.rate for r in rows), default=math.nan),
+            "wrong_frames": sum(r.wrong for r in rows),
+            "fps": group_stats(rows, "fps")[1], "sim_ms_per_frame": group_stats(rows, "sim_ms")[1]}
+
+
+def _fmt(x: float | None, key: str = "") -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    if key in ("N", "N_m", "n", "lost_model", "lost_noise", "lost") and float(x).is_integer():
+        return f"{int(x)}"
+    return f"{x:.2f}"
+
+
+def group_table(group: str, rows: Sequence[RunRow]) -> str:
+    """One group as the paper prints it (runs as columns), with heeler's and the paper's total/average/std."""
+    paper = PAPER.get(group)
+    title = f"{group} ({len(rows)} runs)" + (f" — paper Table {paper['table']}" if paper else "")
+    head = ["Parameters"] + [f"s{r.seed}" for r in rows] + ["Total", "Average", "Std"]
+    if paper:
+        head += ["paper Total", "paper Avg", "paper Std"]
+    body = [["Experiment status"] + [r.status for r in rows] + [f"{sum(r.success for r in rows)}/{len(rows)}", "-", "-"]
+            + ([f"{paper['successes']}/{paper['runs']}", "-", "-"] if paper else [])]
+    for key, label in ROWS:
+        total, mean, std = group_stats(rows, key)
+        cells = [label] + [_fmt(_value(r, key) if (r.success or key not in SUCCESSFUL_ONLY) else None, key)
+                           for r in rows] + [_fmt(total, key), _fmt(mean), _fmt(std)]
+        if paper:
+            pt, pm, ps = paper["rows"][key]
+            cells += [_fmt(pt, key), _fmt(pm), _fmt(ps)]
+        body.append(cells)
+    sim = group_stats(rows, "sim_ms")[1]
+    widths = [max(len(r[i]) for r in [head] + body) for i in range(len(head))]
+    lines = [title, "  ".join(h.ljust(widths[0]) if i == 0 else h.rjust(widths[i]) for i, h in enumerate(head))]
+    lines.append("-" * len(lines[-1]))
+    lines += ["  ".join(c.ljust(widths[0]) if i == 0 else c.rjust(widths[i]) for i, c in enumerate(r)) for r in body]
+    failed = [f"s{r.seed}: {r.reason}" for r in rows if not r.success]
+    rate = statistics.fmean(r.camera_fps for r in rows)
+    lines.append(f"fps = perception frames per CPU second (one core); frames judged per second: {rate:.1f}"
+                 + (f"; the simulator's own cost, not counted: {sim:.1f} ms/frame" if math.isfinite(sim) else ""))
+    if failed:
+        lines.append("failed: " + "; ".join(failed))
+    return "\n".join(lines)
+
+
+def table1(groups: dict[str, list[RunRow]]) -> str:
+    """Table 1: successful experiments per feature set and shirt color, heeler against the paper."""
+    lines = ["Table 1 — successful experiments", f"{'features':<22}{'shirt':<8}{'heeler':>10}{'paper':>10}"
+             f"{'tracking rate':>15}"]
+    for group, feats, shirt in TABLE1:
+        rows = groups.get(group)
+        if rows is None:
+            continue
+        s = summary(rows)
+        paper = PAPER[group]
+        lines.append(f"{feats:<22}{shirt:<8}{s['successes']:>7}/{s['runs']:<2}{paper['successes']:>7}/{paper['runs']:<2}"
+                     f"{s['tracking_rate']:>15.3f}")
+    others = [g for g in groups if g not in PAPER]
+    for g in others:
+        s = summary(groups[g])
+        lines.append(f"{g:<30}{s['successes']:>7}/{s['runs']:<2}{'':>10}{s['tracking_rate']:>15.3f}")
+    return "\n".join(lines)
+
+
+def report(results: Sequence[tuple[Job, RunRow, list | None]]) -> tuple[str, dict]:
+    """The printed tables and the JSON document of a bench."""
+    groups: dict[str, list[RunRow]] = {}
+    for job, row, _ in results:
+        groups.setdefault(job.group, []).append(row)
+    text = "\n\n".join([group_table(g, rows) for g, rows in groups.items()] + [table1(groups)])
+    doc = {"runs": [{**r.as_dict(), "group": j.group} for j, r, _ in results],
+           "summary": {g: {**summary(rows), **({"paper_successes": PAPER[g]["successes"]} if g in PAPER else {})}
+                       for g, rows in groups.items()}}
+    return text, doc
+
+
+def main(args: Any) -> int:
+    groups = DEFAULT_GROUPS if not args.scenarios else tuple(
+        (s.strip(), f) for s in args.scenarios.split(",") if s.strip() for f in args.features)
+    jobs = jobs_for(groups, args.runs, plots=args.plots is not None, config=args.config, overrides=args.overrides)
+    t0 = time.monotonic()
+    results = run_all(jobs, workers=args.jobs, progress=not args.no_progress)
+    text, doc = report(results)
+    doc["wall_s"] = time.monotonic() - t0
+    doc["command"] = " ".join(sys.argv)
+    print(text)
+    print(f"\n{len(jobs)} runs in {doc['wall_s']:.0f} s with {args.jobs} worker(s)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(_finite(doc), indent=1))
+        print(f"wrote {args.json}")
+    if args.plots is not None:
+        from bench.plots import paper_figures
+
+        for path in paper_figures({j.scenario: recs for j, _, recs in results if recs is not None}, Path(args.plots)):
+            print(f"wrote {path}")
+    return 0
+
+
+def _finite(x: Any) -> Any:
+    """The document with NaN as null (JSON has no NaN)."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    return x
