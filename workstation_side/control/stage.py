@@ -1,8 +1,9 @@
 """The follow controller stage: the target's distance and angle in, cmd_vel out, continuously.
 
-A command goes out on every ``target`` message and on odometry whenever the last one is older
-than ``1 / rate_hz`` — so the robot's watchdog (0.3 s) stays fed while perception is alive, and
-the base stops when it is not. Limits and acceleration come from ``[control]``; the robot's
+While a target is selected (following or searching), a command goes out on every ``target``
+message and on odometry whenever the last one is older than ``1 / rate_hz`` — so the robot's
+watchdog (0.3 s) stays fed while perception is alive, and the base stops when it is not. Idle
+(nothing selected, or perception silent) it sends one zero and then nothing: not in command. Limits and acceleration come from ``[control]``; the robot's
 safety layer applies its own on top.
 """
 
@@ -61,9 +62,13 @@ class FollowController:
         else:
             p = msg.pose.pose
             self.pose = Pose(float(p.position.x), float(p.position.y), m.yaw_of(p.orientation))
-            if self._sent_s is not None and now - self._sent_s < 1.0 / self.cfg.rate_hz:
+            if self._sent_s is not None and now - self._sent_s < 0.5 / self.cfg.rate_hz:  # odometry jitters
                 return ()
-        return [(keys.CMD_VEL, self._step(now))]
+        was_idle = isinstance(self.state, Idle)
+        twist = self._step(now)
+        if was_idle and isinstance(self.state, Idle):
+            return ()  # idle: not in command (a driver by hand may be); the one zero went out on entering it
+        return [(keys.CMD_VEL, twist)]
 
     def _observe(self, msg: Any, now: float) -> None:
         self._msg_s = now
@@ -114,10 +119,13 @@ class FollowController:
         want_v, want_w = self.state.command(self.cfg, s)
         dt = 0.0 if self._sent_s is None else min(max(now - self._sent_s, 0.0), MAX_RAMP_DT_S)
         c, (v, w) = self.cfg, self.command
-        self.command = (ramp(v, want_v, c.accel_linear * dt, c.decel_linear * dt),
-                        ramp(w, want_w, c.accel_angular * dt, c.accel_angular * dt))
+        if isinstance(self.state, Idle):
+            self.command = (0.0, 0.0)  # a plain stop (the robot's safety layer limits the deceleration)
+        else:
+            self.command = (ramp(v, want_v, c.accel_linear * dt, c.decel_linear * dt),
+                            ramp(w, want_w, c.accel_angular * dt, c.accel_angular * dt))
+            self.commands += 1
         self._sent_s = now
-        self.commands += 1
         return m.twist(*self.command)
 
     def status(self) -> Any:

@@ -1,0 +1,164 @@
+"""The follow controller: distance keeping, turning, limits and ramps, losing the target and searching,
+the distance without depth, the trail round a corner, and when it speaks at all."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from common import keys
+from common import messages as m
+from common.camera import CameraModel
+from common.config import load_config
+from workstation_side.control import FollowController
+from workstation_side.control.geometry import distance_from_box
+from workstation_side.control.trail import Pose, Trail
+from workstation_side.perception.messages import STATES
+
+CFG = load_config(None)
+C = CFG.control
+CAM = CameraModel.from_config(CFG.camera)
+
+
+def target(distance: float = 3.0, angle_deg: float = 0.0, *, state: str = "tracking", track: int = 1,
+           box=(280.0, 190.0, 360.0, 480.0), height_m: float = 1.75, epoch: int = 7):
+    return m.msg_class(m.TARGET_STATE)(
+        header=m.header(0), frame=1, state=STATES[state], track_id=track if state in ("training", "tracking") else -1,
+        u_min=box[0], v_min=box[1], u_max=box[2], v_max=box[3], distance_m=distance,
+        angle_rad=math.radians(angle_deg), confidence=0.9, people=[], target_height_m=height_m, frames_lost=0,
+        selection_epoch=epoch, predicted=False)
+
+
+def odom(x: float = 0.0, y: float = 0.0, yaw: float = 0.0):
+    return m.odometry(0, "odom", "base_link", x, y, yaw, 0.0, 0.0)
+
+
+class Clock:
+    """Feeds a controller messages on a simulated clock; keeps its commands."""
+
+    def __init__(self, ctl: FollowController | None = None) -> None:
+        self.ctl = ctl or FollowController(CFG)
+        self.t = 0.0
+        self.sent: list[tuple[float, float, float]] = []
+
+    def feed(self, msg, topic=keys.TARGET, dt: float = 1 / 30):
+        self.t += dt
+        for _topic, tw in self.ctl.handle(topic, msg, int(self.t * 1e9)):
+            self.sent.append((self.t, tw.linear.x, tw.angular.z))
+        return self.sent[-1] if self.sent else None
+
+    def hold(self, msg, seconds: float, topic=keys.TARGET, dt: float = 1 / 30):
+        for _ in range(round(seconds / dt)):
+            last = self.feed(msg, topic, dt)
+        return last
+
+
+def test_it_keeps_the_following_distance() -> None:
+    c = Clock()
+    _, v, w = c.hold(target(3.0), 3.0)
+    assert v == pytest.approx(C.max_linear) and w == 0.0  # 1.7 m too far → gain 1/s asks 1.7 m/s, capped
+    _, v, _ = c.hold(target(C.follow_distance_m + 0.4), 2.0)
+    assert v == pytest.approx(C.distance_gain * 0.4)
+    _, v, _ = c.hold(target(C.follow_distance_m), 2.0)
+    assert v == pytest.approx(0.0)
+    _, v, _ = c.hold(target(0.8), 1.0)
+    assert v == 0.0  # nearer than the distance: stands (max_reverse = 0), never backs into anyone
+
+
+def test_it_turns_toward_the_target_and_slows_down_while_it_is_to_the_side() -> None:
+    c = Clock()
+    _, v, w = c.hold(target(2.3, +10.0), 2.0)
+    assert w == pytest.approx(C.angle_gain * math.radians(10.0 - C.angle_deadband_deg))  # left is positive
+    assert v == pytest.approx(C.distance_gain * 1.0 * (1 - 10.0 / C.slow_turn_deg))
+    _, v, w = c.hold(target(2.3, -10.0), 2.0)
+    assert w == pytest.approx(-C.angle_gain * math.radians(10.0 - C.angle_deadband_deg))
+    _, v, w = c.hold(target(2.3, -0.5), 2.0)
+    assert w == 0.0 and v == pytest.approx(1.0 - 0.5 / C.slow_turn_deg)  # dead band: box jitter does not steer
+    _, v, w = c.hold(target(2.3, 50.0), 2.0)
+    assert w == pytest.approx(C.max_angular) and v == 0.0  # turn in place first when it is far to the side
+
+
+def test_commands_rise_at_the_configured_acceleration() -> None:
+    c = Clock()
+    c.feed(target(5.0, 40.0))  # first command: from rest, nothing to ramp over yet
+    for _ in range(10):
+        c.feed(target(5.0, 0.0), dt=0.05)
+    speeds = np.array([v for _t, v, _w in c.sent])
+    turns = np.array([w for _t, _v, w in c.sent])
+    assert np.allclose(np.diff(speeds[1:]), C.accel_linear * 0.05)
+    assert abs(turns[1]) <= C.accel_angular * 0.05 + 1e-9
+
+
+def test_a_lost_target_stops_the_robot_then_it_turns_toward_where_it_was_last_seen() -> None:
+    c = Clock()
+    c.hold(target(3.0, -15.0), 3.0)
+    lost = target(math.nan, state="lost")
+    c.hold(lost, C.lost_coast_s - 0.05)
+    assert c.ctl.state.name == "following"  # a few frames' miss: still steering
+    _, v, w = c.hold(lost, 1.0 / C.decel_linear)  # 0.7 s since it was last seen
+    assert c.ctl.state.name == "searching" and v == 0.0 and w == 0.0  # down at the deceleration limit, still
+    _, v, w = c.hold(lost, 1.0)
+    assert v == 0.0 and w == pytest.approx(-C.search_rate)  # last seen 15° right: turns right
+    c.hold(lost, C.search_max_s)
+    assert c.ctl.state.name == "idle" and c.sent[-1][1:] == (0.0, 0.0)
+    _, v, w = c.hold(target(3.0, 0.0), 1.0)
+    assert c.ctl.state.name == "following" and v > 0.5  # found again: follows again
+
+
+def test_without_depth_it_drives_on_the_distance_from_the_box_and_the_learnt_height() -> None:
+    k = CAM.intrinsics
+    top = k.cy - k.fy * (1.75 - 1.47) / 3.0      # head top of a 1.75 m person 3 m ahead; feet below the image
+    assert distance_from_box(CAM, (280, top, 360, 480), 1.75) == pytest.approx(3.0, abs=1e-6)
+    top5, bottom5 = k.cy - k.fy * 0.28 / 5.0, k.cy + k.fy * 1.47 / 5.0   # 5 m away: feet in view
+    assert distance_from_box(CAM, (300, top5, 330, bottom5), 1.75) == pytest.approx(5.0, abs=1e-6)
+    assert math.isnan(distance_from_box(CAM, (280, top, 360, 480), math.nan))   # height not learnt yet
+    assert math.isnan(distance_from_box(CAM, (280, 0.0, 360, 480), 1.75))       # head cut off
+    c = Clock()
+    _, v, _ = c.hold(target(math.nan, box=(280.0, top, 360.0, 480.0)), 3.0)
+    assert v == pytest.approx(1.0) and c.ctl.estimated > 0  # 3.0 m estimated: full speed, as with depth
+
+
+def test_it_speaks_only_while_following_and_keeps_the_watchdog_fed_on_odometry() -> None:
+    c = Clock()
+    c.hold(target(3.0, state="waiting"), 1.0)
+    c.hold(odom(), 1.0, topic=keys.ODOM, dt=0.05)
+    assert c.sent == []  # nothing selected: not in command (someone may be driving by hand)
+    c.hold(target(3.0), 0.5)
+    n = len(c.sent)
+    c.ctl.handle(keys.TARGET, target(3.0), int((c.t + 0.01) * 1e9))  # perception keeps going ...
+    c.t += 0.01
+    c.hold(odom(), 0.2, topic=keys.ODOM, dt=0.05)  # ... and odometry alone also gets a command out
+    assert len(c.sent) - n >= 4
+    c.hold(odom(), 1.0, topic=keys.ODOM, dt=0.05)  # perception went silent: idle after target_timeout_s
+    assert c.ctl.state.name == "idle" and c.sent[-1][1:] == (0.0, 0.0)
+    before = len(c.sent)
+    c.hold(odom(), 1.0, topic=keys.ODOM, dt=0.05)
+    assert len(c.sent) == before  # one zero, then silence
+
+
+def test_the_trail_leads_round_the_corner_not_through_the_wall() -> None:
+    trail = Trail(spacing_m=0.25)
+    for x in np.arange(0.5, 2.01, 0.05):       # the target walked east to (2, 0) ...
+        trail.add(float(x), 0.0)
+    for y in np.arange(0.05, 2.01, 0.05):      # ... then turned north to (2, 2)
+        trail.add(2.0, float(y))
+    robot = Pose(0.0, 0.0, 0.0)
+    assert robot.bearing(*trail.last) == pytest.approx(math.pi / 4)  # the target itself: 45° left
+    aim = trail.aim(robot, 0.8)
+    assert aim[1] == 0.0 and 0.8 <= aim[0] < 1.1                     # the trail: straight on to the corner
+    assert 3.8 < trail.length_from(robot) <= 4.0  # along the trail (the corner cut by < spacing), not 2.83 m
+    trail.prune(Pose(1.6, 0.0, 0.0))
+    assert trail.points[0][0] >= 1.6 - 1e-9                           # what the robot passed is forgotten
+    trail.prune(Pose(2.0, 0.6, math.pi / 2))
+    assert trail.points[0] == pytest.approx((2.0, 0.6), abs=0.26) and trail.points[0][0] == 2.0
+
+
+def test_a_sighting_that_would_make_the_target_jump_is_not_used() -> None:
+    c = Clock()
+    c.feed(odom(), topic=keys.ODOM)
+    c.hold(target(2.0), 0.5)
+    n = len(c.ctl.trail.points)
+    c.feed(target(4.0))  # 2 m further in 1/30 s: a wall behind a half-hidden person
+    assert c.ctl.outliers == 1 and len(c.ctl.trail.points) == n and c.ctl.sight(c.t).distance_m == pytest.approx(2.0)
