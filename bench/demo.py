@@ -50,6 +50,7 @@ class Watcher:
         self.ev = evaluator
         self.lock = threading.RLock()
         self.status: dict[str, dict[str, str]] = {}
+        self.messages: dict[str, str] = {}
         self.truth: Any = None
         self.target: Any = None
         self.targets = 0
@@ -76,6 +77,14 @@ class Watcher:
         with self.lock:
             for st in msg.status:
                 self.status[st.name] = m.status_values(st)
+                self.messages[st.name] = st.message
+
+    def situation(self) -> str:
+        """The controller's state and, when something limits the robot, the safety layer's reason."""
+        with self.lock:
+            control = self.status.get("control", {}).get("state", "?")
+            safety = self.messages.get("robot/safety", "")
+        return f"control {control}" + (f"; safety: {safety}" if safety and safety != "clear" else "")
 
     def value(self, name: str, key: str, default: float = math.nan) -> float:
         with self.lock:
@@ -147,7 +156,7 @@ def run_two_processes(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
             now = time.monotonic()
             if now - last_print >= 1.0 and truth is not None:
                 fps = (n - frames0) / (now - t0) if now > t0 else 0.0
-                print(status_line(truth.sim_time_s, target, f"{fps:5.1f} fps", truth), flush=True)
+                print(status_line(truth.sim_time_s, target, f"{fps:5.1f} fps", truth), watcher.situation(), flush=True)
                 last_print, frames0, t0 = now, n, now
         time.sleep(1.2)  # one more status period: the final byte counts
         role = "workstation"

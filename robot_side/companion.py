@@ -38,9 +38,12 @@ def loopback_endpoints(cfg: HeelerConfig) -> list[str]:
 
 
 def companion_command(cfg: HeelerConfig, stages: Sequence[str], *, config_path: str | None,
-                      overrides: Sequence[str] = ()) -> list[str]:
-    """The command line of the companion: the same configuration, a client of the robot's session."""
-    cmd = [sys.executable, "-m", "workstation_side", "--stages", ",".join(stages)]
+                      overrides: Sequence[str] = (), quiet: bool | None = None) -> list[str]:
+    """The command line of the companion: the same configuration, a client of the robot's session;
+    ``quiet`` (default: when this process logs warnings only) passes -q on."""
+    if quiet is None:
+        quiet = logging.getLogger().getEffectiveLevel() >= logging.WARNING
+    cmd = [sys.executable, "-m", "workstation_side", *(["-q"] if quiet else []), "--stages", ",".join(stages)]
     if config_path:
         cmd += ["--config", config_path]
     for o in overrides:

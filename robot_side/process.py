@@ -27,6 +27,8 @@ from robot_side.safety.link import LinkGuard
 
 log = logging.getLogger(__name__)
 
+COMPANION_WAIT_S = 20.0  # the robot waits this long at most for its companion (stages placed on the robot)
+
 
 class RobotProcess:
     """Everything that runs on the robot, wired to one Zenoh session."""
@@ -108,6 +110,8 @@ class RobotProcess:
         self.wire.announce("robot")
         self.wire.watch_alive("workstation", self.link.on_alive)
         self.bus.connect()
+        if self.companion is not None:
+            self._start_companion()
         self.base_loop.start()
         if self.devices.lidar is not None:
             if hasattr(self.devices.lidar, "on_sector"):
@@ -118,10 +122,18 @@ class RobotProcess:
             self.joystick.start()
         self.streamer.start()
         self.status.start()
-        if self.companion is not None:
-            self.companion.start()
         log.info("robot %s up: listening on %s", self.cfg.robot.namespace, list(self.cfg.zenoh.robot.listen))
         return self
+
+    def _start_companion(self) -> None:
+        """Start the companion and wait (bounded) until it is alive, before the base loop — in the simulator
+        the base loop is the world's clock, so the scenario starts when the stages placed here can follow."""
+        alive = threading.Event()
+        self.wire.watch_alive("companion", lambda _key, up: alive.set() if up else None)
+        assert self.companion is not None
+        self.companion.start()
+        if not alive.wait(COMPANION_WAIT_S):
+            log.warning("the companion is not up after %.0f s; starting without waiting for it", COMPANION_WAIT_S)
 
     def stop(self) -> None:
         if self.companion is not None:

@@ -69,14 +69,15 @@ def test_it_keeps_the_following_distance() -> None:
 
 def test_it_turns_toward_the_target_and_slows_down_while_it_is_to_the_side() -> None:
     c = Clock()
-    _, v, w = c.hold(target(2.3, +10.0), 2.0)
+    near = C.follow_distance_m + 1.0
+    _, v, w = c.hold(target(near, +10.0), 2.0)
     assert w == pytest.approx(C.angle_gain * math.radians(10.0 - C.angle_deadband_deg))  # left is positive
     assert v == pytest.approx(C.distance_gain * 1.0 * (1 - 10.0 / C.slow_turn_deg))
-    _, v, w = c.hold(target(2.3, -10.0), 2.0)
+    _, v, w = c.hold(target(near, -10.0), 2.0)
     assert w == pytest.approx(-C.angle_gain * math.radians(10.0 - C.angle_deadband_deg))
-    _, v, w = c.hold(target(2.3, -0.5), 2.0)
+    _, v, w = c.hold(target(near, -0.5), 2.0)
     assert w == 0.0 and v == pytest.approx(1.0 - 0.5 / C.slow_turn_deg)  # dead band: box jitter does not steer
-    _, v, w = c.hold(target(2.3, 50.0), 2.0)
+    _, v, w = c.hold(target(near, 50.0), 2.0)
     assert w == pytest.approx(C.max_angular) and v == 0.0  # turn in place first when it is far to the side
 
 
@@ -95,11 +96,17 @@ def test_a_lost_target_stops_the_robot_then_it_turns_toward_where_it_was_last_se
     c = Clock()
     c.hold(target(3.0, -15.0), 3.0)
     lost = target(math.nan, state="lost")
+    seen = c.t
     c.hold(lost, C.lost_coast_s - 0.05)
     assert c.ctl.state.name == "following"  # a few frames' miss: still steering
-    _, v, w = c.hold(lost, 1.0 / C.decel_linear)  # 0.7 s since it was last seen
-    assert c.ctl.state.name == "searching" and v == 0.0 and w == 0.0  # down at the deceleration limit, still
-    _, v, w = c.hold(lost, 1.0)
+    c.hold(lost, 1.5)
+    after = [(t - seen, v, w) for t, v, w in c.sent if t > seen + C.lost_coast_s + 0.01]
+    speeds = [v for _dt, v, _w in after]
+    assert speeds == sorted(speeds, reverse=True) and speeds[-1] == 0.0  # down at the deceleration limit
+    assert all(v == 0.0 for dt, v, _w in after if dt > C.lost_coast_s + 1.0 / C.decel_linear + 0.05)
+    turns = [abs(w) for dt, _v, w in after if dt < C.search_delay_s - 0.04]
+    assert turns == sorted(turns, reverse=True)  # it stops turning too, a moment, before the search turn
+    _, v, w = c.sent[-1]
     assert v == 0.0 and w == pytest.approx(-C.search_rate)  # last seen 15° right: turns right
     c.hold(lost, C.search_max_s)
     assert c.ctl.state.name == "idle" and c.sent[-1][1:] == (0.0, 0.0)
@@ -158,7 +165,7 @@ def test_the_trail_leads_round_the_corner_not_through_the_wall() -> None:
 def test_a_sighting_that_would_make_the_target_jump_is_not_used() -> None:
     c = Clock()
     c.feed(odom(), topic=keys.ODOM)
-    c.hold(target(2.0), 0.5)
+    c.hold(target(2.0), 0.5)  # a standing target (no odometry after the first: the robot's pose stays)
     n = len(c.ctl.trail.points)
     c.feed(target(4.0))  # 2 m further in 1/30 s: a wall behind a half-hidden person
     assert c.ctl.outliers == 1 and len(c.ctl.trail.points) == n and c.ctl.sight(c.t).distance_m == pytest.approx(2.0)

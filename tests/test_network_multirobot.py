@@ -1,13 +1,14 @@
 """Two simulated robots and one workstation process, all clients of one `heeler router`, on loopback.
 
 Uses the shipped configs/two-robots-*.toml (only the port is changed). Checks that each
-robot's streams reach that robot's pipeline and no other, and that cmd_vel published by a
-pipeline moves its robot and no other. (Following itself needs the perception and control
-stages; see docs/network.md.)
+robot's streams reach that robot's pipeline and no other, that cmd_vel published by a
+pipeline moves its robot and no other, and that each robot follows its own target with the
+perception and control stages of its own pipeline.
 """
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -47,14 +48,15 @@ class ColorArchive:
         return None if data is None else ImageCodec.decode_color(data)
 
 
-@pytest.fixture(scope="module")
-def fleet():
+def _fleet(*, fps: int, workstation_sets: tuple[str, ...] = ()):
+    """heeler router, two heeler sim (the shipped configs, the port changed) and one workstation process."""
     port = free_port()
     ep = f'["tcp/127.0.0.1:{port}"]'
     router = heeler("router", "--config", "configs/two-robots-router.toml", "--set", f"zenoh.router.listen={ep}")
     robots = [heeler("sim", "--config", f"configs/two-robots-{ns}.toml", "--set", f"zenoh.robot.connect={ep}",
-                     "--set", "camera.fps=5") for ns in ROBOTS]
-    ws_cfg = load_config(REPO / "configs" / "two-robots-workstation.toml", overrides=[f"zenoh.workstation.connect={ep}"])
+                     "--set", f"camera.fps={fps}") for ns in ROBOTS]
+    ws_cfg = load_config(REPO / "configs" / "two-robots-workstation.toml",
+                         overrides=[f"zenoh.workstation.connect={ep}", *workstation_sets])
     probe = Probe(ws_cfg, ROBOTS)
     archive = ColorArchive(probe)
     ws = None
@@ -67,6 +69,17 @@ def fleet():
             ws.stop()
         probe.close()
         stop_all(*robots, router)
+
+
+@pytest.fixture(scope="module")
+def fleet():
+    yield from _fleet(fps=5)
+
+
+@pytest.fixture(scope="module")
+def following_fleet():
+    """The same, each pipeline selecting its robot's target by itself (the nearest person in front)."""
+    yield from _fleet(fps=10, workstation_sets=('perception.auto_select="nearest"', "perception.auto_select_frames=5"))
 
 
 def test_each_robots_streams_reach_its_own_pipeline_only(fleet) -> None:
@@ -102,3 +115,22 @@ def test_cmd_vel_of_a_pipeline_moves_its_robot_only(fleet, driven: str) -> None:
     assert all(vx == 0.0 for _t, _x, vx in probe.odom_since(start, other))
     assert probe.latest_odom(other)[1] == other_x
     assert wait_until(lambda: probe.latest_odom(driven)[2] == 0.0, 3)  # the watchdog stops it after
+
+
+def test_each_robot_follows_its_own_target(following_fleet) -> None:
+    ws, probe = following_fleet["ws"], following_fleet["probe"]
+    truths: dict[str, list] = {ns: [] for ns in ROBOTS}
+    for ns in ROBOTS:
+        probe.wires[ns].subscribe(keys.SIM_TRUTH, lambda msg, info, ns=ns: truths[ns].append(msg))
+    assert wait_until(lambda: all(p.stages["perception"].selections == 1 for p in ws.pipelines), 15)
+    time.sleep(20.0)
+    for p in ws.pipelines:
+        last = truths[p.namespace][-1]
+        target = last.people[last.target_id]
+        assert last.scenario == {"robot1": "corridor_blue", "robot2": "corridor_white"}[p.namespace]
+        assert last.robot_travelled_m > 5.0 and last.collisions == 0       # it went along ...
+        assert math.hypot(last.robot_x - target.x, last.robot_y - target.y) < 4.0  # ... behind its own target
+        followed = [t for t in p.stages["perception"].last.tracks
+                    if t.track_id == p.stages["perception"].last.verdict.target_track_id]
+        assert not followed or followed[0].truth_id == last.target_id       # naming its own target, if anyone
+        assert p.stages["control"].state.name in ("following", "searching")

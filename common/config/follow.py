@@ -31,8 +31,13 @@ class PerceptionSection:
 class ControlSection:
     """The follow controller: distance keeping, turning toward the target, limits and the search behaviour."""
 
-    follow_distance_m: float = setting(1.3, ge=0.3, le=10.0, unit="m",
-                                       doc="Forward distance to keep from the target")
+    follow_distance_m: float = setting(2.0, ge=0.3, le=10.0, unit="m",
+                                       doc="Distance to keep from the target (along its trail), as the paper's "
+                                           "robot (~2 m): beyond the LiDAR slow-down zone (1.25 m), and far enough "
+                                           "back that a person crossing between passes ahead of the robot")
+    speed_feedforward: float = setting(1.0, ge=0.0, le=1.5,
+                                       doc="Share of the target's own walking speed (from its trail) added to the "
+                                           "forward command, so the distance is kept without a lag growing with speed")
     distance_gain: float = setting(1.0, gt=0.0, le=10.0, unit="1/s",
                                    doc="Forward speed per metre of distance beyond follow_distance_m")
     angle_gain: float = setting(2.0, gt=0.0, le=20.0, unit="1/s",
@@ -63,13 +68,13 @@ class ControlSection:
                                   doc="A target lost for less than this is still steered at (one-frame misses); "
                                       "forward speed drops to zero at once after it")
     search: bool = setting(True, doc="After losing the target, turn slowly toward where it was last seen")
-    search_delay_s: float = setting(1.0, ge=0.0, le=60.0, unit="s", doc="Stand still this long before searching")
+    search_delay_s: float = setting(0.5, ge=0.0, le=60.0, unit="s", doc="Stand still this long before searching")
     search_rate: float = setting(0.35, gt=0.0, le=3.0, unit="rad/s", doc="Turn rate while searching")
-    search_speed: float = setting(0.3, ge=0.0, le=2.0, unit="m/s",
-                                  doc="While searching, also drive along the trail toward where the target was last "
-                                      "seen at up to this speed, stopping follow_distance_m short of it (0: only turn); "
-                                      "a target that turned a corner is found again only from the corner")
-    search_max_s: float = setting(8.0, ge=0.0, le=600.0, unit="s",
+    search_speed: float = setting(0.5, ge=0.0, le=2.0, unit="m/s",
+                                  doc="While searching, also drive along the trail to where the target was last seen "
+                                      "at this speed, then look the way it was going (0: only turn); a target that "
+                                      "turned a corner is found again only from the corner")
+    search_max_s: float = setting(15.0, ge=0.0, le=600.0, unit="s",
                                   doc="Give up searching after this long (then stand still)")
     target_timeout_s: float = setting(0.5, gt=0.0, le=10.0, unit="s",
                                       doc="No target message for this long: perception is gone, stand still")

@@ -21,7 +21,7 @@ from common.stage import Output
 from common.status import OK, WARN
 from workstation_side.control.geometry import distance_from_box
 from workstation_side.control.states import Idle, Sight, State
-from workstation_side.control.trail import Pose, Trail
+from workstation_side.control.trail import Pose, PoseHistory, TargetMotion, Trail
 from workstation_side.perception.messages import has_target, state_name
 
 MAX_RAMP_DT_S = 0.2  # a gap in the inputs must not turn into one big step of the command
@@ -52,8 +52,9 @@ class FollowController:
         self._seen_now = False
         self._sent_s: float | None = None
         self._epoch = 0
-        self.pose: Pose | None = None   # from odometry; without it the robot steers straight at the target
+        self.poses = PoseHistory()      # from odometry; without it the robot steers straight at the target
         self.trail = Trail()
+        self.motion = TargetMotion()
 
     def handle(self, topic: Any, msg: Any, now_ns: int) -> Iterable[Output]:
         now = now_ns / 1e9
@@ -61,7 +62,8 @@ class FollowController:
             self._observe(msg, now)
         else:
             p = msg.pose.pose
-            self.pose = Pose(float(p.position.x), float(p.position.y), m.yaw_of(p.orientation))
+            self.poses.add(m.stamp_ns(msg.header.stamp),
+                           Pose(float(p.position.x), float(p.position.y), m.yaw_of(p.orientation)))
             if self._sent_s is not None and now - self._sent_s < 0.5 / self.cfg.rate_hz:  # odometry jitters
                 return ()
         was_idle = isinstance(self.state, Idle)
@@ -76,6 +78,7 @@ class FollowController:
         if int(msg.selection_epoch) != self._epoch:  # a new selection: the old trail is someone else's
             self._epoch = int(msg.selection_epoch)
             self.trail.clear()
+            self.motion.clear()
         self._seen_now = has_target(msg)
         if not self._seen_now:
             return
@@ -87,21 +90,29 @@ class FollowController:
             self.estimated += math.isfinite(d)
         if not math.isfinite(d):
             return
-        point = self.pose.to_world(d, d * math.tan(self._angle)) if self.pose is not None else None
+        pose = self.poses.at(m.stamp_ns(msg.header.stamp))  # where the robot was when the frame was taken
+        point = pose.to_world(d, d * math.tan(self._angle)) if pose is not None else None
         last = self.trail.last
         if point is not None and last is not None and \
                 math.dist(point, last) > OUTLIER_SLACK_M + self.cfg.max_target_speed * (now - self._distance_s):
             self.outliers += 1
             return
         self._distance, self._distance_s = d, now
-        if point is not None and self.cfg.trail:
-            self.trail.add(*point)
+        if point is not None:
+            self.motion.add(now, point)
+            if self.cfg.trail:
+                self.trail.add(*point)
+
+    @property
+    def pose(self) -> Pose | None:
+        """The latest odometry pose."""
+        return self.poses.latest
 
     def sight(self, now: float) -> Sight:
         fresh = self._msg_s is not None and now - self._msg_s <= self.cfg.target_timeout_s
         held = now - self._distance_s <= max(self.cfg.hold_distance_s, self.cfg.lost_coast_s)
         distance, aim, last_seen, last_seen_m = (self._distance if held else math.nan), self._angle, self._angle, math.nan
-        pose, trail = self.pose, self.trail
+        pose, trail = self.poses.latest, self.trail
         if pose is not None and trail.last is not None:
             trail.prune(pose)
             point = trail.aim(pose, self.cfg.lookahead_m)
@@ -110,8 +121,13 @@ class FollowController:
             last_seen_m = trail.length_from(pose)
             if held:
                 distance = last_seen_m
+        heading = math.nan
+        going = self.motion.heading_point()
+        if pose is not None and going is not None:
+            heading = pose.bearing(*going)
+        speed = self.motion.speed(now) if held else 0.0
         return Sight(now, fresh, self._selected, fresh and self._seen_now, now - self._seen_s, distance, aim,
-                     last_seen, last_seen_m)
+                     last_seen, last_seen_m, speed, heading)
 
     def _step(self, now: float) -> Any:
         s = self.sight(now)

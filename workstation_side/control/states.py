@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from common.config.follow import ControlSection
 
+SEARCH_REACH_M = 0.5  # searching, the robot drives along the trail until this close to where the target was last seen
+
 
 @dataclass(frozen=True)
 class Sight:
@@ -27,17 +29,20 @@ class Sight:
     aim_rad: float       # where to steer: the trail's aim point or the target, positive to the left (NaN: nowhere)
     last_seen_rad: float  # bearing of where the target was last seen (NaN: never seen)
     last_seen_m: float = math.nan  # distance along the trail to where it was last seen (NaN: unknown)
+    target_speed: float = 0.0      # the target's walking speed over the floor (m/s; 0 when unknown)
+    heading_rad: float = math.nan  # bearing of where it was heading when last seen (NaN: unknown)
 
 
-def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float) -> tuple[float, float]:
-    """Keep ``follow_distance_m`` and turn toward the aim; slower forward the more it is to the side."""
+def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float, speed: float = 0.0) -> tuple[float, float]:
+    """Keep ``follow_distance_m`` (the target's own ``speed`` fed forward) and turn toward the aim; slower
+    forward the more the aim is to the side."""
     a = aim_rad if math.isfinite(aim_rad) else 0.0
     dead = math.radians(cfg.angle_deadband_deg)
     turn = 0.0 if abs(a) <= dead else cfg.angle_gain * (a - math.copysign(dead, a))
     turn = max(-cfg.max_angular, min(cfg.max_angular, turn))
     if not math.isfinite(distance_m):
         return 0.0, turn  # no idea how far: turn toward it, do not drive
-    v = cfg.distance_gain * (distance_m - cfg.follow_distance_m)
+    v = cfg.speed_feedforward * speed + cfg.distance_gain * (distance_m - cfg.follow_distance_m)
     v = max(-cfg.max_reverse, min(cfg.max_linear, v))
     v *= max(0.0, 1.0 - abs(a) / math.radians(cfg.slow_turn_deg))
     return v, turn
@@ -75,7 +80,7 @@ class Following(State):
         return Searching(s.now_s - s.since_seen_s)
 
     def command(self, cfg: "ControlSection", s: Sight) -> tuple[float, float]:
-        return pursue(cfg, s.distance_m, s.aim_rad)
+        return pursue(cfg, s.distance_m, s.aim_rad, s.target_speed)
 
 
 class Searching(State):
@@ -99,9 +104,13 @@ class Searching(State):
         if not cfg.search or s.now_s - self.lost_at_s < cfg.search_delay_s:
             return 0.0, 0.0
         a = s.last_seen_rad
-        if math.isfinite(s.last_seen_m) and s.last_seen_m > cfg.follow_distance_m and cfg.search_speed > 0:
-            v, w = pursue(cfg, s.last_seen_m, s.aim_rad)  # along the trail to where it was last seen, slowly
-            return min(v, cfg.search_speed), max(-cfg.search_rate, min(cfg.search_rate, w))
+        if math.isfinite(s.last_seen_m) and cfg.search_speed > 0:
+            if s.last_seen_m > SEARCH_REACH_M:  # along the trail to where it was last seen, slowly
+                _v, w = pursue(cfg, math.inf, s.aim_rad)
+                v = cfg.search_speed * max(0.0, 1.0 - abs(s.aim_rad) / math.radians(cfg.slow_turn_deg))
+                return v, max(-cfg.search_rate, min(cfg.search_rate, w))
+            if math.isfinite(s.heading_rad):
+                a = s.heading_rad  # there: look where it was going
         if math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
             return 0.0, 0.0  # facing where it was: nothing to turn to
         return 0.0, (-1.0 if math.isfinite(a) and a < 0 else 1.0) * cfg.search_rate

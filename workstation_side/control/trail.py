@@ -34,6 +34,83 @@ class Pose:
         return math.hypot(x - self.x, y - self.y)
 
 
+class PoseHistory:
+    """Recent odometry poses by stamp: where the robot was when a camera frame was taken.
+
+    A verdict describes a frame that is tens of milliseconds old by the time it arrives (capture,
+    compression, the network, perception); a robot turning at 1 rad/s has turned 3–6° since. The
+    target's sighting is placed from the pose at the frame's stamp, not the latest one.
+    """
+
+    def __init__(self, keep: int = 64) -> None:
+        self._items: collections.deque[tuple[int, Pose]] = collections.deque(maxlen=keep)
+
+    def add(self, stamp_ns: int, pose: Pose) -> None:
+        if self._items and stamp_ns < self._items[-1][0]:
+            self._items.clear()  # the clock went back (a restarted robot): start over
+        self._items.append((stamp_ns, pose))
+
+    @property
+    def latest(self) -> Pose | None:
+        return self._items[-1][1] if self._items else None
+
+    def at(self, stamp_ns: int) -> Pose | None:
+        """The pose at ``stamp_ns``, interpolated between the two odometry poses around it (the nearest
+        one outside the kept span)."""
+        items = self._items
+        if not items:
+            return None
+        if stamp_ns <= items[0][0]:
+            return items[0][1]
+        for (t0, p0), (t1, p1) in zip(items, list(items)[1:]):
+            if t0 <= stamp_ns <= t1:
+                f = (stamp_ns - t0) / (t1 - t0) if t1 > t0 else 1.0
+                turn = math.atan2(math.sin(p1.yaw - p0.yaw), math.cos(p1.yaw - p0.yaw))
+                return Pose(p0.x + f * (p1.x - p0.x), p0.y + f * (p1.y - p0.y), p0.yaw + f * turn)
+        return items[-1][1]
+
+
+class TargetMotion:
+    """The target's walking speed and direction over the floor, from its recent sightings (odometry frame,
+    so the robot's own motion is taken out)."""
+
+    def __init__(self, *, window_s: float = 0.6, keep: int = 64) -> None:
+        self.window_s = window_s
+        self._seen: collections.deque[tuple[float, float, float]] = collections.deque(maxlen=keep)
+
+    def add(self, t: float, point: tuple[float, float]) -> None:
+        self._seen.append((t, point[0], point[1]))
+
+    def clear(self) -> None:
+        self._seen.clear()
+
+    def _span(self) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
+        if len(self._seen) < 2:
+            return None
+        newest = self._seen[-1]
+        old = next((s for s in reversed(self._seen) if newest[0] - s[0] >= self.window_s), self._seen[0])
+        return (old, newest) if newest[0] > old[0] else None
+
+    def speed(self, now: float) -> float:
+        """m/s over the last ``window_s`` of sightings; 0 without two of them or once they are stale."""
+        span = self._span()
+        if span is None or now - span[1][0] > self.window_s:
+            return 0.0
+        (t0, x0, y0), (t1, x1, y1) = span
+        return math.hypot(x1 - x0, y1 - y0) / (t1 - t0)
+
+    def heading_point(self, ahead_m: float = 2.0) -> tuple[float, float] | None:
+        """A point ``ahead_m`` beyond the last sighting, in the direction the target was walking."""
+        span = self._span()
+        if span is None:
+            return None
+        (_t0, x0, y0), (_t1, x1, y1) = span
+        d = math.hypot(x1 - x0, y1 - y0)
+        if d < 0.1:
+            return None  # standing: no direction
+        return x1 + ahead_m * (x1 - x0) / d, y1 + ahead_m * (y1 - y0) / d
+
+
 class Trail:
     """Where the target walked, oldest first, pruned as the robot passes it."""
 

@@ -27,9 +27,12 @@ from common.errors import SelectionError
 from workstation_side.identifier.boosting.ozaboost import OzaBoost
 from workstation_side.identifier.color import HsvColorModel
 from workstation_side.identifier.evidence import TrackEvidence
-from workstation_side.identifier.features import (COLOR, HEIGHT, N_FEATURES, Measurements, feature_matrix, measure,
-                                                  occluded_by_nearer, overlap_matrix, pairwise_overlap)
+from workstation_side.identifier.features import (COLOR, HEIGHT, N_FEATURES, PARTIAL_WIDTH, PERSON_WIDTH_M,
+                                                  Measurements, feature_matrix, measure, occluded_by_nearer,
+                                                  overlap_matrix, pairwise_overlap)
 from workstation_side.identifier.memory import TargetMemory
+
+EDGE_PX = 8.0  # a box this close to the image's left or right edge is cut there
 from workstation_side.identifier.states import State, Training, Waiting
 
 
@@ -282,19 +285,23 @@ class TargetIdentifier:
 
         The target's own track coming back is taken at once soon after the loss when it scores as the
         target (the tracker says it is the same person; a detector missing someone for a frame is
-        common), without asking for its windowed height evidence — the followed track is not asked
-        for it either; later only if it clearly outscores the other candidates. So is a track first seen since the target vanished, at least two
-        frames ago, that clearly outscores the others (the tracker gave the target a new id). Any
-        other track needs ``reid_frames`` consecutive frames scoring as the target *since the loss* (a
-        track that scored well beside the target was a rival, not the target). All need a windowed
-        height match that is not poor. Tracks that were seen beside the target are someone else and never qualify (a tracker's
-        id swap is the wrong-pick correction's business).
+        common), without asking for its windowed height evidence — the followed track is not asked for
+        it either; later only if it clearly outscores the other candidates. So is a track first seen
+        since the target vanished, at least two frames ago, that clearly outscores the others (the
+        tracker gave the target a new id) — while location still counts, so where it appears agrees.
+        Any other track needs ``reid_frames`` consecutive frames scoring as the target *since the loss*
+        (a track that scored well beside the target was a rival, not the target). All need a windowed
+        height match that is not poor, and to be in view (not cut by the image's side). Tracks that were
+        seen beside the target are someone else and never qualify (a tracker's id swap is the wrong-pick
+        correction's business).
         """
         cfg = self.cfg
         s = frame.scores
         ids = frame.obs.track_ids.tolist()
         lost = self.memory.frames_lost
-        eligible = np.array([t not in self.memory.companions and self._looks_like_target(t) for t in ids], dtype=bool)
+        in_view = self._in_view(frame.obs.boxes, frame.meas.distance_m)
+        eligible = np.array([t not in self.memory.companions and self._looks_like_target(t) for t in ids],
+                            dtype=bool) & in_view
         own = frame.index_of(self.memory.track_id)
         if own is not None and s[own] >= cfg.accept_score and lost <= cfg.window_frames:
             return own  # its own track, back at once: as if it had been followed on (no height evidence asked)
@@ -304,11 +311,21 @@ class TargetIdentifier:
             if tid == self.memory.track_id and self._clear_winner(s, eligible, k):
                 return k
             rec = self.evidence.get(tid)
-            if lost >= 2 and rec.first_seen > self.frame_no - lost and self._clear_winner(s, eligible, k):
-                return k  # new since the target vanished (not a one-frame miss) and clearly the best
+            if 2 <= lost <= cfg.lost_location_frames and rec.first_seen > self.frame_no - lost \
+                    and self._clear_winner(s, eligible, k):
+                return k  # new since the target vanished (not a one-frame miss), clearly the best, where it could be
             if min(rec.streak, lost) >= cfg.reid_frames and s[k] >= best_s:
                 best, best_s = k, s[k]
         return best
+
+    def _in_view(self, boxes: np.ndarray, distance_m: np.ndarray) -> np.ndarray:
+        """Boxes showing a person, not a sliver of one: clear of the image's left and right edges, or at
+        least half as wide as a person at their distance (``features.PARTIAL_WIDTH``). A person half out of view shows too little (a sliver's color
+        and height are not the person's) to be taken for the target by its looks alone."""
+        width = self.camera.intrinsics.width
+        clear = (boxes[:, 0] > EDGE_PX) & (boxes[:, 2] < width - EDGE_PX)
+        expected = self.camera.intrinsics.fx * PERSON_WIDTH_M / np.where(distance_m > 0, distance_m, np.inf)
+        return clear | (boxes[:, 2] - boxes[:, 0] >= PARTIAL_WIDTH * expected)
 
     def _clear_winner(self, s: np.ndarray, eligible: np.ndarray, k: int) -> bool:
         rivals = s[eligible & (np.arange(len(s)) != k)]
