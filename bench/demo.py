@@ -212,8 +212,9 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, help="seed of the run (default: the scenario's)")
     parser.add_argument("--lockstep", action="store_true",
                         help="run in one process on the simulated clock (faster than real time) instead of two over Zenoh")
-    parser.add_argument("--placement", choices=("workstation", "robot"), default="workstation",
-                        help="where perception and control run (robot: the robot starts them as its companion)")
+    parser.add_argument("--placement", choices=("workstation", "robot"),
+                        help="where perception and control run (robot: the robot starts them as its companion; "
+                             "default: as --config says, else workstation)")
     parser.add_argument("--config", metavar="FILE", help="base TOML configuration (e.g. configs/perception-on-robot.toml)")
     parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
                         help="override one setting (repeatable)")
@@ -222,10 +223,10 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
 def _run(args: argparse.Namespace) -> int:
     from bench.paper import group_table
 
-    if args.config and "--placement" not in sys.argv:
+    if args.placement is None:
         from common.config import load_config
 
-        args.placement = load_config(args.config).placement.perception
+        args.placement = load_config(args.config, overrides=args.overrides).placement.perception
     mode = "lockstep" if args.lockstep else "two processes over Zenoh"
     print(f"heeler demo: {args.scenario}, {args.features} features, perception and control on the {args.placement}, "
           f"{mode}", flush=True)

@@ -67,7 +67,7 @@ def jobs_for(groups: Sequence[tuple[str, int]], runs: int, *, plots: bool, confi
 
 def run_all(jobs: list[Job], *, workers: int, progress: bool = True) -> list[tuple[Job, RunRow, list | None]]:
     """Every job, in ``workers`` processes, with a progress bar on stderr."""
-    bar = _progress(len(jobs), progress)
+    bar = Progress(len(jobs), progress)
     done: list[tuple[Job, RunRow, list | None]] = []
     if workers <= 1:
         results: Iterable = map(run_job, jobs)
@@ -88,7 +88,7 @@ def run_all(jobs: list[Job], *, workers: int, progress: bool = True) -> list[tup
     return sorted(done, key=lambda d: order[(d[0].group, d[0].seed)])
 
 
-class _progress:
+class Progress:
     """tqdm when installed (the bench extra), else a line per run; both on stderr."""
 
     def __init__(self, total: int, enabled: bool) -> None:

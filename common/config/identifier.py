@@ -37,6 +37,10 @@ class IdentifierSection:
                                          doc="While lost, the target may have moved this much further per frame unseen")
     lost_location_frames: int = setting(90, ge=1, le=100000, unit="frames",
                                         doc="After this long lost, location and IoU no longer count")
+    lost_range_rate_m: float = setting(0.1, gt=0.0, le=10.0, unit="m/frame",
+                                       doc="While lost, the target's distance may have changed this much per frame "
+                                           "(plus 0.3 m; walking and the robot's own motion, at 30 fps): its own track "
+                                           "coming back farther off than that is someone else the tracker gave its id")
     update_margin: float = setting(0.15, ge=0.0, le=1.0,
                                    doc="Learn a frame only if the target outscores everyone else by this")
     overlap_ambiguous: float = setting(0.3, ge=0.0, le=1.0,

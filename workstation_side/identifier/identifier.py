@@ -32,7 +32,8 @@ from workstation_side.identifier.features import (COLOR, HEIGHT, N_FEATURES, PAR
                                                   overlap_matrix, pairwise_overlap)
 from workstation_side.identifier.memory import TargetMemory
 
-EDGE_PX = 8.0  # a box this close to the image's left or right edge is cut there
+EDGE_PX = 8.0        # a box this close to the image's left or right edge is cut there
+REACH_SLACK_M = 0.3  # a returning track's distance may be off the target's last by this, whatever the time
 from workstation_side.identifier.states import State, Training, Waiting
 
 
@@ -221,7 +222,7 @@ class TargetIdentifier:
         tid = int(frame.obs.track_ids[i])
         self._target_index = i
         self.memory.observe(tid, frame.obs.boxes[i], float(frame.meas.angle_h_deg[i]),
-                            continuous=tid == self.memory.track_id)
+                            continuous=tid == self.memory.track_id, distance_m=float(frame.meas.distance_m[i]))
         self.memory.companions.update(t for t in frame.obs.track_ids.tolist() if t != tid)
         if frame.overlap[i] > cfg.overlap_ambiguous:
             return
@@ -303,12 +304,14 @@ class TargetIdentifier:
         eligible = np.array([t not in self.memory.companions and self._looks_like_target(t) for t in ids],
                             dtype=bool) & in_view
         own = frame.index_of(self.memory.track_id)
+        if own is not None and not self._reachable(float(frame.meas.distance_m[own]), lost):
+            own = None  # its id, but too far from where the target was: the tracker gave it to someone else
         if own is not None and s[own] >= cfg.accept_score and lost <= cfg.window_frames:
             return own  # its own track, back at once: as if it had been followed on (no height evidence asked)
         best, best_s = None, cfg.accept_score
         for k in np.flatnonzero(eligible & (s >= cfg.accept_score)).tolist():
             tid = ids[k]
-            if tid == self.memory.track_id and self._clear_winner(s, eligible, k):
+            if tid == self.memory.track_id and own is not None and self._clear_winner(s, eligible, k):
                 return k
             rec = self.evidence.get(tid)
             if 2 <= lost <= cfg.lost_location_frames and rec.first_seen > self.frame_no - lost \
@@ -317,6 +320,13 @@ class TargetIdentifier:
             if min(rec.streak, lost) >= cfg.reid_frames and s[k] >= best_s:
                 best, best_s = k, s[k]
         return best
+
+    def _reachable(self, distance_m: float, frames: int) -> bool:
+        """Whether the target could be at ``distance_m`` now, ``frames`` frames after it was last seen."""
+        last = self.memory.distance_m
+        if np.isnan(distance_m) or np.isnan(last):
+            return True
+        return abs(distance_m - last) <= REACH_SLACK_M + self.cfg.lost_range_rate_m * frames
 
     def _in_view(self, boxes: np.ndarray, distance_m: np.ndarray) -> np.ndarray:
         """Boxes showing a person, not a sliver of one: clear of the image's left and right edges, or at

@@ -22,6 +22,7 @@ class TargetMemory:
         self.track_id: int | None = None
         self.box: np.ndarray | None = None
         self.angle_deg = float("nan")
+        self.distance_m = float("nan")  # the target's last measured forward distance
         self.heights: deque[float] = deque(maxlen=height_memory)
         self.height_gate_m = height_gate_m
         self.velocity = np.zeros(2)   # (pixels, degrees) per frame
@@ -51,9 +52,12 @@ class TargetMemory:
         return Reference(box, self.angle_deg + travel[1], self.height_m,
                          angle_slack_deg=min(slack_per_frame_deg * n, max_slack_deg))
 
-    def observe(self, track_id: int, box: np.ndarray, angle_deg: float, *, continuous: bool) -> None:
+    def observe(self, track_id: int, box: np.ndarray, angle_deg: float, *, continuous: bool,
+                distance_m: float = float("nan")) -> None:
         """The target was seen: update the last tracked state and, if it continued, the motion."""
         box = np.asarray(box, dtype=np.float64)
+        if not np.isnan(distance_m):
+            self.distance_m = float(distance_m)
         if continuous and self.box is not None and self.frames_lost == 0:
             step = np.array([(box[0] + box[2] - self.box[0] - self.box[2]) / 2.0, angle_deg - self.angle_deg])
             self.velocity += _VELOCITY_GAIN * (step - self.velocity)
