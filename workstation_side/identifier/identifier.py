@@ -304,7 +304,7 @@ class TargetIdentifier:
         eligible = np.array([t not in self.memory.companions and self._looks_like_target(t) for t in ids],
                             dtype=bool) & in_view
         own = frame.index_of(self.memory.track_id)
-        if own is not None and not self._reachable(float(frame.meas.distance_m[own]), lost):
+        if own is not None and not self.reachable(float(frame.meas.distance_m[own]), lost):
             own = None  # its id, but too far from where the target was: the tracker gave it to someone else
         if own is not None and s[own] >= cfg.accept_score and lost <= cfg.window_frames:
             return own  # its own track, back at once: as if it had been followed on (no height evidence asked)
@@ -321,7 +321,7 @@ class TargetIdentifier:
                 best, best_s = k, s[k]
         return best
 
-    def _reachable(self, distance_m: float, frames: int) -> bool:
+    def reachable(self, distance_m: float, frames: int) -> bool:
         """Whether the target could be at ``distance_m`` now, ``frames`` frames after it was last seen."""
         last = self.memory.distance_m
         if np.isnan(distance_m) or np.isnan(last):

@@ -47,7 +47,8 @@ class Training(State):
 
 
 class Tracking(State):
-    """The target's track is followed; a wrong pick is reverted on windowed height evidence."""
+    """The target's track is followed; a wrong pick is reverted on windowed height evidence; a track whose
+    distance jumps farther than a person moves in a frame is no longer the target's."""
 
     name = "tracking"
 
@@ -56,6 +57,8 @@ class Tracking(State):
 
     def update(self, ident: "TargetIdentifier", frame: "Frame") -> State:
         i = frame.index_of(ident.memory.track_id)
+        if i is not None and not ident.reachable(float(frame.meas.distance_m[i]), 1):
+            i = None  # the track jumped in depth: the tracker moved its id onto someone else (a crosser in front)
         if i is None:
             return Lost().update(ident, frame)
         better = ident.correction_candidate(frame, i)
