@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from typing import Any
+from typing import Any, Sequence
 
 from common import keys
 from common import messages as m
@@ -18,6 +18,7 @@ from common.stage import Bus
 from common.status import OK, WARN, StatusReporter
 from common.transport import SampleInfo, Wire
 from robot_side.base.loop import BaseLoop
+from robot_side.companion import Companion, companion_command
 from robot_side.camera.streamer import CameraStreamer
 from robot_side.devices import build_devices, lidar_mount
 from robot_side.safety.estop import JoystickEStop
@@ -26,11 +27,16 @@ from robot_side.safety.link import LinkGuard
 
 log = logging.getLogger(__name__)
 
+COMPANION_WAIT_S = 20.0  # the robot waits this long at most for its companion (stages placed on the robot)
+
 
 class RobotProcess:
     """Everything that runs on the robot, wired to one Zenoh session."""
 
-    def __init__(self, cfg: HeelerConfig, *, config_path: str = "config") -> None:
+    def __init__(self, cfg: HeelerConfig, *, config_path: str = "config", config_file: str | None = None,
+                 overrides: Sequence[str] = ()) -> None:
+        """``config_file`` and ``overrides`` are what ``cfg`` was loaded from: a companion process running the
+        stages placed on the robot (``[placement]``) is started with them."""
         self.cfg = cfg
         self.devices = build_devices(cfg, config_path=config_path)
         self.wire = Wire.open(cfg, "robot")
@@ -69,6 +75,9 @@ class RobotProcess:
             self.bus.produces(keys.SIM_TRUTH)
             self.status.add(self.devices.sim.status)
         self.cmd_vel_received = 0
+        stages = cfg.placement.on("robot")
+        self.companion = Companion(companion_command(cfg, stages, config_path=config_file, overrides=overrides)) \
+            if stages else None
 
     def _on_cmd_vel(self, msg: Any, info: SampleInfo) -> None:
         self.cmd_vel_received += 1
@@ -101,6 +110,8 @@ class RobotProcess:
         self.wire.announce("robot")
         self.wire.watch_alive("workstation", self.link.on_alive)
         self.bus.connect()
+        if self.companion is not None:
+            self._start_companion()
         self.base_loop.start()
         if self.devices.lidar is not None:
             if hasattr(self.devices.lidar, "on_sector"):
@@ -114,7 +125,19 @@ class RobotProcess:
         log.info("robot %s up: listening on %s", self.cfg.robot.namespace, list(self.cfg.zenoh.robot.listen))
         return self
 
+    def _start_companion(self) -> None:
+        """Start the companion and wait (bounded) until it is alive, before the base loop — in the simulator
+        the base loop is the world's clock, so the scenario starts when the stages placed here can follow."""
+        alive = threading.Event()
+        self.wire.watch_alive("companion", lambda _key, up: alive.set() if up else None)
+        assert self.companion is not None
+        self.companion.start()
+        if not alive.wait(COMPANION_WAIT_S):
+            log.warning("the companion is not up after %.0f s; starting without waiting for it", COMPANION_WAIT_S)
+
     def stop(self) -> None:
+        if self.companion is not None:
+            self.companion.stop()
         self.streamer.stop()
         if self.joystick is not None:
             self.joystick.stop()

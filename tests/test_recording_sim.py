@@ -7,6 +7,8 @@ running, as separate processes over Zenoh on loopback; the tests replay it with
 
 from __future__ import annotations
 
+import math
+
 import hashlib
 import signal
 import subprocess
@@ -31,6 +33,9 @@ from tests.recording_util import to_plain
 
 ROBOT_KEYS = ("camera/**", "scan", "odom", "sim/truth")  # what the robot publishes; the rest is the workstation's
 RECORD_S = 3.0
+# The workstation follows (the simulator's truth as detector, auto-selection), so the TargetStates it
+# publishes live and in lockstep replay carry real decisions: selection, tracks, boxes, distances.
+FOLLOW = ("--set", "detector.kind=oracle", "--set", "perception.auto_select=nearest")
 
 
 def _stop(proc: subprocess.Popen, *, timeout_s: float = 15.0) -> tuple[int, str, str]:
@@ -92,7 +97,7 @@ def sim_run(tmp_path_factory):
         recorder = heeler("record", "-o", str(bag), *ep)
         procs.append(recorder)
         assert wait_until(lambda: "recorder" in probe.alive, timeout_s=30.0), "the recorder did not come up"
-        live = heeler("workstation", *ep)  # after the recorder: the bag holds every frame the live run saw
+        live = heeler("workstation", *FOLLOW, *ep)  # after the recorder: the bag holds every frame the live run saw
         procs.append(live)
         assert wait_until(lambda: "workstation" in probe.alive, timeout_s=30.0)
         time.sleep(RECORD_S)
@@ -120,7 +125,7 @@ def _lockstep_replay(run: dict, name: str, *extra: str) -> dict:
         probe = _Probe(run["cfg"])  # waits for the replayer, which stands in for the robot
         probe.lockstep_outputs()
         probe.wire.announce("probe")
-        ws = heeler("workstation", "--lockstep", "--save-frames", str(frames), *run["ep"])
+        ws = heeler("workstation", "--lockstep", "--save-frames", str(frames), *FOLLOW, *run["ep"])
         out, err = replay.communicate(timeout=120)
         assert replay.returncode == 0, err
         time.sleep(0.3)  # the last TargetState
@@ -196,8 +201,10 @@ def test_lockstep_replays_of_a_sim_run_are_identical_and_take_every_image(sim_ru
 
 
 def _target_row(msg: Any) -> tuple:
-    return (m.stamp_ns(msg.header.stamp), msg.frame, msg.state, msg.track_id, msg.u_min, msg.v_min, msg.u_max,
-            msg.v_max, msg.distance_m, msg.angle_rad, msg.confidence)
+    """What a TargetState decided; NaN (no distance, no angle) as None, so equal rows compare equal."""
+    row = (m.stamp_ns(msg.header.stamp), msg.frame, msg.state, msg.track_id, msg.u_min, msg.v_min, msg.u_max,
+           msg.v_max, msg.distance_m, msg.angle_rad, msg.confidence, msg.predicted)
+    return tuple(None if isinstance(x, float) and math.isnan(x) else x for x in row)
 
 
 def test_lockstep_replay_gives_the_live_target_state_sequence_every_time(sim_run) -> None:
@@ -218,6 +225,7 @@ def test_lockstep_replay_gives_the_live_target_state_sequence_every_time(sim_run
     for run in runs:
         rows = [_target_row(t) for t in run["targets"] if first_stamp <= m.stamp_ns(t.header.stamp) <= last_stamp]
         assert rows == live_rows
+    assert any(r[2] == live[0].TRACKING for r in live_rows)  # it selected and tracked someone
 
 
 def _stamp_or_none(msg: Any) -> int | None:

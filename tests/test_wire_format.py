@@ -37,9 +37,12 @@ def test_every_topic_type_round_trips() -> None:
     person = pf(track_id=4, u_min=1, v_min=2, u_max=30, v_max=90, distance_m=2.5, height_m=1.75, angle_h_deg=-3.0,
                 color=0.9, height=0.8, location=0.95, iou=0.7, score=0.99, is_target=True)
     ts = m.msg_class(m.TARGET_STATE)(header=m.header(123, "cam"), frame=9, state=2, track_id=4, u_min=1, v_min=2,
-                                      u_max=30, v_max=90, distance_m=2.5, angle_rad=0.1, confidence=0.9, people=[person])
+                                      u_max=30, v_max=90, distance_m=2.5, angle_rad=0.1, confidence=0.9, people=[person],
+                                      target_height_m=1.75, frames_lost=3, selection_epoch=1_700_000_000_123_456_789,
+                                      predicted=True)
     back = m.decode(m.encode(ts), m.TARGET_STATE)
     assert back.people[0].track_id == 4 and back.people[0].is_target and back.state == back.TRACKING
+    assert (back.frames_lost, back.selection_epoch, back.predicted) == (3, 1_700_000_000_123_456_789, True)
     assert abs(back.people[0].height_m - 1.75) < 1e-6
 
 

@@ -17,13 +17,25 @@ def _add_workstation_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lockstep", action="store_true",
                         help="for `heeler replay --lockstep`: take every message in order and ack each frame on "
                              "replay/ack once all stages handled it; the clock is the messages' stamps")
+    parser.add_argument("--stages", metavar="NAMES",
+                        help="run these stages (comma-separated: perception, control) instead of those [placement] "
+                             "puts on the workstation; the robot starts its companion process this way")
 
 
 def _run_workstation(args: argparse.Namespace) -> int:
+    from common.config.workstation import PLACEABLE
+    from common.errors import ConfigError
     from workstation_side.process import WorkstationProcess
 
     cfg = load_config_from_args(args)
-    process = WorkstationProcess(cfg, save_frames=args.save_frames, lockstep=args.lockstep)
+    stages = None
+    if args.stages is not None:
+        stages = [s.strip() for s in args.stages.split(",") if s.strip()]
+        unknown = sorted(set(stages) - set(PLACEABLE))
+        if unknown:
+            raise ConfigError("--stages", ",".join(unknown), f"unknown stage(s); placeable: {', '.join(PLACEABLE)}")
+    process = WorkstationProcess(cfg, save_frames=args.save_frames, lockstep=args.lockstep, stages=stages,
+                                 role="workstation" if stages is None else "companion")
     process.run(threading.Event(), duration_s=args.duration)
     return 0
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from common.config.robot import BaseSection
+from common.ramps import approach
 from robot_side.base import OdomState
 from robot_side.base.kinematic import VelocityRamp, integrate_pose
 from robot_side.sim.floorplan import FloorPlan, point_segment_distance
