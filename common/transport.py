@@ -339,6 +339,12 @@ class Wire:
         self._subscriptions.append(sub)
         return sub
 
+    def unsubscribe(self, sub: Subscription) -> None:
+        """End one subscription of this Wire early (a UI that stops watching a robot's images)."""
+        sub.close()
+        if sub in self._subscriptions:
+            self._subscriptions.remove(sub)
+
     def subscribe_raw(self, key_expr: str, callback: Callable[[bytes, SampleInfo], None]) -> Subscription:
         """Every sample under ``key_expr`` as bytes, in order (recorders)."""
         sub = Subscription(self.session, key_expr, None, callback, self.bad_input, latest_only=False, raw=True)

@@ -17,14 +17,26 @@ def _add_workstation_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lockstep", action="store_true",
                         help="for `heeler replay --lockstep`: take every message in order and ack each frame on "
                              "replay/ack once all stages handled it; the clock is the messages' stamps")
+    parser.add_argument("--ui", metavar="HOST:PORT", help="also serve the browser page here (docs/ui.md)")
 
 
 def _run_workstation(args: argparse.Namespace) -> int:
     from workstation_side.process import WorkstationProcess
+    from workstation_side.ui.service import parse_address
 
     cfg = load_config_from_args(args)
+    ui_address = parse_address(args.ui) if args.ui else None
     process = WorkstationProcess(cfg, save_frames=args.save_frames, lockstep=args.lockstep)
-    process.run(threading.Event(), duration_s=args.duration)
+    ui = None
+    if ui_address is not None:  # the page shares the pipelines' Zenoh session: no second copy of the streams
+        from workstation_side.ui.cli import serve
+
+        ui = serve(cfg, {p.namespace: p.wire for p in process.pipelines}, ui_address)
+    try:
+        process.run(threading.Event(), duration_s=args.duration)
+    finally:
+        if ui is not None:
+            ui.stop()
     return 0
 
 

@@ -20,6 +20,7 @@ from common.config.recording import RecordingSection
 from common.config.robot import BaseSection, CameraSourceSection, LidarSection, RoboClawSection, SafetySection
 from common.config.sim import OracleSection, SimSection
 from common.config.transport import EndpointsSection, RobotSection, ZenohSection
+from common.config.ui import UiSection
 from common.config.workstation import PlacementSection, StatusSection, StreamsSection
 
 
@@ -46,6 +47,7 @@ class HeelerConfig:
     access_control: AccessControlSection = section(AccessControlSection, doc="Who may drive or watch which robot")
     identifier: IdentifierSection = section(IdentifierSection, doc="Target identifier: features, online boosting, decisions")
     recording: RecordingSection = section(RecordingSection, doc="Recording to rosbag2/MCAP and replay")
+    ui: UiSection = section(UiSection, doc="Browser UI: live view, target selection, e-stop")
 
 
 def load_config(path: str | Path | None, *, overrides: Sequence[str] = ()) -> HeelerConfig:

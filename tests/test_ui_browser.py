@@ -1,0 +1,232 @@
+"""End to end in headless Debian Chromium: `heeler sim` + `heeler workstation --ui`, and `heeler ui` for two robots.
+
+The test watches the wire itself (its own Zenoh client) to check what a click and a button
+really published, and what the robot process really reports.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import threading
+import time
+import urllib.request
+from pathlib import Path
+from typing import Any, Iterator
+
+import pytest
+
+from common import keys
+from common import messages as m
+from common.transport import Wire
+from tests.conftest import REPO, endpoint_overrides, heeler
+from tests.ui_util import (StandInRobot, browser_page, chromium_or_skip, config, free_port, numbered_jpeg,
+                           wait_page, wait_until)
+
+pytestmark = pytest.mark.slow
+
+
+def http_ok(url: str) -> bool:
+    try:
+        with urllib.request.urlopen(url, timeout=1.0) as r:
+            return r.status == 200
+    except OSError:
+        return False
+
+
+def stop(proc: subprocess.Popen) -> str:
+    proc.terminate()
+    try:
+        _, err = proc.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        _, err = proc.communicate()
+    return err or ""
+
+
+class Watcher:
+    """The test's own Zenoh client on one robot: what was selected, and the robot's own safety status."""
+
+    def __init__(self, cfg: Any, ns: str = "robot1") -> None:
+        self.wire = Wire.open(cfg, "test", namespace=ns)
+        self.selects: list[Any] = []
+        self.safety: list[dict[str, str]] = []
+        self.frames: set[int] = set()
+        self.wire.subscribe(keys.SELECT, lambda msg, info: self.selects.append(msg), latest_only=False)
+        self.wire.subscribe(keys.STATUS, self._on_status, latest_only=False)
+
+    def watch_frames(self) -> None:
+        self.wire.subscribe(keys.COLOR, lambda msg, info: self.frames.add(info.frame), latest_only=False)
+
+    def _on_status(self, msg: Any, info: Any) -> None:
+        for s in msg.status:
+            if s.name == "robot/safety":
+                self.safety.append(m.status_values(s))
+
+    def estop(self) -> str | None:
+        return self.safety[-1]["estop"] if self.safety else None
+
+    def close(self) -> None:
+        self.wire.close()
+
+
+@pytest.fixture(scope="module")
+def sim_ui() -> Iterator[tuple[Any, str]]:
+    """`heeler sim --scenario corridor_blue` and `heeler workstation --ui 127.0.0.1:PORT`, as a user starts them."""
+    chromium_or_skip()
+    port, ui_port = free_port(), free_port()
+    sim = heeler("sim", "--scenario", "corridor_blue", *endpoint_overrides(port))
+    ws = heeler("workstation", "--ui", f"127.0.0.1:{ui_port}", *endpoint_overrides(port))
+    url = f"http://127.0.0.1:{ui_port}/"
+    try:
+        if not wait_until(lambda: http_ok(url + "api/robots"), 30, 0.2):
+            pytest.fail("the workstation's page never came up:\n" + stop(ws)[-3000:])
+        yield config(port), url
+    finally:
+        stop(ws)
+        stop(sim)
+
+
+def shown_color(page: Any) -> int:
+    return page.evaluate("heeler.shown.color")
+
+
+def test_page_shows_the_sims_frames_depth_and_scan(sim_ui: tuple[Any, str], tmp_path: Path) -> None:
+    cfg, url = sim_ui
+    watcher = Watcher(cfg)
+    watcher.watch_frames()
+    requests: list[str] = []
+    try:
+        with browser_page(width=1280, height=1000) as page:
+            page.on("request", lambda r: requests.append(r.url))
+            page.goto(url)
+            assert wait_page(page, "heeler.shown.color >= 5 && heeler.shown.depth >= 2 && heeler.state.scan", 30)
+            size = page.evaluate("heeler.imageSize")
+            assert size == {"width": 640, "height": 480}
+            # The frame on screen is one the robot published (its counter), and it is a picture, not a blank.
+            shown = page.evaluate("heeler.lastFrame.color.frame")
+            assert shown in watcher.frames
+            spread = page.evaluate("""(() => { const c = document.getElementById('color');
+                const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+                let lo = 255, hi = 0;
+                for (let i = 0; i < d.length; i += 4 * 97) { lo = Math.min(lo, d[i]); hi = Math.max(hi, d[i]); }
+                return hi - lo; })()""")
+            assert spread > 50
+            assert page.evaluate("heeler.state.alive.robot && heeler.state.alive.workstation")
+            assert page.evaluate("Object.keys(heeler.state.status).includes('robot/safety')")
+            assert page.evaluate("heeler.state.scan.ranges.filter(r => r !== null).length") > 100
+            before = shown_color(page)
+            time.sleep(1.0)
+            assert shown_color(page) > before  # live: frames keep coming
+            page.screenshot(path=str(tmp_path / "ui.png"), full_page=True)
+            assert page.errors == []  # type: ignore[attr-defined]
+        target = os.environ.get("HEELER_UI_SCREENSHOT")  # e.g. docs/ui_screenshot.png, to refresh the docs' picture
+        if target:
+            shutil.copy(tmp_path / "ui.png", REPO / target)
+        assert (tmp_path / "ui.png").stat().st_size > 10_000
+        assert requests and all(r.startswith(url) or r.startswith("data:") for r in requests)  # nothing from outside
+    finally:
+        watcher.close()
+
+
+def test_click_publishes_the_pixel_in_camera_coordinates(sim_ui: tuple[Any, str]) -> None:
+    cfg, url = sim_ui
+    watcher = Watcher(cfg)
+    try:
+        with browser_page(width=1700, height=1000) as page:  # room for the enlarged view in its column
+            page.goto(url)
+            assert wait_page(page, "heeler.shown.color >= 1", 30)
+            # Show the 640 × 480 image at 960 × 720: 1.5 screen pixels per camera pixel.
+            page.add_style_tag(content="#color { width: 960px !important; height: 720px !important; }")
+            rect = page.evaluate("(() => { const r = document.getElementById('color').getBoundingClientRect(); "
+                                 "return {x: r.left, y: r.top, w: r.width, h: r.height}; })()")
+            assert (rect["w"], rect["h"]) == (960, 720)
+            page.mouse.click(rect["x"] + 300, rect["y"] + 150)
+            assert wait_until(lambda: watcher.selects, 5)
+            sel = watcher.selects[-1]
+            assert (sel.mode, sel.u, sel.v) == (0, 200, 100)
+            page.mouse.click(rect["x"] + 959, rect["y"] + 719)  # the bottom-right pixel
+            assert wait_until(lambda: len(watcher.selects) == 2, 5)
+            assert (watcher.selects[1].u, watcher.selects[1].v) == (639, 479)
+            page.click("#clear")
+            assert wait_until(lambda: len(watcher.selects) == 3, 5) and watcher.selects[2].mode == 3
+            page.click("#nearest")
+            assert wait_until(lambda: len(watcher.selects) == 4, 5) and watcher.selects[3].mode == 2
+            assert page.evaluate("heeler.commands.every(c => c.ok)")
+    finally:
+        watcher.close()
+
+
+def test_estop_button_makes_the_robot_report_the_estop(sim_ui: tuple[Any, str], tmp_path: Path) -> None:
+    cfg, url = sim_ui
+    watcher = Watcher(cfg)
+    try:
+        with browser_page() as page:
+            page.goto(url)
+            assert wait_page(page, "heeler.state.status && heeler.state.status['robot/safety']", 30)
+            assert wait_until(lambda: watcher.estop() == "released", 5)
+            assert page.is_hidden("#estop-banner")
+            page.click("#estop")
+            # The robot process's own status says so (its safety layer latched it), and so does the page.
+            assert wait_until(lambda: watcher.estop() == "engaged", 5)
+            assert watcher.safety[-1]["estop_source"] == "topic"
+            assert wait_page(page, "document.getElementById('safety-estop').textContent === 'e-stop engaged'", 5)
+            assert page.is_visible("#estop-banner")
+            assert "E-STOP ENGAGED by topic" in page.inner_text("#estop-banner")
+            page.screenshot(path=str(tmp_path / "estop.png"))
+            page.click("#release")
+            assert wait_until(lambda: watcher.estop() == "released", 5)
+            assert wait_page(page, "document.getElementById('safety-estop').textContent === 'e-stop released'", 5)
+            assert page.is_hidden("#estop-banner")
+    finally:
+        watcher.close()
+
+
+def test_heeler_ui_serves_two_robots_and_the_selector_switches(tmp_path: Path) -> None:
+    """`heeler ui` on its own (a third computer's view): the selector picks the robot whose frames are
+    shown and to whom a click goes."""
+    chromium_or_skip()
+    port = free_port()
+    cfg = config(port, 'robot.namespaces=["robot1", "robot2"]')
+    robot = StandInRobot(cfg, ("robot1", "robot2"))
+    selects1, selects2 = robot.listen(keys.SELECT, "robot1"), robot.listen(keys.SELECT, "robot2")
+    stop_stream = threading.Event()
+
+    def stream() -> None:  # robot1 counts from 1, robot2 from 100000
+        i = 1
+        jpegs = {ns: [numbered_jpeg(k, color=c) for k in range(30)]
+                 for ns, c in (("robot1", (200, 80, 40)), ("robot2", (40, 80, 200)))}
+        while not stop_stream.is_set():
+            robot.color(i, jpegs["robot1"][i % 30], ns="robot1")
+            robot.color(100_000 + i, jpegs["robot2"][i % 30], ns="robot2")
+            i += 1
+            time.sleep(1 / 30)
+
+    publisher = threading.Thread(target=stream, daemon=True)
+    publisher.start()
+    ui = heeler("ui", "--listen", "127.0.0.1:0", "--set", 'robot.namespaces=["robot1", "robot2"]',
+                *endpoint_overrides(port))
+    try:
+        line = ui.stdout.readline()
+        assert line.startswith("heeler ui: serving http://127.0.0.1:"), line + stop(ui)
+        url = line.split()[-1]
+        with browser_page() as page:
+            page.goto(url)
+            assert wait_page(page, "heeler.shown.color >= 3", 20)
+            assert page.evaluate("heeler.robots") == ["robot1", "robot2"]
+            assert page.evaluate("heeler.lastFrame.color.frame") < 100_000
+            page.select_option("#robot", "robot2")
+            assert wait_page(page, "heeler.lastFrame.color.frame > 100000", 10)
+            assert "robot=robot2" in page.url
+            rect = page.evaluate("(() => { const r = document.getElementById('color').getBoundingClientRect(); "
+                                 "return {x: r.left, y: r.top, w: r.width}; })()")
+            page.mouse.click(rect["x"] + rect["w"] / 2, rect["y"] + 10)
+            assert wait_until(lambda: selects2, 5)
+            assert selects2[0].u == 320 and selects1 == []
+            assert page.errors == []  # type: ignore[attr-defined]
+    finally:
+        stop_stream.set()
+        publisher.join()
+        stop(ui)
+        robot.close()

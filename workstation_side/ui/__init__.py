@@ -1,0 +1,1 @@
+"""The browser UI: live view, target selection, e-stop (docs/ui.md)."""
