@@ -77,7 +77,9 @@ def sim_ui() -> Iterator[tuple[Any, str]]:
     chromium_or_skip()
     port, ui_port = free_port(), free_port()
     sim = heeler("sim", "--scenario", "corridor_blue", *endpoint_overrides(port))
-    ws = heeler("workstation", "--ui", f"127.0.0.1:{ui_port}", *endpoint_overrides(port))
+    # Perception (when the workstation has it) sees the simulator through the oracle detector.
+    ws = heeler("workstation", "--ui", f"127.0.0.1:{ui_port}", "--set", 'detector.kind="oracle"',
+                *endpoint_overrides(port))
     url = f"http://127.0.0.1:{ui_port}/"
     try:
         if not wait_until(lambda: http_ok(url + "api/robots"), 30, 0.2):
@@ -153,7 +155,47 @@ def test_click_publishes_the_pixel_in_camera_coordinates(sim_ui: tuple[Any, str]
             assert wait_until(lambda: len(watcher.selects) == 3, 5) and watcher.selects[2].mode == 3
             page.click("#nearest")
             assert wait_until(lambda: len(watcher.selects) == 4, 5) and watcher.selects[3].mode == 2
-            assert page.evaluate("heeler.commands.every(c => c.ok)")
+            assert wait_page(page, "heeler.commands.length === 4 && heeler.commands.every(c => c.ok === true)", 5)
+    finally:
+        watcher.close()
+
+
+def test_clicking_a_person_makes_the_identifier_track_them(sim_ui: tuple[Any, str], tmp_path: Path) -> None:
+    """The acceptance: a click on a person in the page → the identifier's state TRACKING with that person."""
+    cfg, url = sim_ui
+    watcher = Watcher(cfg)
+    targets: list[Any] = []
+    watcher.wire.subscribe(keys.TARGET, lambda msg, info: targets.append(msg), latest_only=False)
+    try:
+        if not wait_until(lambda: targets, 10):
+            pytest.skip("the workstation publishes no TargetState: it has no perception stage yet (branch follow)")
+        with browser_page(width=1280, height=1000) as page:
+            page.goto(url)
+            # Someone in view with a box, who is not already the target.
+            pick = """(() => { const t = heeler.state.target; if (!t || !heeler.shown.color) return null;
+                const c = t.people.filter(p => p.box && !p.is_target && p.track_id >= 0);
+                const area = (p) => (p.box[2] - p.box[0]) * (p.box[3] - p.box[1]);
+                c.sort((a, b) => area(b) - area(a));
+                return c.length ? c[0] : null; })()"""
+            assert wait_page(page, pick, 30), "nobody with a box in view"
+            person = page.evaluate(pick)
+            u0, v0, u1, v1 = person["box"]
+            rect = page.evaluate("(() => { const r = document.getElementById('color').getBoundingClientRect(); "
+                                 "return {x: r.left, y: r.top, w: r.width, h: r.height}; })()")
+            k = rect["w"] / 640
+            page.mouse.click(rect["x"] + (u0 + u1) / 2 * k, rect["y"] + (v0 + 0.4 * (v1 - v0)) * k)
+            assert wait_until(lambda: watcher.selects, 5)
+            tid = person["track_id"]
+            assert wait_until(lambda: targets[-1].state == 2 and targets[-1].track_id == tid, 15), \
+                f"state {targets[-1].state}, track {targets[-1].track_id}; clicked #{tid}"
+            assert wait_page(page, "heeler.state.target.state === 'TRACKING' && "
+                                   f"heeler.state.target.track_id === {tid}")
+            assert page.inner_text("#target-track") == f"#{tid}"
+            time.sleep(0.5)
+            page.screenshot(path=str(tmp_path / "tracking.png"), full_page=True)
+        target = os.environ.get("HEELER_UI_SCREENSHOT")
+        if target:
+            shutil.copy(tmp_path / "tracking.png", REPO / target)
     finally:
         watcher.close()
 
@@ -229,4 +271,82 @@ def test_heeler_ui_serves_two_robots_and_the_selector_switches(tmp_path: Path) -
         stop_stream.set()
         publisher.join()
         stop(ui)
+        robot.close()
+
+
+def target_msg(state: int, track_id: int, box: tuple[int, int, int, int], people: list[tuple[int, tuple, bool]]) -> Any:
+    """A TargetState with people (track id, box, is_target), features set to simple known values."""
+    t = m.msg_class
+
+    def person(tid: int, b: tuple, is_target: bool) -> Any:
+        return t("heeler_msgs/msg/PersonFeatures")(
+            track_id=tid, u_min=b[0], v_min=b[1], u_max=b[2], v_max=b[3], distance_m=2.5, height_m=1.75,
+            angle_h_deg=-5.0, color=0.875 if is_target else 0.125, height=1.0, location=0.5, iou=0.25,
+            score=0.9 if is_target else 0.1, is_target=is_target)
+
+    return t(m.TARGET_STATE)(header=m.header(m.now_ns()), frame=1, state=state, track_id=track_id, u_min=box[0],
+                             v_min=box[1], u_max=box[2], v_max=box[3], distance_m=2.5, angle_rad=-0.087,
+                             confidence=0.9, people=[person(*p) for p in people])
+
+
+def pixel(page: Any, u: int, v: int) -> list[int]:
+    return page.evaluate(f"Array.from(document.getElementById('color').getContext('2d')"
+                         f".getImageData({u}, {v}, 1, 1).data.slice(0, 3))")
+
+
+def near(rgb: list[int], want: tuple[int, int, int], tol: int = 30) -> bool:
+    return all(abs(a - b) <= tol for a, b in zip(rgb, want))
+
+
+def test_boxes_target_green_others_red_last_tracked_yellow_and_the_features(tmp_path: Path) -> None:
+    """The overlay as in the paper's figures, drawn from the identifier's TargetState."""
+    chromium_or_skip()
+    from tests.ui_util import ui_service
+
+    port = free_port()
+    cfg = config(port)
+    robot = StandInRobot(cfg)
+    grey = numbered_jpeg(0, color=(128, 128, 128))
+    target_box, other_box = (100, 100, 200, 400), (400, 120, 480, 380)
+    people = [(7, target_box, True), (9, other_box, False)]
+    try:
+        with ui_service(cfg) as ui, browser_page() as page:
+            page.goto(ui.url)
+
+            def publish(state: int, track_id: int, box: tuple) -> None:
+                robot.wires["robot1"].publish(keys.TARGET, target_msg(state, track_id, box, people))
+                robot.color(1, grey)
+
+            def until(expr: str, state: int, track_id: int, box: tuple) -> None:
+                deadline = time.monotonic() + 15
+                while not page.evaluate(expr) and time.monotonic() < deadline:
+                    publish(state, track_id, box)
+                    time.sleep(0.1)
+                assert page.evaluate(expr)
+
+            until("heeler.state.target && heeler.state.target.state === 'TRACKING' && heeler.shown.color > 1",
+                  2, 7, target_box)
+            publish(2, 7, target_box)
+            time.sleep(0.3)
+            green, red, yellow = (0x2E, 0xCC, 0x40), (0xFF, 0x41, 0x36), (0xFF, 0xDC, 0x00)
+            assert near(pixel(page, 100, 250), green) and near(pixel(page, 200, 250), green)
+            assert near(pixel(page, 400, 250), red) and near(pixel(page, 480, 250), red)
+            assert near(pixel(page, 300, 250), (128, 128, 128))  # between them: the image
+            assert page.inner_text("#target-state") == "TRACKING"
+            assert page.inner_text("#target-track") == "#7"
+            assert page.inner_text("#target-distance") == "2.50 m"
+            rows = page.query_selector_all("#people tbody tr")
+            assert len(rows) == 2 and rows[0].get_attribute("class") == "is-target"
+            assert rows[0].inner_text().split("\t")[:6] == ["#7 ◀", "0.90", "0.88", "1.00", "0.50", "0.25"]
+            page.screenshot(path=str(tmp_path / "tracking.png"))
+            # Lost: the last tracked box turns yellow (dashed); the people stay red, none is the target.
+            people = [(7, target_box, False), (9, other_box, False)]
+            until("heeler.state.target.state === 'LOST'", 3, -1, (0, 0, 0, 0))
+            publish(3, -1, (0, 0, 0, 0))
+            time.sleep(0.3)
+            edge = [pixel(page, u, 100) for u in range(104, 196, 2)]  # the top edge, right of the label
+            assert any(near(p, yellow) for p in edge)
+            assert near(pixel(page, 400, 250), red)
+            assert page.errors == []  # type: ignore[attr-defined]
+    finally:
         robot.close()

@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import contextlib
-import shutil
-import tempfile
 import threading
 import time
-from pathlib import Path
 from typing import Any, Iterator
 
 import cv2
 import numpy as np
 import pytest
 
+from bench import browser
 from common import keys
 from common import messages as m
 from common.codecs import ImageCodec
@@ -21,11 +19,6 @@ from common.config import HeelerConfig, load_config
 from common.transport import Wire
 from tests.conftest import free_port, wait_until
 from workstation_side.ui.service import UiService
-
-CHROMIUM = Path("/usr/bin/chromium")
-# Debian's Chromium as root on a closed network (docs/ui.md): no sandbox, no GPU, no calls home.
-CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync"]
 
 
 def config(port: int, *sets: str) -> HeelerConfig:
@@ -101,35 +94,17 @@ def keep_publishing(robot: StandInRobot, until: Any, *, ns: str = "robot1", fps:
 
 
 def chromium_or_skip() -> None:
-    if not CHROMIUM.exists():
-        pytest.skip(f"no Chromium at {CHROMIUM} (apt-get install chromium; .ci/run installs it)")
-    pytest.importorskip("playwright.sync_api", reason="playwright (the test extra) is not installed")
+    reason = browser.missing()
+    if reason:
+        pytest.skip(reason)
 
 
 @contextlib.contextmanager
 def browser_page(*, width: int = 1280, height: int = 900) -> Iterator[Any]:
-    """A page in headless Debian Chromium driven by Playwright, with a fresh profile; errors collected."""
+    """A page in headless Debian Chromium (bench/browser.py), skipped with a reason where there is none."""
     chromium_or_skip()
-    from playwright.sync_api import sync_playwright
-
-    profile = tempfile.mkdtemp(prefix="heeler-chromium-")
-    try:
-        with sync_playwright() as p:
-            ctx = p.chromium.launch_persistent_context(profile, executable_path=str(CHROMIUM), headless=True,
-                                                       args=CHROMIUM_ARGS, viewport={"width": width, "height": height})
-            page = ctx.new_page()
-            page.errors = []  # type: ignore[attr-defined]
-            page.on("pageerror", lambda e: page.errors.append(str(e)))
-            try:
-                yield page
-            finally:
-                ctx.close()
-    finally:
-        shutil.rmtree(profile, ignore_errors=True)
-
-
-def page_value(page: Any, expr: str) -> Any:
-    return page.evaluate(expr)
+    with browser.chromium_page(width=width, height=height) as page:
+        yield page
 
 
 def wait_page(page: Any, expr: str, timeout_s: float = 15.0) -> bool:

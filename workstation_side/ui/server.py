@@ -30,6 +30,7 @@ from workstation_side.ui.feed import IMAGE_STREAMS, STATE_ITEMS, RobotFeed
 log = logging.getLogger(__name__)
 
 STATIC = Path(__file__).parent / "static"
+BURST = 2.0  # colour frames a browser may get back to back (the rate limit's bucket)
 
 
 def now_ms() -> float:
@@ -46,7 +47,8 @@ class Browser:
         self.sent: dict[str, int] = {}
         self.credit: dict[str, int] = {s: credit for s in IMAGE_STREAMS}
         self.full_credit = credit
-        self.next_color_s = 0.0
+        self.tokens = 0.0  # colour frames this browser may be sent now (a bucket refilled at max_fps)
+        self.tokens_at = 0.0
         self.wake = asyncio.Event()
         self.frames_sent = 0
 
@@ -209,7 +211,6 @@ class UiServer:
 
     async def _send_loop(self, browser: Browser) -> None:
         loop = asyncio.get_running_loop()
-        period = 1.0 / self.ui.max_fps
         while True:
             await browser.wake.wait()
             browser.wake.clear()
@@ -225,13 +226,14 @@ class UiServer:
                 version, frame = feed.items[stream].get()
                 if frame is None or version == browser.sent.get(stream) or browser.credit[stream] <= 0:
                     continue  # nothing new, or waiting for an ack (which wakes this loop)
-                if stream == "color":
+                if stream == "color":  # at most max_fps on average; a burst of BURST absorbs arrival jitter
                     now = loop.time()
-                    if now < browser.next_color_s:
-                        loop.call_later(browser.next_color_s - now, browser.wake.set)
+                    browser.tokens = min(BURST, browser.tokens + (now - browser.tokens_at) * self.ui.max_fps)
+                    browser.tokens_at = now
+                    if browser.tokens < 1.0:
+                        loop.call_later((1.0 - browser.tokens) / self.ui.max_fps, browser.wake.set)
                         continue
-                    on_time = now < browser.next_color_s + period
-                    browser.next_color_s = (browser.next_color_s if on_time else now) + period
+                    browser.tokens -= 1.0
                 browser.sent[stream] = version
                 browser.credit[stream] -= 1
                 browser.frames_sent += 1

@@ -164,7 +164,7 @@ function drawOverlay(ctx, frame) {
   }
   if (fresh(t) && t.state === "TRACKING" && t.box) box(ctx, t.box, COLORS.target, `target #${t.track_id}`);
   else if (lastTracked) box(ctx, lastTracked.box, COLORS.last, `last #${lastTracked.track_id}`, [8, 6]);
-  $("overlay-age").textContent = age === null ? "" : `boxes ${Math.round(age)} ms behind the image`;
+  $("overlay-age").textContent = age === null ? "" : `· boxes ${Math.round(age)} ms older than the image`;
   if (heeler.lastClick && Date.now() - heeler.lastClick.at < 1500) {
     const {u, v} = heeler.lastClick;
     ctx.strokeStyle = "#fff"; ctx.beginPath();
