@@ -15,6 +15,7 @@ import urllib.request
 from pathlib import Path
 from typing import Any, Iterator
 
+import numpy as np
 import pytest
 
 from common import keys
@@ -22,7 +23,9 @@ from common import messages as m
 from common.transport import Wire
 from tests.conftest import REPO, endpoint_overrides, heeler
 from tests.ui_util import (StandInRobot, browser_page, chromium_or_skip, config, free_port, numbered_jpeg,
-                           wait_page, wait_until)
+                           ui_service, wait_page, wait_until)
+from workstation_side.detection.messages import detections_message
+from workstation_side.detection.types import Detections
 
 pytestmark = pytest.mark.slow
 
@@ -289,9 +292,11 @@ def target_msg(state: int, track_id: int, box: tuple[int, int, int, int], people
                              confidence=0.9, people=[person(*p) for p in people])
 
 
+PIXEL_JS = "Array.from(document.getElementById('color').getContext('2d').getImageData({u}, {v}, 1, 1).data)"
+
+
 def pixel(page: Any, u: int, v: int) -> list[int]:
-    return page.evaluate(f"Array.from(document.getElementById('color').getContext('2d')"
-                         f".getImageData({u}, {v}, 1, 1).data.slice(0, 3))")
+    return page.evaluate(PIXEL_JS.format(u=u, v=v))[:3]
 
 
 def near(rgb: list[int], want: tuple[int, int, int], tol: int = 30) -> bool:
@@ -301,8 +306,6 @@ def near(rgb: list[int], want: tuple[int, int, int], tol: int = 30) -> bool:
 def test_boxes_target_green_others_red_last_tracked_yellow_and_the_features(tmp_path: Path) -> None:
     """The overlay as in the paper's figures, drawn from the identifier's TargetState."""
     chromium_or_skip()
-    from tests.ui_util import ui_service
-
     port = free_port()
     cfg = config(port)
     robot = StandInRobot(cfg)
@@ -324,6 +327,17 @@ def test_boxes_target_green_others_red_last_tracked_yellow_and_the_features(tmp_
                     time.sleep(0.1)
                 assert page.evaluate(expr)
 
+            # Before the identifier says anything, the detector's boxes: all red.
+            dets = detections_message(Detections(np.array([[300.0, 50.0, 360.0, 300.0]]), np.array([0.8])),
+                                      stamp_ns=m.now_ns(), frame_id="camera")
+            deadline = time.monotonic() + 15
+            seen = "heeler.state.detections && heeler.shown.color > 1"
+            while not page.evaluate(seen) and time.monotonic() < deadline:
+                robot.wires["robot1"].publish(keys.DETECTIONS, dets)
+                robot.color(1, grey)
+                time.sleep(0.1)
+            assert wait_page(page, f"(() => {{ const p = {PIXEL_JS.format(u=300, v=200)}; "
+                                   "return p[0] > 200 && p[1] < 100; })()", 5)
             until("heeler.state.target && heeler.state.target.state === 'TRACKING' && heeler.shown.color > 1",
                   2, 7, target_box)
             publish(2, 7, target_box)

@@ -269,7 +269,9 @@ function showOdom(o) {
 }
 
 function showStats(s) {
-  $("streams").tBodies[0].innerHTML = s.streams.map((r) => `<tr><td>${esc(r.topic)}</td><td>${r.fps.toFixed(1)}</td>` +
+  const short = (topic) => topic.replace(/^camera\/(\w+)\/image_raw\/.*$/, "$1");   // camera/color/... → color
+  $("streams").tBodies[0].innerHTML = s.streams.map((r) => `<tr title="${esc(r.topic)}"><td>${esc(short(r.topic))}</td>` +
+    `<td>${r.fps.toFixed(1)}</td>` +
     `<td>${r.kbytes_per_s.toFixed(0)}</td><td>${fmt(r.latency_p50_ms, 1, " ms")}</td>` +
     `<td>${fmt(r.latency_p99_ms, 1, " ms")}</td><td>${r.skipped}</td></tr>`).join("");
   refreshRates();
