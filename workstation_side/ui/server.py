@@ -50,6 +50,7 @@ class Browser:
         self.tokens = 0.0  # colour frames this browser may be sent now (a bucket refilled at max_fps)
         self.tokens_at = 0.0
         self.wake = asyncio.Event()
+        self.outbox: list[dict[str, Any]] = []  # replies (pongs), sent by the sender task in order
         self.frames_sent = 0
 
 
@@ -190,8 +191,7 @@ class UiServer:
             s = msg["stream"]
             browser.credit[s] = min(browser.full_credit, browser.credit[s] + 1)
         elif op == "ping":
-            asyncio.ensure_future(browser.ws.send_json({"type": "pong", "t": msg.get("t"), "server_ms": now_ms()}))
-            return
+            browser.outbox.append({"type": "pong", "t": msg.get("t"), "server_ms": now_ms()})
         browser.wake.set()
 
     def _watch(self, browser: Browser, feed: RobotFeed | None, streams: Any) -> None:
@@ -210,10 +210,18 @@ class UiServer:
         browser.feed, browser.streams = feed, new_streams
 
     async def _send_loop(self, browser: Browser) -> None:
+        try:
+            await self._send_until_closed(browser)
+        except ConnectionError:  # the browser went away mid-send; its handler cleans up
+            pass
+
+    async def _send_until_closed(self, browser: Browser) -> None:
         loop = asyncio.get_running_loop()
         while True:
             await browser.wake.wait()
             browser.wake.clear()
+            while browser.outbox:
+                await browser.ws.send_json(browser.outbox.pop(0))
             feed = browser.feed
             if feed is None:
                 continue

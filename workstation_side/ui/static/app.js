@@ -361,6 +361,10 @@ $("robot").addEventListener("change", (ev) => {
   heeler.robot = ev.target.value;
   heeler.state = {};
   lastTracked = null;
+  for (const id of ["people", "streams", "status"]) $(id).tBodies[0].innerHTML = "";
+  $("target-state").textContent = "—";
+  $("safety-estop").textContent = "—";
+  $("estop-banner").hidden = true;
   history.replaceState(null, "", `?robot=${encodeURIComponent(heeler.robot)}`);
   watch();
 });
