@@ -307,3 +307,25 @@ def test_a_port_in_use_is_one_clear_error(port: int) -> None:
     proc = subprocess.run([sys.executable, "-m", "common.cli", "workstation", "--ui", "localhost"], cwd=REPO,
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "expected HOST:PORT" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_malformed_browser_messages_are_counted_and_the_page_goes_on(port: int) -> None:
+    cfg = config(port)
+    robot = StandInRobot(cfg)
+    try:
+        with ui_service(cfg) as ui:
+            async def scenario() -> PageClient:
+                page = await open_page(ui.url)
+                await page.receive(lambda: page.of_type("hello"))
+                for junk in ("not json", "[1, 2]", '{"op": "watch", "streams": 5}', '{"no": "op"}'):
+                    await page.ws.send_str(junk)
+                await page.ws.send_json({"op": "ping", "t": 12.5})
+                await page.receive(lambda: page.of_type("pong"))
+                await page.session.close()
+                return page
+
+            page = run(scenario())
+            assert ui.server.bad_input.counts == {"browser": 4}
+        assert page.of_type("pong")[0]["t"] == 12.5
+    finally:
+        robot.close()

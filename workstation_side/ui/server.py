@@ -23,7 +23,7 @@ from typing import Any, Mapping
 from aiohttp import WSMsgType, web
 
 from common.config.ui import UiSection
-from common.transport import Wire
+from common.transport import BadInput, Wire
 from workstation_side.ui.commands import COMMANDS, BadCommand
 from workstation_side.ui.feed import IMAGE_STREAMS, STATE_ITEMS, RobotFeed
 
@@ -64,6 +64,7 @@ class UiServer:
         self.lidar_yaw_deg = lidar_yaw_deg  # the scan's 0° in the base frame ([lidar] mount_yaw_deg)
         self.feeds = {ns: RobotFeed(w, ui, on_change=lambda ns=ns: self._notify(ns)) for ns, w in wires.items()}
         self.browsers: set[Browser] = set()
+        self.bad_input = BadInput(log_period_s=5.0)  # malformed messages from browsers: counted, logged, dropped
         self._loop: asyncio.AbstractEventLoop | None = None
         self._stats_task: asyncio.Task | None = None
 
@@ -180,13 +181,15 @@ class UiServer:
         try:
             msg = json.loads(text)
             op = msg["op"]
-        except (ValueError, KeyError, TypeError):
-            log.warning("ignored a malformed message from a browser: %.80r", text)
+            streams = msg.get("streams", IMAGE_STREAMS)
+            if not isinstance(streams, (list, tuple)):
+                raise TypeError(f"streams must be a list, got {streams!r}")
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:
+            self.bad_input.record("browser", f"{exc.__class__.__name__} {exc} in {text[:80]!r}")
             return
         if op == "watch":
-            robot = msg.get("robot")
-            streams = [s for s in msg.get("streams", IMAGE_STREAMS) if s in IMAGE_STREAMS]
-            self._watch(browser, self.feeds.get(robot), streams)
+            feed = self.feeds.get(msg.get("robot")) if isinstance(msg.get("robot"), str) else None
+            self._watch(browser, feed, [s for s in streams if s in IMAGE_STREAMS])
         elif op == "ack" and msg.get("stream") in IMAGE_STREAMS:
             s = msg["stream"]
             browser.credit[s] = min(browser.full_credit, browser.credit[s] + 1)
