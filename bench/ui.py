@@ -93,7 +93,8 @@ def measure(page, player: Player, seconds: float, *, depth: bool) -> dict:
     received = {r["topic"]: r for r in page.evaluate("heeler.state.stats.streams")}
     dt = t1 - t0
     lat.sort()
-    return {"published_fps": (p1 - p0) / dt, "server_fps": received[keys.COLOR.name]["fps"], "shown_fps": (s1["c"] - s0["c"]) / dt,
+    return {"published_fps": (p1 - p0) / dt, "server_fps": received[keys.COLOR.name]["fps"],
+            "shown_fps": (s1["c"] - s0["c"]) / dt,
             "depth_fps": (s1["d"] - s0["d"]) / dt, "dropped": s1["dropped"] - s0["dropped"],
             "latency_p50_ms": statistics.median(lat) if lat else float("nan"),
             "latency_p95_ms": lat[int(0.95 * (len(lat) - 1))] if lat else float("nan")}
@@ -120,7 +121,8 @@ def main() -> int:
     player = Player(wire, frames, args.fps)
     player.start()
     ui = subprocess.Popen([sys.executable, "-m", "common.cli", "-q", "ui", "--listen", "127.0.0.1:0",
-                           *[a for s in sets + args.overrides for a in ("--set", s)]], cwd=REPO, stdout=subprocess.PIPE, text=True)
+                           *[a for s in sets + args.overrides for a in ("--set", s)]],
+                          cwd=REPO, stdout=subprocess.PIPE, text=True)
     rows = []
     try:
         url = ui.stdout.readline().split()[-1]
@@ -140,8 +142,8 @@ def main() -> int:
         player.stop.set()
         player.join()
         wire.close()
-    print(table(["case", "published fps", "UI server received fps", "shown fps", "shown/published", "depth shown fps", "replaced in page",
-                 "capture→shown p50 ms", "p95 ms"], rows))
+    print(table(["case", "published fps", "UI server received fps", "shown fps", "shown/published",
+                 "depth shown fps", "replaced in page", "capture→shown p50 ms", "p95 ms"], rows))
     return 0
 
 

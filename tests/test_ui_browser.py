@@ -7,8 +7,10 @@ really published, and what the robot process really reports.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
+import sys
 import threading
 import time
 import urllib.request
@@ -21,8 +23,8 @@ import pytest
 from common import keys
 from common import messages as m
 from common.transport import Wire
-from tests.conftest import REPO, endpoint_overrides, heeler
-from tests.ui_util import (StandInRobot, browser_page, chromium_or_skip, config, free_port, numbered_jpeg,
+from tests.conftest import REPO, endpoint_overrides
+from tests.ui_util import (StandInRobot, browser_page, chromium_or_skip, config, free_port, message, numbered_jpeg,
                            ui_service, wait_page, wait_until)
 from workstation_side.detection.messages import detections_message
 from workstation_side.detection.types import Detections
@@ -74,31 +76,102 @@ class Watcher:
         self.wire.close()
 
 
+class Logged:
+    """``heeler ARGS`` as its own process, its output to a file (a pipe nobody reads would fill and block it)."""
+
+    def __init__(self, folder: Path, name: str, *args: str) -> None:
+        self.log = folder / f"{name}.log"
+        with self.log.open("w") as out:
+            self.proc = subprocess.Popen([sys.executable, "-m", "common.cli", *args], cwd=REPO, stdout=out,
+                                         stderr=subprocess.STDOUT, text=True)
+
+    def tail(self, n: int = 3000) -> str:
+        return self.log.read_text()[-n:]
+
+    def stop(self) -> None:
+        stop(self.proc)
+
+
 @pytest.fixture(scope="module")
-def sim_ui() -> Iterator[tuple[Any, str]]:
+def sim_ui(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any, str, Logged]]:
     """`heeler sim --scenario corridor_blue` and `heeler workstation --ui 127.0.0.1:PORT`, as a user starts them."""
     chromium_or_skip()
+    logs = tmp_path_factory.mktemp("sim_ui")
     port, ui_port = free_port(), free_port()
-    sim = heeler("sim", "--scenario", "corridor_blue", *endpoint_overrides(port))
+    sim = Logged(logs, "sim", "sim", "--scenario", "corridor_blue", *endpoint_overrides(port))
     # Perception (when the workstation has it) sees the simulator through the oracle detector.
-    ws = heeler("workstation", "--ui", f"127.0.0.1:{ui_port}", "--set", 'detector.kind="oracle"',
+    ws = Logged(logs, "workstation", "workstation", "--ui", f"127.0.0.1:{ui_port}", "--set", 'detector.kind="oracle"',
                 *endpoint_overrides(port))
     url = f"http://127.0.0.1:{ui_port}/"
     try:
         if not wait_until(lambda: http_ok(url + "api/robots"), 30, 0.2):
-            pytest.fail("the workstation's page never came up:\n" + stop(ws)[-3000:])
-        yield config(port), url
+            pytest.fail("the workstation's page never came up:\n" + ws.tail())
+        yield config(port), url, ws
     finally:
-        stop(ws)
-        stop(sim)
+        ws.stop()
+        sim.stop()
+
+
+_KEPT: list[Path] = []
+
+
+def keep_screenshot(png: Path, *, best: bool = False) -> None:
+    """Copy ``png`` to $HEELER_UI_SCREENSHOT (e.g. docs/ui_screenshot.png, the docs' picture): the
+    acceptance's picture (``best``, a person tracked) when it ran, else the live view's."""
+    target = os.environ.get("HEELER_UI_SCREENSHOT")
+    if target and (best or not _KEPT):
+        shutil.copy(png, REPO / target)
+        _KEPT.append(png)
 
 
 def shown_color(page: Any) -> int:
     return page.evaluate("heeler.shown.color")
 
 
-def test_page_shows_the_sims_frames_depth_and_scan(sim_ui: tuple[Any, str], tmp_path: Path) -> None:
-    cfg, url = sim_ui
+def test_clicking_a_person_makes_the_identifier_track_them(sim_ui: tuple[Any, str, Logged], tmp_path: Path) -> None:
+    """The acceptance: a click on a person in the page → the identifier's state TRACKING with that person.
+
+    First in the module, while the scenario's people are still in front of the robot."""
+    cfg, url, workstation = sim_ui
+    watcher = Watcher(cfg)
+    targets: list[Any] = []
+    watcher.wire.subscribe(keys.TARGET, lambda msg, info: targets.append(msg), latest_only=False)
+    try:
+        if not wait_until(lambda: targets, 10):
+            pytest.skip("the workstation publishes no TargetState: it has no perception stage yet (branch follow)")
+        with browser_page(width=1280, height=1000) as page:
+            page.goto(url)
+            page.click("#clear")  # nobody is the target: the click alone must make one
+            assert wait_until(lambda: targets[-1].state == 0, 10), f"state {targets[-1].state} after Clear"
+            # The biggest person in view (the simulator's target walks ahead in this scenario).
+            pick = """(() => { const t = heeler.state.target; if (!t || !heeler.shown.color) return null;
+                const c = t.people.filter(p => p.box && p.track_id >= 0);
+                const area = (p) => (p.box[2] - p.box[0]) * (p.box[3] - p.box[1]);
+                c.sort((a, b) => area(b) - area(a));
+                return c.length ? c[0] : null; })()"""
+            assert wait_page(page, pick, 30), "nobody with a box in view"
+            person = page.evaluate(pick)
+            u0, v0, u1, v1 = person["box"]
+            rect = page.evaluate("(() => { const r = document.getElementById('color').getBoundingClientRect(); "
+                                 "return {x: r.left, y: r.top, w: r.width, h: r.height}; })()")
+            k = rect["w"] / 640
+            page.mouse.click(rect["x"] + (u0 + u1) / 2 * k, rect["y"] + (v0 + 0.4 * (v1 - v0)) * k)
+            assert wait_until(lambda: watcher.selects, 5)
+            tid = person["track_id"]
+            assert wait_until(lambda: targets[-1].state == 2 and targets[-1].track_id == tid, 15), \
+                f"state {targets[-1].state}, track {targets[-1].track_id}; clicked #{tid}\n{workstation.tail()}"
+            assert wait_page(page, "heeler.state.target.state === 'TRACKING' && "
+                                   f"heeler.state.target.track_id === {tid}")
+            assert page.inner_text("#target-track") == f"#{tid}"
+            time.sleep(0.5)
+            page.screenshot(path=str(tmp_path / "tracking.png"), full_page=True)
+        keep_screenshot(tmp_path / "tracking.png", best=True)
+    finally:
+        watcher.close()
+
+
+def test_page_shows_the_sims_frames_depth_and_scan(sim_ui: tuple[Any, str, Logged], tmp_path: Path) -> None:
+    cfg, url, _ = sim_ui
     watcher = Watcher(cfg)
     watcher.watch_frames()
     requests: list[str] = []
@@ -126,17 +199,15 @@ def test_page_shows_the_sims_frames_depth_and_scan(sim_ui: tuple[Any, str], tmp_
             assert shown_color(page) > before  # live: frames keep coming
             page.screenshot(path=str(tmp_path / "ui.png"), full_page=True)
             assert page.errors == []  # type: ignore[attr-defined]
-        target = os.environ.get("HEELER_UI_SCREENSHOT")  # e.g. docs/ui_screenshot.png, to refresh the docs' picture
-        if target:
-            shutil.copy(tmp_path / "ui.png", REPO / target)
+        keep_screenshot(tmp_path / "ui.png")
         assert (tmp_path / "ui.png").stat().st_size > 10_000
         assert requests and all(r.startswith(url) or r.startswith("data:") for r in requests)  # nothing from outside
     finally:
         watcher.close()
 
 
-def test_click_publishes_the_pixel_in_camera_coordinates(sim_ui: tuple[Any, str]) -> None:
-    cfg, url = sim_ui
+def test_click_publishes_the_pixel_in_camera_coordinates(sim_ui: tuple[Any, str, Logged]) -> None:
+    cfg, url, _ = sim_ui
     watcher = Watcher(cfg)
     try:
         with browser_page(width=1700, height=1000) as page:  # room for the enlarged view in its column
@@ -163,48 +234,8 @@ def test_click_publishes_the_pixel_in_camera_coordinates(sim_ui: tuple[Any, str]
         watcher.close()
 
 
-def test_clicking_a_person_makes_the_identifier_track_them(sim_ui: tuple[Any, str], tmp_path: Path) -> None:
-    """The acceptance: a click on a person in the page → the identifier's state TRACKING with that person."""
-    cfg, url = sim_ui
-    watcher = Watcher(cfg)
-    targets: list[Any] = []
-    watcher.wire.subscribe(keys.TARGET, lambda msg, info: targets.append(msg), latest_only=False)
-    try:
-        if not wait_until(lambda: targets, 10):
-            pytest.skip("the workstation publishes no TargetState: it has no perception stage yet (branch follow)")
-        with browser_page(width=1280, height=1000) as page:
-            page.goto(url)
-            # Someone in view with a box, who is not already the target.
-            pick = """(() => { const t = heeler.state.target; if (!t || !heeler.shown.color) return null;
-                const c = t.people.filter(p => p.box && !p.is_target && p.track_id >= 0);
-                const area = (p) => (p.box[2] - p.box[0]) * (p.box[3] - p.box[1]);
-                c.sort((a, b) => area(b) - area(a));
-                return c.length ? c[0] : null; })()"""
-            assert wait_page(page, pick, 30), "nobody with a box in view"
-            person = page.evaluate(pick)
-            u0, v0, u1, v1 = person["box"]
-            rect = page.evaluate("(() => { const r = document.getElementById('color').getBoundingClientRect(); "
-                                 "return {x: r.left, y: r.top, w: r.width, h: r.height}; })()")
-            k = rect["w"] / 640
-            page.mouse.click(rect["x"] + (u0 + u1) / 2 * k, rect["y"] + (v0 + 0.4 * (v1 - v0)) * k)
-            assert wait_until(lambda: watcher.selects, 5)
-            tid = person["track_id"]
-            assert wait_until(lambda: targets[-1].state == 2 and targets[-1].track_id == tid, 15), \
-                f"state {targets[-1].state}, track {targets[-1].track_id}; clicked #{tid}"
-            assert wait_page(page, "heeler.state.target.state === 'TRACKING' && "
-                                   f"heeler.state.target.track_id === {tid}")
-            assert page.inner_text("#target-track") == f"#{tid}"
-            time.sleep(0.5)
-            page.screenshot(path=str(tmp_path / "tracking.png"), full_page=True)
-        target = os.environ.get("HEELER_UI_SCREENSHOT")
-        if target:
-            shutil.copy(tmp_path / "tracking.png", REPO / target)
-    finally:
-        watcher.close()
-
-
-def test_estop_button_makes_the_robot_report_the_estop(sim_ui: tuple[Any, str], tmp_path: Path) -> None:
-    cfg, url = sim_ui
+def test_estop_button_makes_the_robot_report_the_estop(sim_ui: tuple[Any, str, Logged], tmp_path: Path) -> None:
+    cfg, url, _ = sim_ui
     watcher = Watcher(cfg)
     try:
         with browser_page() as page:
@@ -250,12 +281,12 @@ def test_heeler_ui_serves_two_robots_and_the_selector_switches(tmp_path: Path) -
 
     publisher = threading.Thread(target=stream, daemon=True)
     publisher.start()
-    ui = heeler("ui", "--listen", "127.0.0.1:0", "--set", 'robot.namespaces=["robot1", "robot2"]',
+    ui = Logged(tmp_path, "ui", "ui", "--listen", "127.0.0.1:0", "--set", 'robot.namespaces=["robot1", "robot2"]',
                 *endpoint_overrides(port))
     try:
-        line = ui.stdout.readline()
-        assert line.startswith("heeler ui: serving http://127.0.0.1:"), line + stop(ui)
-        url = line.split()[-1]
+        serving = re.compile(r"^heeler ui: serving (http://127\.0\.0\.1:\d+/)$", re.M)
+        assert wait_until(lambda: serving.search(ui.log.read_text()), 20), ui.tail()
+        url = serving.search(ui.log.read_text()).group(1)
         with browser_page() as page:
             page.goto(url)
             assert wait_page(page, "heeler.shown.color >= 3", 20)
@@ -273,23 +304,21 @@ def test_heeler_ui_serves_two_robots_and_the_selector_switches(tmp_path: Path) -
     finally:
         stop_stream.set()
         publisher.join()
-        stop(ui)
+        ui.stop()
         robot.close()
 
 
 def target_msg(state: int, track_id: int, box: tuple[int, int, int, int], people: list[tuple[int, tuple, bool]]) -> Any:
     """A TargetState with people (track id, box, is_target), features set to simple known values."""
-    t = m.msg_class
-
     def person(tid: int, b: tuple, is_target: bool) -> Any:
-        return t("heeler_msgs/msg/PersonFeatures")(
-            track_id=tid, u_min=b[0], v_min=b[1], u_max=b[2], v_max=b[3], distance_m=2.5, height_m=1.75,
-            angle_h_deg=-5.0, color=0.875 if is_target else 0.125, height=1.0, location=0.5, iou=0.25,
+        return message(
+            "heeler_msgs/msg/PersonFeatures", track_id=tid, u_min=b[0], v_min=b[1], u_max=b[2], v_max=b[3],
+            distance_m=2.5, height_m=1.75, angle_h_deg=-5.0, color=0.875 if is_target else 0.125, height=1.0, location=0.5, iou=0.25,
             score=0.9 if is_target else 0.1, is_target=is_target)
 
-    return t(m.TARGET_STATE)(header=m.header(m.now_ns()), frame=1, state=state, track_id=track_id, u_min=box[0],
-                             v_min=box[1], u_max=box[2], v_max=box[3], distance_m=2.5, angle_rad=-0.087,
-                             confidence=0.9, people=[person(*p) for p in people])
+    return message(m.TARGET_STATE, header=m.header(m.now_ns()), frame=1, state=state, track_id=track_id,
+                   u_min=box[0], v_min=box[1], u_max=box[2], v_max=box[3], distance_m=2.5, angle_rad=-0.087,
+                   confidence=0.9, people=[person(*p) for p in people])
 
 
 PIXEL_JS = "Array.from(document.getElementById('color').getContext('2d').getImageData({u}, {v}, 1, 1).data)"

@@ -13,6 +13,7 @@ from common import messages as m
 from common.config import load_config
 from common.errors import ConfigError
 from tests.conftest import REPO
+from tests.ui_util import message
 from workstation_side.detection.messages import detections_message
 from workstation_side.detection.types import Detections
 from workstation_side.ui import framing, views
@@ -27,16 +28,15 @@ def person(track_id: int, box: tuple[float, float, float, float], *, is_target: 
                   score=0.0)
     values.update(kw)
     u0, v0, u1, v1 = box
-    return m.msg_class("heeler_msgs/msg/PersonFeatures")(track_id=track_id, u_min=u0, v_min=v0, u_max=u1, v_max=v1,
-                                                         is_target=is_target, **values)
+    return message("heeler_msgs/msg/PersonFeatures", track_id=track_id, u_min=u0, v_min=v0, u_max=u1, v_max=v1,
+                   is_target=is_target, **values)
 
 
 def target_state(state: int, track_id: int, box: tuple[float, ...], people: list, **kw: float) -> object:
     u0, v0, u1, v1 = box
-    return m.msg_class(m.TARGET_STATE)(header=m.header(1_700_000_000_250_000_000), frame=42, state=state,
-                                       track_id=track_id, u_min=u0, v_min=v0, u_max=u1, v_max=v1,
-                                       distance_m=kw.get("distance_m", NAN), angle_rad=kw.get("angle_rad", NAN),
-                                       confidence=kw.get("confidence", 0.0), people=people)
+    return message(m.TARGET_STATE, header=m.header(1_700_000_000_250_000_000), frame=42, state=state,
+                   track_id=track_id, u_min=u0, v_min=v0, u_max=u1, v_max=v1, distance_m=kw.get("distance_m", NAN),
+                   angle_rad=kw.get("angle_rad", NAN), confidence=kw.get("confidence", 0.0), people=people)
 
 
 def test_target_view_names_the_state_and_turns_unknowns_into_null() -> None:

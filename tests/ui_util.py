@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import threading
 import time
 from typing import Any, Iterator
@@ -19,6 +20,18 @@ from common.config import HeelerConfig, load_config
 from common.transport import Wire
 from tests.conftest import free_port, wait_until
 from workstation_side.ui.service import UiService
+
+
+_UNSET = {"int": 0, "float": float("nan"), "bool": False, "str": ""}
+
+
+def message(typename: str, **fields: Any) -> Any:
+    """A message of ``typename``; scalar fields not given (such as ones a newer .msg appends) are 0, NaN, False, ""."""
+    cls = m.msg_class(typename)
+    for f in dataclasses.fields(cls):
+        if f.name not in fields and f.type in _UNSET:
+            fields[f.name] = _UNSET[f.type]
+    return cls(**fields)
 
 
 def config(port: int, *sets: str) -> HeelerConfig:

@@ -163,6 +163,7 @@ function drawOverlay(ctx, frame) {
     age = frame.stampMs - d.stamp_ms;
   }
   if (fresh(t) && t.state === "TRACKING" && t.box) box(ctx, t.box, COLORS.target, `target #${t.track_id}`);
+  else if (fresh(t) && t.state === "LOST" && t.box) box(ctx, t.box, COLORS.last, `last #${t.track_id}`, [8, 6]);
   else if (lastTracked) box(ctx, lastTracked.box, COLORS.last, `last #${lastTracked.track_id}`, [8, 6]);
   $("overlay-age").textContent = age === null ? "" : `· boxes ${Math.round(age)} ms older than the image`;
   if (heeler.lastClick && Date.now() - heeler.lastClick.at < 1500) {
