@@ -20,12 +20,14 @@ def _add_workstation_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--stages", metavar="NAMES",
                         help="run these stages (comma-separated: perception, control) instead of those [placement] "
                              "puts on the workstation; the robot starts its companion process this way")
+    parser.add_argument("--ui", metavar="HOST:PORT", help="also serve the browser page here (docs/ui.md)")
 
 
 def _run_workstation(args: argparse.Namespace) -> int:
     from common.config.workstation import PLACEABLE
     from common.errors import ConfigError
     from workstation_side.process import WorkstationProcess
+    from workstation_side.ui.service import parse_address
 
     cfg = load_config_from_args(args)
     stages = None
@@ -34,9 +36,19 @@ def _run_workstation(args: argparse.Namespace) -> int:
         unknown = sorted(set(stages) - set(PLACEABLE))
         if unknown:
             raise ConfigError("--stages", ",".join(unknown), f"unknown stage(s); placeable: {', '.join(PLACEABLE)}")
+    ui_address = parse_address(args.ui) if args.ui else None
     process = WorkstationProcess(cfg, save_frames=args.save_frames, lockstep=args.lockstep, stages=stages,
                                  role="workstation" if stages is None else "companion")
-    process.run(threading.Event(), duration_s=args.duration)
+    ui = None
+    if ui_address is not None:  # the page shares the pipelines' Zenoh session: no second copy of the streams
+        from workstation_side.ui.cli import serve
+
+        ui = serve(cfg, {p.namespace: p.wire for p in process.pipelines}, ui_address)
+    try:
+        process.run(threading.Event(), duration_s=args.duration)
+    finally:
+        if ui is not None:
+            ui.stop()
     return 0
 
 

@@ -21,6 +21,7 @@ from common.config.recording import RecordingSection
 from common.config.robot import BaseSection, CameraSourceSection, LidarSection, RoboClawSection, SafetySection
 from common.config.sim import OracleSection, SimSection
 from common.config.transport import EndpointsSection, RobotSection, ZenohSection
+from common.config.ui import UiSection
 from common.config.workstation import PlacementSection, StatusSection, StreamsSection
 
 
@@ -49,6 +50,7 @@ class HeelerConfig:
     recording: RecordingSection = section(RecordingSection, doc="Recording to rosbag2/MCAP and replay")
     perception: PerceptionSection = section(PerceptionSection, doc="Perception stage: target selection and what the identifier sees")
     control: ControlSection = section(ControlSection, doc="Follow controller: distance, turning, limits, search")
+    ui: UiSection = section(UiSection, doc="Browser UI: live view, target selection, e-stop")
 
 
 def load_config(path: str | Path | None, *, overrides: Sequence[str] = ()) -> HeelerConfig:
