@@ -136,7 +136,10 @@ def run_two_processes(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
     base = [sys.executable, "-m", "common.cli", *(["-q"] if not args.verbose else [])]
     conf = (["--config", args.config] if args.config else []) + [a for s in sets for a in ("--set", s)]
     # The workstation first: as a client it waits for the robot, so perception is up when the world starts.
-    procs = [subprocess.Popen([*base, "workstation", *conf])]
+    ui = ["--ui", args.ui] if args.ui else []
+    procs = [subprocess.Popen([*base, "workstation", *conf, *ui])]
+    if args.ui:
+        print(f"the page: http://{args.ui}/ (click a person to select them; the demo auto-selects at start)", flush=True)
     watcher = None
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # so the processes are stopped on the way out
     try:
@@ -216,6 +219,8 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="where perception and control run (robot: the robot starts them as its companion; "
                              "default: as --config says, else workstation)")
     parser.add_argument("--config", metavar="FILE", help="base TOML configuration (e.g. configs/perception-on-robot.toml)")
+    parser.add_argument("--ui", metavar="HOST:PORT", nargs="?", const="127.0.0.1:8080",
+                        help="serve the browser page from the workstation process (default 127.0.0.1:8080; docs/ui.md)")
     parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
                         help="override one setting (repeatable)")
 
@@ -227,6 +232,10 @@ def _run(args: argparse.Namespace) -> int:
         from common.config import load_config
 
         args.placement = load_config(args.config, overrides=args.overrides).placement.perception
+    if args.ui and args.lockstep:
+        from common.errors import ConfigError
+
+        raise ConfigError("--ui", args.ui, "the page needs the two-process demo (no --lockstep)")
     mode = "lockstep" if args.lockstep else "two processes over Zenoh"
     print(f"heeler demo: {args.scenario}, {args.features} features, perception and control on the {args.placement}, "
           f"{mode}", flush=True)

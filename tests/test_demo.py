@@ -1,6 +1,7 @@
 """`heeler demo` for real: the simulated robot and the workstation as two processes over Zenoh on
 loopback follow the target of the short scenario, and the run's row says it succeeded; and a
-one-run `heeler bench paper` writes the JSON the README documents."""
+one-run `heeler bench paper` writes the JSON the README documents. The demo serves the browser page
+while it runs (`--ui`)."""
 
 from __future__ import annotations
 
@@ -8,15 +9,31 @@ import json
 import re
 import subprocess
 import sys
+import urllib.request
 
-from tests.conftest import REPO
+from tests.conftest import REPO, free_port, wait_until
+
+
+def _page_serves(url: str) -> bool:
+    try:
+        with urllib.request.urlopen(url, timeout=1.0) as r:
+            return r.status == 200 and b"robot1" in r.read()
+    except OSError:
+        return False
 
 
 def test_two_process_demo_over_zenoh_ends_with_a_successful_row() -> None:
-    out = subprocess.run([sys.executable, "-m", "common.cli", "demo", "--scenario", "short_follow"], cwd=REPO,
-                         capture_output=True, text=True, timeout=150)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    text = out.stdout
+    ui = f"127.0.0.1:{free_port()}"
+    proc = subprocess.Popen([sys.executable, "-m", "common.cli", "demo", "--scenario", "short_follow", "--ui", ui],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        served = wait_until(lambda: _page_serves(f"http://{ui}/api/robots"), 60, 0.2)
+        text, err = proc.communicate(timeout=150)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, text[-3000:] + err[-3000:]
+    assert served, "the demo's page never answered"
     assert "two processes over Zenoh" in text and "result: SUCCESS" in text
     assert re.search(r"^Experiment status\s+O\s+1/1", text, re.M)
     assert re.search(r"\] frame +\d+  tracking", text)  # live status lines while it ran

@@ -137,8 +137,7 @@ def test_clicking_a_person_makes_the_identifier_track_them(sim_ui: tuple[Any, st
     targets: list[Any] = []
     watcher.wire.subscribe(keys.TARGET, lambda msg, info: targets.append(msg), latest_only=False)
     try:
-        if not wait_until(lambda: targets, 10):
-            pytest.skip("the workstation publishes no TargetState: it has no perception stage yet (branch follow)")
+        assert wait_until(lambda: targets, 10), "the workstation publishes no TargetState\n" + workstation.tail()
         with browser_page(width=1280, height=1000) as page:
             page.goto(url)
             page.click("#clear")  # nobody is the target: the click alone must make one
