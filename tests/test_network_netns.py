@@ -138,3 +138,45 @@ def test_cutting_the_link_stops_the_robot_within_half_a_second_and_restoring_it_
         if probe is not None:
             probe.close()
         stop_all(commander, ws, robot)
+
+
+def test_a_robot_following_its_target_stops_when_the_link_is_cut_and_follows_again_by_itself(netns) -> None:
+    """The real thing: `heeler sim` on the robot's side, perception and control on the workstation's.
+
+    No stand-in resumes it: once the link is back, perception sees the target again after the gap in
+    its frames and sends the re-confirmation the robot's link guard waits for."""
+    port = free_port()
+    py = [sys.executable, "-m", "common.cli"]
+    robot = subprocess.Popen([*netns.run_in(netns.robot), *py, "sim", "--scenario", "corridor_blue", "--set",
+                              "camera.fps=10", "--set", f'zenoh.robot.listen=["tcp/0.0.0.0:{port}"]'], cwd=REPO,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ws = probe = None
+    try:
+        probe = Probe(load_config(None, overrides=[f'zenoh.workstation.connect=["tcp/{netns.robot_test_ip}:{port}"]']))
+        assert wait_until(lambda: probe.latest_odom() is not None, 20), "the simulator did not come up"
+        ws = subprocess.Popen([*netns.run_in(netns.ws), *py, "workstation", "--set",
+                               f'zenoh.workstation.connect=["tcp/{netns.robot_ip}:{port}"]', "--set",
+                               'detector.kind="oracle"', "--set", 'perception.auto_select="nearest"'], cwd=REPO,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        following = lambda: (probe.latest_odom() or (0, 0, 0))[2] >= 0.2  # noqa: E731
+        assert wait_until(following, 30), "the robot never followed"
+
+        netns.set_link(False)
+        cut = time.monotonic()
+        assert wait_until(lambda: any(vx == 0.0 for _t, _x, vx in probe.odom_since(cut)), 3)
+        stopped = next(t for t, _x, vx in probe.odom_since(cut) if vx == 0.0) - cut
+        assert stopped < 0.5, stopped
+        assert wait_until(lambda: probe.value("robot/link", "state") == "lost", 5)
+        resumes = int(probe.value("robot/link", "resumes"))
+        time.sleep(1.0)
+        netns.set_link(True)
+        restored = time.monotonic()
+        assert wait_until(following, 20), f"not following again: {probe.status.get('robot1')}"
+        again = time.monotonic() - restored
+        assert wait_until(lambda: int(probe.value("robot/link", "resumes")) > resumes, 3)
+        assert probe.value("robot/link", "last_resume") == "target re-confirmed"
+        print(f"following: link down → stopped {stopped:.3f} s; link up → following again {again:.2f} s")
+    finally:
+        if probe is not None:
+            probe.close()
+        stop_all(ws, robot)

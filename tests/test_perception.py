@@ -102,6 +102,34 @@ def test_auto_select_takes_the_nearest_central_person_once_steady() -> None:
     assert [r.reason for r in rig.resumes] == [m.RESUME_SELECTED]
 
 
+def test_after_a_gap_in_the_frames_the_target_tracked_again_is_a_reconfirmation() -> None:
+    """A lost link stops frames and latches the robot; perception owes it a Resume once it sees the target again."""
+    rig = Rig(trio('perception.auto_select="nearest"', "perception.auto_select_frames=4"))
+    assert wait_state(rig, "tracking", 60)
+    selected = [r for r in rig.resumes if r.reason == m.RESUME_SELECTED]
+    assert len(selected) == 1 and len(rig.resumes) == 1  # tracking on, no re-confirmation without a gap
+
+    def unseen(frames: int) -> None:  # the world goes on; perception gets nothing (the link is down)
+        handle, rig.stage.handle = rig.stage.handle, lambda *_a: ()
+        rig.runner.run(frames=frames)
+        rig.stage.handle = handle
+
+    unseen(9)  # 0.3 s at 30 fps: shorter than reconfirm_gap_s (0.5 s)
+    rig.frames(10)
+    assert len(rig.resumes) == 1
+    unseen(20)  # 0.67 s
+    assert state_name(rig.frames(1)) == "tracking"
+    assert [r.reason for r in rig.resumes] == [m.RESUME_SELECTED, m.RESUME_RECONFIRMED]
+    again = rig.resumes[-1]
+    assert again.epoch > selected[0].epoch and again.track_id == rig.targets[-1].track_id
+    rig.frames(10)
+    assert len(rig.resumes) == 2  # once per gap, never every frame
+
+
+def wait_state(rig: Rig, name: str, frames: int) -> bool:
+    return any(state_name(rig.frames(1)) == name for _ in range(frames))
+
+
 def test_target_state_carries_every_persons_features_for_a_viewer() -> None:
     rig = Rig(trio())
     rig.frames(5)

@@ -25,6 +25,10 @@ class PerceptionSection:
     coast_frames: int = setting(2, ge=0, le=30, unit="frames",
                                 doc="When the detector misses the target for up to this many frames, report where its "
                                     "coasting track is predicted (TargetState predicted = true; state stays lost)")
+    reconfirm_gap_s: float = setting(0.5, gt=0.0, le=60.0, unit="s",
+                                     doc="After no frame for this long (a lost link), the first frame that tracks the "
+                                         "target again is a re-confirmation: a Resume, so a robot that latched its "
+                                         "link-loss stop follows again")
 
 
 @dataclass(frozen=True)

@@ -97,6 +97,8 @@ class PerceptionStage:
         self._request: Any = None
         self._pending: CameraFrame | None = None
         self._last_state = "waiting"
+        self._last_stamp_ns: int | None = None
+        self._after_gap = False  # frames stopped for reconfirm_gap_s: the next tracking verdict re-confirms
 
     # -- the stage ---------------------------------------------------------------------------------
     def handle(self, topic: Any, msg: Any, now_ns: int) -> Iterable[Output]:
@@ -149,7 +151,11 @@ class PerceptionStage:
         verdict = self._select(obs, frame.stamp_ns, out)
         if verdict is None:
             verdict = self.identifier.update(obs)
-        if self._last_state == "lost" and verdict.state == "tracking":
+        gap = self._last_stamp_ns is not None and frame.stamp_ns - self._last_stamp_ns > self.pcfg.reconfirm_gap_s * 1e9
+        self._after_gap = self._after_gap or gap
+        self._last_stamp_ns = frame.stamp_ns
+        if verdict.state == "tracking" and (self._last_state == "lost" or self._after_gap):
+            self._after_gap = False
             self.reconfirmations += 1
             out.append((keys.RESUME, m.resume(frame.stamp_ns, m.RESUME_RECONFIRMED, time.time_ns(),
                                               verdict.target_track_id)))
