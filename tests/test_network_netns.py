@@ -94,6 +94,17 @@ def _moving(probe: Probe) -> bool:
     return (probe.latest_odom() or (0, 0, 0))[2] >= 0.29
 
 
+def _cut_and_see_it_stop(netns: Netns, probe: Probe) -> tuple[float, float]:
+    """Link down; the base is at 0 within 0.5 s and the robot sees the link lost. Returns both delays."""
+    netns.set_link(False)
+    cut = time.monotonic()
+    assert wait_until(lambda: any(vx == 0.0 for _t, _x, vx in probe.odom_since(cut)), 3)
+    stopped = next(t for t, _x, vx in probe.odom_since(cut) if vx == 0.0) - cut
+    assert stopped < 0.5, stopped
+    assert wait_until(lambda: probe.value("robot/link", "state") == "lost", 5)
+    return stopped, time.monotonic() - cut
+
+
 def test_cutting_the_link_stops_the_robot_within_half_a_second_and_restoring_it_lets_it_follow_again(netns) -> None:
     port = free_port()
     py = [sys.executable, "-m", "common.cli"]
@@ -111,13 +122,7 @@ def test_cutting_the_link_stops_the_robot_within_half_a_second_and_restoring_it_
         assert wait_until(lambda: _moving(probe), 20), "the workstation side never drove the robot"
         assert wait_until(lambda: probe.value("robot/link", "workstations") == "2", 5)  # workstation + stand-in
 
-        netns.set_link(False)
-        cut = time.monotonic()
-        assert wait_until(lambda: any(vx == 0.0 for _t, _x, vx in probe.odom_since(cut)), 3)
-        stopped = next(t for t, _x, vx in probe.odom_since(cut) if vx == 0.0) - cut
-        assert stopped < 0.5, stopped
-        assert wait_until(lambda: probe.value("robot/link", "state") == "lost", 5)
-        lost = time.monotonic() - cut
+        stopped, lost = _cut_and_see_it_stop(netns, probe)
 
         time.sleep(1.0)
         netns.set_link(True)
@@ -161,12 +166,7 @@ def test_a_robot_following_its_target_stops_when_the_link_is_cut_and_follows_aga
         following = lambda: (probe.latest_odom() or (0, 0, 0))[2] >= 0.2  # noqa: E731
         assert wait_until(following, 30), "the robot never followed"
 
-        netns.set_link(False)
-        cut = time.monotonic()
-        assert wait_until(lambda: any(vx == 0.0 for _t, _x, vx in probe.odom_since(cut)), 3)
-        stopped = next(t for t, _x, vx in probe.odom_since(cut) if vx == 0.0) - cut
-        assert stopped < 0.5, stopped
-        assert wait_until(lambda: probe.value("robot/link", "state") == "lost", 5)
+        stopped, _lost = _cut_and_see_it_stop(netns, probe)
         resumes = int(probe.value("robot/link", "resumes"))
         time.sleep(1.0)
         netns.set_link(True)
