@@ -32,10 +32,11 @@ from tests.conftest import REPO, endpoint_overrides, free_port, heeler, wait_unt
 from tests.recording_util import to_plain
 
 ROBOT_KEYS = ("camera/**", "scan", "odom", "sim/truth")  # what the robot publishes; the rest is the workstation's
-RECORD_S = 3.0
+RECORD_S = 4.0  # at 5 fps (a loaded machine must not make the live workstation skip a frame)
 # The workstation follows (the simulator's truth as detector, auto-selection), so the TargetStates it
 # publishes live and in lockstep replay carry real decisions: selection, tracks, boxes, distances.
-FOLLOW = ("--set", "detector.kind=oracle", "--set", "perception.auto_select=nearest")
+FOLLOW = ("--set", "detector.kind=oracle", "--set", "perception.auto_select=nearest",
+          "--set", "perception.auto_select_frames=5")
 
 
 def _stop(proc: subprocess.Popen, *, timeout_s: float = 15.0) -> tuple[int, str, str]:
@@ -85,7 +86,7 @@ def sim_run(tmp_path_factory):
     ep = endpoint_overrides(port)
     cfg = load_config(None, overrides=[s for s in ep if s != "--set"])
     bag = tmp / "run"
-    sim = heeler("sim", "--scenario", "corridor_blue", "--seed", "3", "--set", "camera.fps=10", *ep)
+    sim = heeler("sim", "--scenario", "corridor_blue", "--seed", "3", "--set", "camera.fps=5", *ep)
     procs = [sim]
     probe = None
     try:
