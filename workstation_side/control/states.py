@@ -31,6 +31,8 @@ class Sight:
     last_seen_m: float = math.nan  # distance along the trail to where it was last seen (NaN: unknown)
     target_speed: float = 0.0      # the target's walking speed over the floor (m/s; 0 when unknown)
     heading_rad: float = math.nan  # bearing of where it was heading when last seen (NaN: unknown)
+    heading_m: float = math.nan    # distance to that point (a little beyond where it was last seen)
+    turning_rad: float = 0.0       # how its walking direction was turning when last seen (positive left)
 
 
 def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float, speed: float = 0.0) -> tuple[float, float]:
@@ -64,7 +66,13 @@ class Idle(State):
     name = "idle"
 
     def update(self, cfg: "ControlSection", s: Sight) -> State:
-        return Following() if s.fresh and s.selected and s.seen else self
+        if not (s.fresh and s.selected):
+            return self
+        if s.seen:
+            return Following()
+        if s.since_seen_s < cfg.search_max_s:
+            return Searching(s.now_s - s.since_seen_s)  # perception stalled a moment mid-search: search on
+        return self
 
 
 class Following(State):
@@ -106,11 +114,18 @@ class Searching(State):
         a = s.last_seen_rad
         if math.isfinite(s.last_seen_m) and cfg.search_speed > 0:
             if s.last_seen_m > SEARCH_REACH_M:  # along the trail to where it was last seen, slowly
-                _v, w = pursue(cfg, math.inf, s.aim_rad)
-                v = cfg.search_speed * max(0.0, 1.0 - abs(s.aim_rad) / math.radians(cfg.slow_turn_deg))
-                return v, max(-cfg.search_rate, min(cfg.search_rate, w))
-            if math.isfinite(s.heading_rad):
-                a = s.heading_rad  # there: look where it was going
-        if math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
-            return 0.0, 0.0  # facing where it was: nothing to turn to
+                return _creep(cfg, s.aim_rad)
+            if math.isfinite(s.heading_rad) and s.heading_m > SEARCH_REACH_M:
+                return _creep(cfg, s.heading_rad)  # there: on the way it was going (through a door, round a corner)
+        if math.isfinite(s.heading_rad) and abs(s.heading_rad) >= math.radians(cfg.angle_deadband_deg):
+            a = s.heading_rad  # look where it was going
+        elif abs(s.turning_rad) >= math.radians(10.0):
+            a = s.turning_rad  # facing that and nothing there: look further the way it was turning
         return 0.0, (-1.0 if math.isfinite(a) and a < 0 else 1.0) * cfg.search_rate
+
+
+def _creep(cfg: "ControlSection", aim_rad: float) -> tuple[float, float]:
+    """Toward ``aim_rad`` at the search speed, slower the more it is to the side."""
+    _v, w = pursue(cfg, math.inf, aim_rad)
+    v = cfg.search_speed * max(0.0, 1.0 - abs(aim_rad) / math.radians(cfg.slow_turn_deg))
+    return v, max(-cfg.search_rate, min(cfg.search_rate, w))

@@ -31,6 +31,7 @@ from workstation_side.identifier.features import (COLOR, HEIGHT, N_FEATURES, PAR
                                                   Measurements, feature_matrix, measure, occluded_by_nearer,
                                                   overlap_matrix, pairwise_overlap)
 from workstation_side.identifier.memory import TargetMemory
+from workstation_side.identifier.timing import FrameClock
 
 EDGE_PX = 8.0        # a box this close to the image's left or right edge is cut there
 REACH_SLACK_M = 0.3  # a returning track's distance may be off the target's last by this, whatever the time
@@ -39,12 +40,14 @@ from workstation_side.identifier.states import State, Training, Waiting
 
 @dataclass(frozen=True)
 class Observation:
-    """One frame of people: BGR image, optional uint16 depth in mm, track ids and boxes (u_min, v_min, u_max, v_max)."""
+    """One frame of people: BGR image, optional uint16 depth in mm, track ids and boxes (u_min, v_min, u_max, v_max);
+    ``stamp_ns``, the frame's stamp, lets the identifier measure the frame rate (without it: 30 fps)."""
 
     color: np.ndarray
     depth: np.ndarray | None
     track_ids: np.ndarray
     boxes: np.ndarray
+    stamp_ns: int | None = None
 
     def __post_init__(self) -> None:
         ids = np.asarray(self.track_ids, dtype=np.int64).reshape(-1)
@@ -126,6 +129,7 @@ class TargetIdentifier:
         self.n_used = 2 if cfg.two_features else N_FEATURES
         self.memory = TargetMemory(cfg.height_memory, cfg.height_bound_m / 2.0)
         self.evidence = TrackEvidence(cfg.window_frames)
+        self.clock = FrameClock()
         self.state: State = Waiting()
         self.frame_no = 0
         self.last_missed_frame = -1
@@ -161,6 +165,7 @@ class TargetIdentifier:
         """Decide the target in this frame, learn from it if it is unambiguous, and say what was decided."""
         self.frame_no += 1
         self._target_index = None
+        self.clock.tick(obs.stamp_ns)
         if isinstance(self.state, Waiting):
             return self._verdict(self._waiting_frame(obs))
         frame = self._assess(obs)
@@ -202,9 +207,10 @@ class TargetIdentifier:
             m = Measurements(np.where(hidden, np.nan, m.distance_m), np.where(hidden, np.nan, m.height_m),
                              m.angle_h_deg)
         f1, bins = self.color.features(obs.color, obs.boxes)
-        use_location = self.memory.frames_lost <= cfg.lost_location_frames
+        use_location = self.memory.lost_span <= cfg.lost_location_frames
         ref = self.memory.reference(use_location=use_location, slack_per_frame_deg=cfg.lost_angle_rate_deg,
-                                    max_slack_deg=cfg.angle_bound_deg, iou_frames=cfg.window_frames)
+                                    max_slack_deg=cfg.angle_bound_deg, iou_frames=cfg.window_frames,
+                                    frame_scale=self.clock.scale)
         feats = feature_matrix(f1, m, obs.boxes, ref, height_bound_m=cfg.height_bound_m,
                                angle_bound_deg=cfg.angle_bound_deg, use_location=use_location)
         X = np.ascontiguousarray(feats[:, :self.n_used])
@@ -299,14 +305,15 @@ class TargetIdentifier:
         cfg = self.cfg
         s = frame.scores
         ids = frame.obs.track_ids.tolist()
-        lost = self.memory.frames_lost
+        lost, span = self.memory.frames_lost, self.memory.lost_span
         in_view = self._in_view(frame.obs.boxes, frame.meas.distance_m)
         eligible = np.array([t not in self.memory.companions and self._looks_like_target(t) for t in ids],
                             dtype=bool) & in_view
         own = frame.index_of(self.memory.track_id)
-        if own is not None and not self.reachable(float(frame.meas.distance_m[own]), lost):
-            own = None  # its id, but too far from where the target was: the tracker gave it to someone else
-        if own is not None and s[own] >= cfg.accept_score and lost <= cfg.window_frames:
+        if own is not None and not self.reachable(float(frame.meas.distance_m[own]), span):
+            eligible[own] = False  # its id, but too far from where the target was: the tracker gave it to
+            own = None             # someone else (whose streak of target-like scores is the target's, not theirs)
+        if own is not None and s[own] >= cfg.accept_score and span <= cfg.window_frames:
             return own  # its own track, back at once: as if it had been followed on (no height evidence asked)
         best, best_s = None, cfg.accept_score
         for k in np.flatnonzero(eligible & (s >= cfg.accept_score)).tolist():
@@ -314,15 +321,16 @@ class TargetIdentifier:
             if tid == self.memory.track_id and own is not None and self._clear_winner(s, eligible, k):
                 return k
             rec = self.evidence.get(tid)
-            if 2 <= lost <= cfg.lost_location_frames and rec.first_seen > self.frame_no - lost \
+            if lost >= 2 and span <= cfg.lost_location_frames and rec.first_seen > self.frame_no - lost \
                     and self._clear_winner(s, eligible, k):
                 return k  # new since the target vanished (not a one-frame miss), clearly the best, where it could be
             if min(rec.streak, lost) >= cfg.reid_frames and s[k] >= best_s:
                 best, best_s = k, s[k]
         return best
 
-    def reachable(self, distance_m: float, frames: int) -> bool:
-        """Whether the target could be at ``distance_m`` now, ``frames`` frames after it was last seen."""
+    def reachable(self, distance_m: float, frames: float) -> bool:
+        """Whether the target could be at ``distance_m`` now, ``frames`` nominal (30 fps) frames after it was
+        last seen (``clock.scale`` per real frame)."""
         last = self.memory.distance_m
         if np.isnan(distance_m) or np.isnan(last):
             return True

@@ -27,6 +27,7 @@ class TargetMemory:
         self.height_gate_m = height_gate_m
         self.velocity = np.zeros(2)   # (pixels, degrees) per frame
         self.frames_lost = 0
+        self.lost_span = 0.0  # the frames lost in nominal (30 fps) frames: what the per-frame rates apply to
         self.companions: set[int] = set()
         self._height = float("nan")
 
@@ -36,21 +37,24 @@ class TargetMemory:
         return self._height
 
     def reference(self, *, use_location: bool, slack_per_frame_deg: float, max_slack_deg: float,
-                  iou_frames: int) -> Reference:
+                  iou_frames: int, frame_scale: float = 1.0) -> Reference:
         """The state to compare people with: the last one, or while lost the damped prediction.
 
         While the target is hidden its angle is only known to within a slack that grows with the
-        frames lost, and after ``iou_frames`` its old box says nothing any more (IoU unknown).
+        time lost, and after ``iou_frames`` (nominal frames) its old box says nothing any more (IoU
+        unknown). The motion is per real frame; its damping is per nominal frame (``frame_scale`` of
+        them per real frame), so a hidden person slows down alike at any frame rate.
         """
         if self.box is None or not use_location:
             return Reference(None, float("nan"), self.height_m)
         n = self.frames_lost
         if n == 0:
             return Reference(self.box, self.angle_deg, self.height_m)
-        travel = self.velocity * _VELOCITY_DAMPING * (1 - _VELOCITY_DAMPING ** n) / (1 - _VELOCITY_DAMPING)
-        box = self.box + np.array([travel[0], 0.0, travel[0], 0.0]) if n <= iou_frames else None
+        damping = _VELOCITY_DAMPING ** frame_scale
+        travel = self.velocity * damping * (1 - damping ** n) / (1 - damping)
+        box = self.box + np.array([travel[0], 0.0, travel[0], 0.0]) if self.lost_span <= iou_frames else None
         return Reference(box, self.angle_deg + travel[1], self.height_m,
-                         angle_slack_deg=min(slack_per_frame_deg * n, max_slack_deg))
+                         angle_slack_deg=min(slack_per_frame_deg * self.lost_span, max_slack_deg))
 
     def observe(self, track_id: int, box: np.ndarray, angle_deg: float, *, continuous: bool,
                 distance_m: float = float("nan")) -> None:
@@ -64,6 +68,7 @@ class TargetMemory:
         elif not continuous:
             self.velocity[:] = 0.0
         self.track_id, self.box, self.angle_deg, self.frames_lost = track_id, box, float(angle_deg), 0
+        self.lost_span = 0.0
 
     def confirm_height(self, height_m: float) -> None:
         """Add a height measured on a confirmed frame, unless it is far from the reference (an outlier)."""
@@ -74,8 +79,10 @@ class TargetMemory:
             self.heights.append(float(height_m))
             self._height = statistics.median(self.heights)  # pure Python: 60 floats, no numpy overhead
 
-    def missed(self) -> None:
+    def missed(self, frame_scale: float = 1.0) -> None:
+        """One more frame without the target; it lasted ``frame_scale`` nominal frames."""
         self.frames_lost += 1
+        self.lost_span += frame_scale
 
     def reset(self) -> None:
         self.__init__(self.heights.maxlen or 1, self.height_gate_m)

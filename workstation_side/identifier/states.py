@@ -57,7 +57,7 @@ class Tracking(State):
 
     def update(self, ident: "TargetIdentifier", frame: "Frame") -> State:
         i = frame.index_of(ident.memory.track_id)
-        if i is not None and not ident.reachable(float(frame.meas.distance_m[i]), 1):
+        if i is not None and not ident.reachable(float(frame.meas.distance_m[i]), ident.clock.scale):
             i = None  # the track jumped in depth: the tracker moved its id onto someone else (a crosser in front)
         if i is None:
             return Lost().update(ident, frame)
@@ -66,7 +66,7 @@ class Tracking(State):
             better = ident.takeover_candidate(frame, i)
             self.doubt = 0 if better is not None else self.doubt + 1
             if better is None and self.doubt >= ident.cfg.reid_frames:
-                ident.memory.missed()
+                ident.memory.missed(ident.clock.scale)
                 return Lost()
         else:
             self.doubt = 0
@@ -87,7 +87,7 @@ class Lost(State):
         # (angle slack, IoU box) must move on while the classifier doubts that track, or a stale box
         # and angle would keep it from ever being taken back.
         if frame.frame_no != ident.last_missed_frame:
-            ident.memory.missed()
+            ident.memory.missed(ident.clock.scale)
             ident.last_missed_frame = frame.frame_no
         k = ident.reidentify(frame)
         if k is None:

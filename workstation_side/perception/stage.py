@@ -144,7 +144,8 @@ class PerceptionStage:
         tracks = self.tracker.update(found)
         people = [t for t in tracks if t.visible and (t.confirmed or not self.pcfg.confirmed_only)]
         boxes = np.array([t.box for t in people], dtype=np.float64).reshape(-1, 4)
-        obs = Observation(frame.color, frame.depth, np.array([t.track_id for t in people], dtype=np.int64), boxes)
+        obs = Observation(frame.color, frame.depth, np.array([t.track_id for t in people], dtype=np.int64), boxes,
+                          stamp_ns=frame.stamp_ns)
         out: list[Output] = []
         verdict = self._select(obs, frame.stamp_ns, out)
         if verdict is None:
