@@ -187,3 +187,20 @@ def test_noisy_corridor_with_a_same_shirt_crosser():
     assert hidden >= 5, "the crosser must hide the target for a while"
     assert wrong == 0
     assert correct / tracked >= 0.99
+
+
+def test_its_id_handed_to_a_farther_look_alike_is_not_taken_back_on_the_targets_old_streak():
+    """The tracker gives the target's id to a same-shirt person 1.5 m farther (a swap in a crossing) and
+    the target a new id, shown once confirmed (3 frames). The id's streak of target-like scores is the
+    target's; its depth jump says it is someone else now: the look-alike is never taken, the target is."""
+    scene = Scene(CAMERA, [Person(TARGET, -0.3, 3.0, 1.75), Person(TWIN, -0.1, 4.5, 1.75)])  # behind it, half hidden
+    NEW = 9
+
+    def swap_at_100(t: int, people: list[Person]) -> None:
+        if t == 100:
+            people[0].track_id, people[1].track_id = NEW, TARGET
+        people[0].visible = not 100 <= t < 103  # the new track is tentative for its first frames
+
+    _ident, records = run(scene, 130, swap_at_100)
+    assert not wrong_picks(records)
+    assert [v.target_track_id for t, v, _truth, _boxes in records if t >= 110] == [NEW] * 20

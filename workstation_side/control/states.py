@@ -30,9 +30,8 @@ class Sight:
     last_seen_rad: float  # bearing of where the target was last seen (NaN: never seen)
     last_seen_m: float = math.nan  # distance along the trail to where it was last seen (NaN: unknown)
     target_speed: float = 0.0      # the target's walking speed over the floor (m/s; 0 when unknown)
-    heading_rad: float = math.nan  # bearing of where it was heading when last seen (NaN: unknown)
-    heading_m: float = math.nan    # distance to that point (a little beyond where it was last seen)
-    turning_rad: float = 0.0       # how its walking direction was turning when last seen (positive left)
+    heading_rad: float = math.nan  # bearing of where it is heading (lost: of where it would be by now; NaN: unknown)
+    heading_m: float = math.nan    # distance to that point
 
 
 def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float, speed: float = 0.0) -> tuple[float, float]:
@@ -92,7 +91,8 @@ class Following(State):
 
 
 class Searching(State):
-    """The target is lost: stop, wait a moment, then turn slowly toward where it was last seen."""
+    """The target is lost: drive along its trail to where it was last seen, then on toward where it would be
+    by now, and sweep; without a trail stop, wait a moment and turn toward where it was last seen."""
 
     name = "searching"
 
@@ -109,18 +109,23 @@ class Searching(State):
         return self
 
     def command(self, cfg: "ControlSection", s: Sight) -> tuple[float, float]:
-        if not cfg.search or s.now_s - self.lost_at_s < cfg.search_delay_s:
+        if not cfg.search:
             return 0.0, 0.0
         a = s.last_seen_rad
-        if math.isfinite(s.last_seen_m) and cfg.search_speed > 0:
-            if s.last_seen_m > SEARCH_REACH_M:  # along the trail to where it was last seen, slowly
-                return _creep(cfg, s.aim_rad)
-            if math.isfinite(s.heading_rad) and s.heading_m > SEARCH_REACH_M:
-                return _creep(cfg, s.heading_rad)  # there: on the way it was going (through a door, round a corner)
-        if math.isfinite(s.heading_rad) and abs(s.heading_rad) >= math.radians(cfg.angle_deadband_deg):
-            a = s.heading_rad  # look where it was going
-        elif abs(s.turning_rad) >= math.radians(10.0):
-            a = s.turning_rad  # facing that and nothing there: look further the way it was turning
+        trail = math.isfinite(s.last_seen_m) and cfg.search_speed > 0
+        if trail and s.last_seen_m > SEARCH_REACH_M:
+            return _creep(cfg, s.aim_rad)  # along the trail to where it was last seen, slowly, at once (it walked there)
+        if s.now_s - self.lost_at_s < cfg.search_delay_s:
+            return 0.0, 0.0
+        if trail:
+            if math.isfinite(s.heading_rad):
+                if s.heading_m > SEARCH_REACH_M:
+                    return _creep(cfg, s.heading_rad)  # there: on toward where it would be by now (out of a door)
+                a = s.heading_rad
+            # Nothing there either: sweep (that way, else toward where it was last seen) until it is found or
+            # the search times out; never stand staring at a wall.
+        elif math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
+            return 0.0, 0.0  # no trail, facing where it was: nothing to turn to
         return 0.0, (-1.0 if math.isfinite(a) and a < 0 else 1.0) * cfg.search_rate
 
 

@@ -99,18 +99,19 @@ class TargetMotion:
         (t0, x0, y0), (t1, x1, y1) = span
         return math.hypot(x1 - x0, y1 - y0) / (t1 - t0)
 
-    def turning(self) -> float:
-        """How much the target's walking direction turned over the window (rad, positive to the left):
-        the direction of its second half against its first. 0 without enough sightings."""
+    def predicted_point(self, since_s: float, *, max_m: float = 5.0,
+                        min_speed: float = 0.5) -> tuple[float, float] | None:
+        """Where the target would be ``since_s`` after its last sighting had it walked on as it was walking
+        (at least ``min_speed``, at most ``max_m`` beyond): where to look for it once it is out of sight."""
         span = self._span()
         if span is None:
-            return 0.0
+            return None
         (t0, x0, y0), (t1, x1, y1) = span
-        mid = min((s for s in self._seen if t0 <= s[0] <= t1), key=lambda s: abs(s[0] - (t0 + t1) / 2.0))
-        a, b = (mid[1] - x0, mid[2] - y0), (x1 - mid[1], y1 - mid[2])
-        if math.hypot(*a) < 0.05 or math.hypot(*b) < 0.05:
-            return 0.0
-        return math.atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1])
+        d = math.hypot(x1 - x0, y1 - y0)
+        if d < 0.1:
+            return None  # standing: no direction
+        ahead = min(max(d / (t1 - t0), min_speed) * max(since_s, 0.0), max_m)
+        return x1 + ahead * (x1 - x0) / d, y1 + ahead * (y1 - y0) / d
 
     def heading_point(self, ahead_m: float = 2.0) -> tuple[float, float] | None:
         """A point ``ahead_m`` beyond the last sighting, in the direction the target was walking."""

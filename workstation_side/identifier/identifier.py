@@ -311,8 +311,12 @@ class TargetIdentifier:
                             dtype=bool) & in_view
         own = frame.index_of(self.memory.track_id)
         if own is not None and not self.reachable(float(frame.meas.distance_m[own]), span):
-            eligible[own] = False  # its id, but too far from where the target was: the tracker gave it to
-            own = None             # someone else (whose streak of target-like scores is the target's, not theirs)
+            # Its id, but too far from where the target was: the tracker gave it to someone else. From now on
+            # it is a track like any other, its streak of target-like scores (the target's) starts again.
+            self.memory.handed_over = self.memory.track_id
+            self.evidence.get(ids[own]).streak = 0
+        if self.memory.handed_over == self.memory.track_id:
+            own = None
         if own is not None and s[own] >= cfg.accept_score and span <= cfg.window_frames:
             return own  # its own track, back at once: as if it had been followed on (no height evidence asked)
         best, best_s = None, cfg.accept_score

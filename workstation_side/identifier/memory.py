@@ -29,6 +29,7 @@ class TargetMemory:
         self.frames_lost = 0
         self.lost_span = 0.0  # the frames lost in nominal (30 fps) frames: what the per-frame rates apply to
         self.companions: set[int] = set()
+        self.handed_over: int | None = None  # the target's id, seen on someone else since it was lost
         self._height = float("nan")
 
     @property
@@ -67,6 +68,8 @@ class TargetMemory:
             self.velocity += _VELOCITY_GAIN * (step - self.velocity)
         elif not continuous:
             self.velocity[:] = 0.0
+        if track_id != self.track_id:
+            self.handed_over = None
         self.track_id, self.box, self.angle_deg, self.frames_lost = track_id, box, float(angle_deg), 0
         self.lost_span = 0.0
 
