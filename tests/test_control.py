@@ -169,3 +169,29 @@ def test_a_sighting_that_would_make_the_target_jump_is_not_used() -> None:
     n = len(c.ctl.trail.points)
     c.feed(target(4.0))  # 2 m further in 1/30 s: a wall behind a half-hidden person
     assert c.ctl.outliers == 1 and len(c.ctl.trail.points) == n and c.ctl.sight(c.t).distance_m == pytest.approx(2.0)
+
+
+def test_a_perception_stall_mid_search_resumes_the_search_not_idle() -> None:
+    c = Clock()
+    c.hold(target(3.0, -15.0), 1.0)
+    lost = target(math.nan, state="lost")
+    c.hold(lost, 1.0)
+    assert c.ctl.state.name == "searching"
+    c.hold(odom(), C.target_timeout_s + 0.3, topic=keys.ODOM, dt=0.05)  # perception stalls (a loaded host)
+    assert c.ctl.state.name == "idle"
+    _, v, w = c.hold(lost, 0.5)  # it speaks again, the target still lost: search on, do not stand idle
+    assert c.ctl.state.name == "searching" and w == pytest.approx(-C.search_rate)
+
+
+def test_at_the_last_sighting_it_goes_on_toward_where_the_target_would_be_not_stand_there() -> None:
+    c = Clock()
+    c.feed(odom(), topic=keys.ODOM)
+    for k in range(19):  # the target walks left across the robot's front, 2 m ahead, at 1 m/s
+        y = k / 30.0
+        c.feed(target(2.0, math.degrees(math.atan2(y, 2.0))))
+    c.hold(target(math.nan, state="lost"), C.lost_coast_s + C.search_delay_s + 0.1)
+    assert c.ctl.state.name == "searching"
+    # The robot has reached where the target was last seen, facing the way it walked; nobody there.
+    c.feed(odom(2.0, 0.5, math.pi / 2), topic=keys.ODOM, dt=0.1)
+    _, v, w = c.hold(target(math.nan, state="lost"), 0.2)
+    assert v == pytest.approx(C.search_speed, abs=0.05) and abs(w) < 0.05  # on the way it went, not staring

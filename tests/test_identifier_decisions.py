@@ -13,6 +13,8 @@ from common.config import load_config
 from common.errors import SelectionError
 from workstation_side.identifier import Observation, TargetIdentifier, Verdict
 from workstation_side.identifier.features import pairwise_overlap
+from workstation_side.identifier.memory import TargetMemory
+from workstation_side.identifier.timing import FrameClock
 from workstation_side.identifier.synthetic import Corridor, Person, Scene
 
 CFG = load_config(None)
@@ -204,3 +206,27 @@ def test_its_id_handed_to_a_farther_look_alike_is_not_taken_back_on_the_targets_
     _ident, records = run(scene, 130, swap_at_100)
     assert not wrong_picks(records)
     assert [v.target_track_id for t, v, _truth, _boxes in records if t >= 110] == [NEW] * 20
+
+
+def test_rates_per_frame_follow_the_measured_frame_rate():
+    """At 10 fps a frame lasts three nominal (30 fps) frames: a lost target's angle slack grows three times
+    as fast per frame, and its old box stops counting after a third of the frames."""
+    clock = FrameClock()
+    assert clock.scale == 1.0  # no stamps yet: the nominal rate
+    stamp = 0
+    for gap_ms in [100] * 5 + [400] + [100] * 5:  # one late frame does not move the median
+        stamp += gap_ms * 1_000_000
+        clock.tick(stamp)
+    assert clock.interval_s == pytest.approx(0.1) and clock.scale == pytest.approx(3.0)
+
+    def lost_for(frames: int, scale: float):
+        memory = TargetMemory(60, 0.1)
+        memory.observe(1, np.array([300.0, 100.0, 340.0, 400.0]), 2.0, continuous=False)
+        for _ in range(frames):
+            memory.missed(scale)
+        return memory.reference(use_location=True, slack_per_frame_deg=0.5, max_slack_deg=30.0, iou_frames=8,
+                                frame_scale=scale)
+
+    at30, at10 = lost_for(4, 1.0), lost_for(4, 3.0)
+    assert at30.angle_slack_deg == pytest.approx(2.0) and at10.angle_slack_deg == pytest.approx(6.0)
+    assert at30.box is not None and at10.box is None  # 12 nominal frames lost > the 8 the box counts for
