@@ -183,15 +183,17 @@ def test_a_perception_stall_mid_search_resumes_the_search_not_idle() -> None:
     assert c.ctl.state.name == "searching" and w == pytest.approx(-C.search_rate)
 
 
-def test_at_the_last_sighting_it_goes_on_toward_where_the_target_would_be_not_stand_there() -> None:
+def test_at_the_last_sighting_it_turns_the_way_the_target_left_the_view_never_stands_there() -> None:
     c = Clock()
     c.feed(odom(), topic=keys.ODOM)
-    for k in range(19):  # the target walks left across the robot's front, 2 m ahead, at 1 m/s
-        y = k / 30.0
+    for k in range(19):  # the target walks right across the robot's front, 2 m ahead, at 1 m/s
+        y = -k / 30.0
         c.feed(target(2.0, math.degrees(math.atan2(y, 2.0))))
     c.hold(target(math.nan, state="lost"), C.lost_coast_s + C.search_delay_s + 0.1)
     assert c.ctl.state.name == "searching"
     # The robot has reached where the target was last seen, facing the way it walked; nobody there.
-    c.feed(odom(2.0, 0.5, math.pi / 2), topic=keys.ODOM, dt=0.1)
-    _, v, w = c.hold(target(math.nan, state="lost"), 0.2)
-    assert v == pytest.approx(C.search_speed, abs=0.05) and abs(w) < 0.05  # on the way it went, not staring
+    c.feed(odom(2.0, -0.5, -math.pi / 2), topic=keys.ODOM, dt=0.1)
+    _, v, w = c.hold(target(math.nan, state="lost"), 0.5)
+    assert v == 0.0 and w == pytest.approx(-C.search_rate)  # it left the view on the right: turn right
+    _, v, w = c.hold(target(math.nan, state="lost"), 3.0)
+    assert w == pytest.approx(-C.search_rate)  # and on, until found or the search times out

@@ -121,13 +121,9 @@ class FollowController:
             last_seen_m = trail.length_from(pose)
             if held:
                 distance = last_seen_m
-        heading, heading_m = math.nan, math.nan
-        going = self.motion.heading_point() if self._seen_now else self.motion.predicted_point(now - self._seen_s)
-        if pose is not None and going is not None:
-            heading, heading_m = pose.bearing(*going), pose.distance(*going)
         speed = self.motion.speed(now) if held else 0.0
         return Sight(now, fresh, self._selected, fresh and self._seen_now, now - self._seen_s, distance, aim,
-                     last_seen, last_seen_m, speed, heading, heading_m)
+                     last_seen, last_seen_m, speed, self._angle)
 
     def _step(self, now: float) -> Any:
         s = self.sight(now)

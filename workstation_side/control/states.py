@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from common.config.follow import ControlSection
 
+WALKED_ON_M = 0.3  # lost farther than the following distance plus this along the trail: it walked on out of
+                   # sight (through a door): follow its trail at once instead of waiting
 SEARCH_REACH_M = 0.5  # searching, the robot drives along the trail until this close to where the target was last seen
 
 
@@ -30,8 +32,7 @@ class Sight:
     last_seen_rad: float  # bearing of where the target was last seen (NaN: never seen)
     last_seen_m: float = math.nan  # distance along the trail to where it was last seen (NaN: unknown)
     target_speed: float = 0.0      # the target's walking speed over the floor (m/s; 0 when unknown)
-    heading_rad: float = math.nan  # bearing of where it is heading (lost: of where it would be by now; NaN: unknown)
-    heading_m: float = math.nan    # distance to that point
+    left_view_rad: float = math.nan  # its angle in the camera when last seen: the side it left the view on
 
 
 def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float, speed: float = 0.0) -> tuple[float, float]:
@@ -91,8 +92,9 @@ class Following(State):
 
 
 class Searching(State):
-    """The target is lost: drive along its trail to where it was last seen, then on toward where it would be
-    by now, and sweep; without a trail stop, wait a moment and turn toward where it was last seen."""
+    """The target is lost: stop and wait a moment (at once if it was lost farther than the following
+    distance: it walked on), drive along its trail to where it was last seen and turn the way it left the
+    view; without a trail turn toward where it was last seen."""
 
     name = "searching"
 
@@ -113,17 +115,15 @@ class Searching(State):
             return 0.0, 0.0
         a = s.last_seen_rad
         trail = math.isfinite(s.last_seen_m) and cfg.search_speed > 0
+        walked_on = trail and s.last_seen_m > cfg.follow_distance_m + WALKED_ON_M
+        if s.now_s - self.lost_at_s < cfg.search_delay_s and not walked_on:
+            return 0.0, 0.0  # close by, most likely hidden behind someone passing: wait a moment
         if trail and s.last_seen_m > SEARCH_REACH_M:
-            return _creep(cfg, s.aim_rad)  # along the trail to where it was last seen, slowly, at once (it walked there)
-        if s.now_s - self.lost_at_s < cfg.search_delay_s:
-            return 0.0, 0.0
+            return _creep(cfg, s.aim_rad)  # along the trail to where it was last seen, slowly
         if trail:
-            if math.isfinite(s.heading_rad):
-                if s.heading_m > SEARCH_REACH_M:
-                    return _creep(cfg, s.heading_rad)  # there: on toward where it would be by now (out of a door)
-                a = s.heading_rad
-            # Nothing there either: sweep (that way, else toward where it was last seen) until it is found or
-            # the search times out; never stand staring at a wall.
+            # There and nothing in view: turn the way it left the camera's view (round a corner, out of a door,
+            # it left on the side it turned to) until it is found or the search times out; never stand.
+            a = s.left_view_rad if math.isfinite(s.left_view_rad) else a
         elif math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
             return 0.0, 0.0  # no trail, facing where it was: nothing to turn to
         return 0.0, (-1.0 if math.isfinite(a) and a < 0 else 1.0) * cfg.search_rate

@@ -99,31 +99,6 @@ class TargetMotion:
         (t0, x0, y0), (t1, x1, y1) = span
         return math.hypot(x1 - x0, y1 - y0) / (t1 - t0)
 
-    def predicted_point(self, since_s: float, *, max_m: float = 5.0,
-                        min_speed: float = 0.5) -> tuple[float, float] | None:
-        """Where the target would be ``since_s`` after its last sighting had it walked on as it was walking
-        (at least ``min_speed``, at most ``max_m`` beyond): where to look for it once it is out of sight."""
-        span = self._span()
-        if span is None:
-            return None
-        (t0, x0, y0), (t1, x1, y1) = span
-        d = math.hypot(x1 - x0, y1 - y0)
-        if d < 0.1:
-            return None  # standing: no direction
-        ahead = min(max(d / (t1 - t0), min_speed) * max(since_s, 0.0), max_m)
-        return x1 + ahead * (x1 - x0) / d, y1 + ahead * (y1 - y0) / d
-
-    def heading_point(self, ahead_m: float = 2.0) -> tuple[float, float] | None:
-        """A point ``ahead_m`` beyond the last sighting, in the direction the target was walking."""
-        span = self._span()
-        if span is None:
-            return None
-        (_t0, x0, y0), (_t1, x1, y1) = span
-        d = math.hypot(x1 - x0, y1 - y0)
-        if d < 0.1:
-            return None  # standing: no direction
-        return x1 + ahead_m * (x1 - x0) / d, y1 + ahead_m * (y1 - y0) / d
-
 
 class Trail:
     """Where the target walked, oldest first, pruned as the robot passes it."""

@@ -324,11 +324,15 @@ class TargetIdentifier:
         eligible = np.array([t not in self.memory.companions and self._looks_like_target(t) for t in ids],
                             dtype=bool) & in_view
         own = frame.index_of(self.memory.track_id)
-        if own is not None and not self.reachable(float(frame.meas.distance_m[own]), span):
-            # Its id, but too far from where the target was: the tracker gave it to someone else. From now on
-            # it is a track like any other, its streak of target-like scores (the target's) starts again.
-            self.memory.handed_over = self.memory.track_id
-            self.evidence.get(ids[own]).streak = 0
+        if own is not None:
+            d = float(frame.meas.distance_m[own])
+            if not self.reachable(d, span):
+                # Its id, but too far from where the target was: the tracker gave it to someone else. Until its
+                # depth agrees again it is a track like any other, its streak (the target's) starts again.
+                self.memory.handed_over = self.memory.track_id
+                self.evidence.get(ids[own]).streak = 0
+            elif np.isfinite(d):
+                self.memory.handed_over = None  # where the target could be after all: a bad depth reading passed
         if self.memory.handed_over == self.memory.track_id:
             own = None
         if own is not None and s[own] >= cfg.accept_score and span <= cfg.window_frames:
