@@ -105,17 +105,6 @@ class Frame:
         return self._index.get(int(track_id))
 
 
-def _beats(theirs: float, their_n: int, mine: float, my_n: int, their_other: float, my_other: float,
-           need: int, margin: float) -> float:
-    """By how much a track's windowed match beats the followed one's (0: not by ``margin``, not both
-    counted over ``need`` frames, not a good match itself, or its other match worse by ``margin``)."""
-    if their_n < need or my_n < need or theirs < mine + margin or theirs < 1.0 - margin:
-        return 0.0
-    if not (np.isnan(their_other) or np.isnan(my_other) or their_other >= my_other - margin):
-        return 0.0
-    return theirs - mine
-
-
 def initial_samples(thresholds: np.ndarray, n_pos: int, n_neg: int,
                     rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Paper §4.1: positives uniform in [thresholds, 1], negatives uniform in [0, 1] outside that box; shuffled."""
@@ -262,23 +251,20 @@ class TargetIdentifier:
         self.confirm(frame, i, trusted=False)
 
     def correction_candidate(self, frame: Frame, i: int) -> int | None:
-        """Another track whose windowed height match beats the followed one's by ``switch_margin`` (its
-        color no worse by as much), or whose windowed color match does (its height no worse by as much):
-        two people of one height swapping ids in a crossing differ by their shirts."""
+        """Another track whose windowed height match beats the followed one's by ``switch_margin``."""
         cfg = self.cfg
         mine = self.evidence.get(int(frame.obs.track_ids[i]))
-        need, margin = cfg.reid_frames, cfg.switch_margin
-        if mine is None:
+        need = cfg.reid_frames
+        if mine is None or mine.height_n < need:
             return None
-        best, best_gain = None, 0.0
+        best, best_h = None, mine.height + cfg.switch_margin
         for k, tid in enumerate(frame.obs.track_ids.tolist()):
             rec = self.evidence.get(tid)
-            if k == i or rec is None or rec.last_seen != frame.frame_no:
+            if k == i or rec is None or rec.height_n < need or rec.last_seen != frame.frame_no:
                 continue
-            gain = max(_beats(rec.height, rec.height_n, mine.height, mine.height_n, rec.color, mine.color, need, margin),
-                       _beats(rec.color, rec.color_n, mine.color, mine.color_n, rec.height, mine.height, need, margin))
-            if gain > best_gain:
-                best, best_gain = k, gain
+            color_ok = np.isnan(mine.color) or np.isnan(rec.color) or rec.color >= mine.color - cfg.switch_margin
+            if rec.height >= best_h and rec.height >= 1.0 - cfg.switch_margin and color_ok:
+                best, best_h = k, rec.height
         return best
 
     def takeover_candidate(self, frame: Frame, i: int) -> int | None:
