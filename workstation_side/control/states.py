@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from common.config.follow import ControlSection
 
+WALKED_ON_M = 0.3  # lost farther than the following distance plus this along the trail: it walked on out of
+                   # sight (through a door): follow its trail at once instead of waiting
 SEARCH_REACH_M = 0.5  # searching, the robot drives along the trail until this close to where the target was last seen
 
 
@@ -30,7 +32,7 @@ class Sight:
     last_seen_rad: float  # bearing of where the target was last seen (NaN: never seen)
     last_seen_m: float = math.nan  # distance along the trail to where it was last seen (NaN: unknown)
     target_speed: float = 0.0      # the target's walking speed over the floor (m/s; 0 when unknown)
-    heading_rad: float = math.nan  # bearing of where it was heading when last seen (NaN: unknown)
+    left_view_rad: float = math.nan  # its angle in the camera when last seen: the side it left the view on
 
 
 def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float, speed: float = 0.0) -> tuple[float, float]:
@@ -64,7 +66,13 @@ class Idle(State):
     name = "idle"
 
     def update(self, cfg: "ControlSection", s: Sight) -> State:
-        return Following() if s.fresh and s.selected and s.seen else self
+        if not (s.fresh and s.selected):
+            return self
+        if s.seen:
+            return Following()
+        if s.since_seen_s < cfg.search_max_s:
+            return Searching(s.now_s - s.since_seen_s)  # perception stalled a moment mid-search: search on
+        return self
 
 
 class Following(State):
@@ -84,7 +92,9 @@ class Following(State):
 
 
 class Searching(State):
-    """The target is lost: stop, wait a moment, then turn slowly toward where it was last seen."""
+    """The target is lost: stop and wait a moment (at once if it was lost farther than the following
+    distance: it walked on), drive along its trail to where it was last seen and turn the way it left the
+    view; without a trail turn toward where it was last seen."""
 
     name = "searching"
 
@@ -101,16 +111,26 @@ class Searching(State):
         return self
 
     def command(self, cfg: "ControlSection", s: Sight) -> tuple[float, float]:
-        if not cfg.search or s.now_s - self.lost_at_s < cfg.search_delay_s:
+        if not cfg.search:
             return 0.0, 0.0
         a = s.last_seen_rad
-        if math.isfinite(s.last_seen_m) and cfg.search_speed > 0:
-            if s.last_seen_m > SEARCH_REACH_M:  # along the trail to where it was last seen, slowly
-                _v, w = pursue(cfg, math.inf, s.aim_rad)
-                v = cfg.search_speed * max(0.0, 1.0 - abs(s.aim_rad) / math.radians(cfg.slow_turn_deg))
-                return v, max(-cfg.search_rate, min(cfg.search_rate, w))
-            if math.isfinite(s.heading_rad):
-                a = s.heading_rad  # there: look where it was going
-        if math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
-            return 0.0, 0.0  # facing where it was: nothing to turn to
+        trail = math.isfinite(s.last_seen_m) and cfg.search_speed > 0
+        walked_on = trail and s.last_seen_m > cfg.follow_distance_m + WALKED_ON_M
+        if s.now_s - self.lost_at_s < cfg.search_delay_s and not walked_on:
+            return 0.0, 0.0  # close by, most likely hidden behind someone passing: wait a moment
+        if trail and s.last_seen_m > SEARCH_REACH_M:
+            return _creep(cfg, s.aim_rad)  # along the trail to where it was last seen, slowly
+        if trail:
+            # There and nothing in view: turn the way it left the camera's view (round a corner, out of a door,
+            # it left on the side it turned to) until it is found or the search times out; never stand.
+            a = s.left_view_rad if math.isfinite(s.left_view_rad) else a
+        elif math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
+            return 0.0, 0.0  # no trail, facing where it was: nothing to turn to
         return 0.0, (-1.0 if math.isfinite(a) and a < 0 else 1.0) * cfg.search_rate
+
+
+def _creep(cfg: "ControlSection", aim_rad: float) -> tuple[float, float]:
+    """Toward ``aim_rad`` at the search speed, slower the more it is to the side."""
+    _v, w = pursue(cfg, math.inf, aim_rad)
+    v = cfg.search_speed * max(0.0, 1.0 - abs(aim_rad) / math.radians(cfg.slow_turn_deg))
+    return v, max(-cfg.search_rate, min(cfg.search_rate, w))
