@@ -23,11 +23,14 @@ class FrameClock:
         self._last_ns: int | None = None
         self._gaps: collections.deque[float] = collections.deque(maxlen=_KEEP)
         self.interval_s = 1.0 / NOMINAL_FPS
+        self.last_gap_s = 0.0  # the latest stamp difference, long gaps included (a paused stream, a cut link)
 
     def tick(self, stamp_ns: int | None) -> None:
         """One frame with this stamp (None: no stamp, the nominal rate is assumed)."""
         if stamp_ns is None:
             return
+        if self._last_ns is not None:
+            self.last_gap_s = (stamp_ns - self._last_ns) / 1e9
         if self._last_ns is not None and 0 < stamp_ns - self._last_ns <= _MAX_INTERVAL_S * 1e9:
             self._gaps.append((stamp_ns - self._last_ns) / 1e9)
             self.interval_s = statistics.median(self._gaps)

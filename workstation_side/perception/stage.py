@@ -97,7 +97,6 @@ class PerceptionStage:
         self._request: Any = None
         self._pending: CameraFrame | None = None
         self._last_state = "waiting"
-        self._last_stamp_ns: int | None = None
         self._after_gap = False  # frames stopped for reconfirm_gap_s: the next tracking verdict re-confirms
 
     # -- the stage ---------------------------------------------------------------------------------
@@ -152,9 +151,8 @@ class PerceptionStage:
         verdict = self._select(obs, frame.stamp_ns, out)
         if verdict is None:
             verdict = self.identifier.update(obs)
-        gap = self._last_stamp_ns is not None and frame.stamp_ns - self._last_stamp_ns > self.pcfg.reconfirm_gap_s * 1e9
-        self._after_gap = self._after_gap or gap
-        self._last_stamp_ns = frame.stamp_ns
+        # The identifier's clock has just taken this frame's stamp: how long since the one before.
+        self._after_gap = self._after_gap or self.identifier.clock.last_gap_s > self.pcfg.reconfirm_gap_s
         if verdict.state == "tracking" and (self._last_state == "lost" or self._after_gap):
             self._after_gap = False
             self.reconfirmations += 1
