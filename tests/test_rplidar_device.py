@@ -109,15 +109,16 @@ def test_truncated_and_corrupt_nodes_cost_only_themselves():
     with SimulatedRPLidar(varying, faults=faults) as dev, Running(lidar_cfg(dev.path)) as run:
         run.wait_revs(6)
         sent = list(dev.sent)
-    spoiled = 0
+    spoiled, after = 0, -1
     for r in run.revs:
-        # find the revolution by a node that survived: its angle and distance are unique in time
-        s = next(s for s in sent if np.isin(r.nodes.distance_mm[:5], s.nodes.distance_mm).all()
-                 and s.nodes.distance_mm[np.flatnonzero(s.faulted == 0)[0]] in r.nodes.distance_mm)
-        clean = s.faulted == 0
-        np.testing.assert_array_equal(r.nodes.distance_mm, s.nodes.distance_mm[clean])
-        np.testing.assert_array_equal(r.nodes.angle_deg, s.nodes.angle_deg[clean])
-        spoiled += int((~clean).sum())
+        # Each revolution received is a revolution sent, in order, less exactly its spoiled nodes. (Found by
+        # whole content: the slowly varying scene repeats single distances from one revolution to the next.)
+        match = next((i for i, s in enumerate(sent) if i > after
+                      and np.array_equal(r.nodes.distance_mm, s.nodes.distance_mm[s.faulted == 0])
+                      and np.array_equal(r.nodes.angle_deg, s.nodes.angle_deg[s.faulted == 0])), None)
+        assert match is not None, f"revolution of {len(r.nodes.distance_mm)} nodes is no sent one less its faults"
+        after = match
+        spoiled += int((sent[match].faulted != 0).sum())
     assert spoiled >= 3
 
 
