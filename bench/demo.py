@@ -144,7 +144,7 @@ def run_two_processes(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # so the processes are stopped on the way out
     try:
         procs.append(subprocess.Popen([*base, "sim", *conf]))
-        watcher = Watcher(cfg, RunEvaluator(cfg.oracle, camera_fps=cfg.camera.fps))
+        watcher = Watcher(cfg, RunEvaluator(cfg.oracle, camera_fps=cfg.camera.fps, image_width=cfg.camera.width))
         deadline = time.monotonic() + scenario.spec.duration_s + FINISH_GRACE_S
         last_print, frames0, t0 = 0.0, 0, time.monotonic()
         while time.monotonic() < deadline:

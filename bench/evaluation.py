@@ -14,7 +14,8 @@ Definitions (docs/follow.md):
   valid depth: the frames the paper gives its model. **Lost due to noise** = N − N_m.
 * A frame is **successfully tracked** when the identifier's target is the true target or — when the
   true target is not visible enough to be detected (the oracle's own limits: unoccluded share,
-  box height, range) — when the identifier names nobody; never when it names someone else.
+  box height, range; and cut by the image's side to less width than a detector finds half the time,
+  ``oracle.side_cut_share_50``) — when the identifier names nobody; never when it names someone else.
   **n** counts them over all N (heeler decides on frames without depth too), **n_m** over N_m;
   **lost by model** = N_m − n_m; rates n/N and n_m/N_m (the paper's "for model").
 * **Success** (O): the target arrived; ``settle_s`` later the robot is inside the destination region,
@@ -33,6 +34,7 @@ import numpy as np
 
 from common import messages as m
 from common.config.sim import OracleSection
+from workstation_side.detection.oracle import width_share
 from workstation_side.perception.messages import has_target, state_name
 
 ARRIVE_DISTANCE_M = 3.0   # the robot ends at most this far from the arrived target
@@ -68,11 +70,13 @@ def who(box: np.ndarray, ids: np.ndarray, boxes: np.ndarray) -> int:
     return int(ids[k]) if iou[k] >= MATCH_IOU else -1
 
 
-def detectable(p: Any, oracle: OracleSection) -> bool:
-    """Whether a detector could see this person at all (the oracle's deterministic limits)."""
+def detectable(p: Any, oracle: OracleSection, *, width: int = 640) -> bool:
+    """Whether a detector could see this person: the oracle's deterministic limits, and — when the image's
+    side cuts them — enough of their width in view that a detector finds them at least half the time
+    (``oracle.side_cut_share_50``; a sliver at the edge is found by no real detector)."""
     unoccluded = p.visibility / p.in_image if p.in_image > 0 else 0.0
     return (p.u_max > p.u_min and unoccluded >= oracle.min_visibility and p.v_max - p.v_min >= oracle.min_box_height_px
-            and p.distance_m <= oracle.max_distance_m)
+            and p.distance_m <= oracle.max_distance_m and width_share(p, width) >= oracle.side_cut_share_50)
 
 
 @dataclass
@@ -157,9 +161,10 @@ class RunRow:
 class RunEvaluator:
     """Collects truth and verdicts of one run and judges it."""
 
-    def __init__(self, oracle: OracleSection, *, camera_fps: float = 30.0, keep_people: bool = False,
-                 arrive_distance_m: float = ARRIVE_DISTANCE_M, settle_s: float = SETTLE_S) -> None:
-        self.oracle, self.camera_fps, self.keep_people = oracle, camera_fps, keep_people
+    def __init__(self, oracle: OracleSection, *, camera_fps: float = 30.0, image_width: int = 640,
+                 keep_people: bool = False, arrive_distance_m: float = ARRIVE_DISTANCE_M,
+                 settle_s: float = SETTLE_S) -> None:
+        self.oracle, self.camera_fps, self.image_width, self.keep_people = oracle, camera_fps, image_width, keep_people
         self.arrive_distance_m, self.settle_s = arrive_distance_m, settle_s
         self.records: list[FrameRecord] = []
         self._truth: collections.OrderedDict[int, Any] = collections.OrderedDict()
@@ -225,7 +230,7 @@ class RunEvaluator:
         named = who(box, ids, boxes) if has_target(msg) else None
         if named is not None:
             self.last_named = named
-        visible = detectable(target, self.oracle)
+        visible = detectable(target, self.oracle, width=self.image_width)
         if msg.predicted:  # the tracker bridging a detector miss: on the target if its prediction is
             named = tid if (not visible or who(box, ids, boxes) == tid) else who(box, ids, boxes)
         in_model, people = False, []

@@ -81,7 +81,8 @@ def lockstep_follow(cfg: HeelerConfig, *, encode: bool = False, keep_people: boo
     ``on_frame(SimFrame)`` after each frame, ``on_target(TargetState)`` for each verdict (live status)."""
     robot, ws, perception, control = _hosts(cfg, encode, detector)
     runner = LockstepRunner(cfg, robot, workstation_stages=ws, encode=encode)
-    ev = RunEvaluator(cfg.oracle, camera_fps=cfg.camera.fps, keep_people=keep_people)
+    ev = RunEvaluator(cfg.oracle, camera_fps=cfg.camera.fps, image_width=cfg.camera.width,
+                      keep_people=keep_people)
     runner.bus.tap(keys.SIM_TRUTH, ev.on_truth)
     assert runner.workstation_bus is not None
     runner.workstation_bus.tap(keys.TARGET, ev.on_target)

@@ -17,7 +17,7 @@ from workstation_side.perception.messages import state_name
 from workstation_side.perception.stage import CLEAR, NEAREST, PIXEL
 
 QUIET = ["oracle.jitter=0.0", "oracle.miss_rate=0.0", "oracle.false_positive_rate=0.0", "oracle.border_miss=0.0",
-         'detector.kind="oracle"']
+         "oracle.side_cut_share_50=0.0", 'detector.kind="oracle"']
 
 
 def trio(*extra: str):
@@ -96,8 +96,10 @@ def test_auto_select_takes_the_nearest_central_person_once_steady() -> None:
     world = trio('perception.auto_select="nearest"', "perception.auto_select_frames=4")
     rig = Rig(world)
     states = [state_name(rig.frames(1)) for _ in range(8)]
-    # Tracks are confirmed on their 3rd frame (min_hits); the candidate of frames 3–6 is selected on the 6th.
-    assert states[:5] == ["waiting"] * 5 and states[5] == "training"
+    # Tracks are confirmed on their min_hits-th frame; the candidate of that frame and the 3 after is selected
+    # on the last of the 4.
+    chosen = world.cfg.tracker.min_hits + 4 - 1
+    assert states[:chosen - 1] == ["waiting"] * (chosen - 1) and states[chosen - 1] == "training"
     assert box_iou(_box(rig.targets[-1]), rig.truth_box("A")[None])[0] > 0.9
     assert [r.reason for r in rig.resumes] == [m.RESUME_SELECTED]
 

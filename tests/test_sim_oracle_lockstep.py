@@ -6,15 +6,17 @@ import dataclasses
 import hashlib
 
 import numpy as np
+import pytest
 from sim_util import scenario_dict, standing, world_of
 
+from bench.evaluation import detectable
 from bench.lockstep import LockstepRunner
 from common import keys
 from common import messages as m
 from common.config import load_config
 from common.config.sim import OracleSection
 from common.frames import FRAME
-from workstation_side.detection.oracle import OracleDetector, TruthMatcher
+from workstation_side.detection.oracle import OracleDetector, TruthMatcher, side_cut_recall, width_share
 
 
 def _truth(*people, frame: int = 1, seed: int = 3):
@@ -32,7 +34,8 @@ BOX = (270.0, 190.0, 370.0, 470.0)
 
 
 def test_noise_free_oracle_returns_the_truth_boxes_and_ids():
-    quiet = OracleSection(jitter=0.0, miss_rate=0.0, miss_occlusion=0.0, false_positive_rate=0.0, border_miss=0.0)
+    quiet = OracleSection(jitter=0.0, miss_rate=0.0, miss_occlusion=0.0, false_positive_rate=0.0, border_miss=0.0,
+                          side_cut_share_50=0.0)
     det = OracleDetector(quiet).detect(_truth((BOX, 1.0, 3.0), ((10.0, 10.0, 40.0, 90.0), 0.9, 5.0)))
     assert np.array_equal(det.boxes, np.array([BOX, (10.0, 10.0, 40.0, 90.0)]))
     assert list(det.truth_ids) == [0, 1] and np.all((det.scores > 0.5) & (det.scores < 1.0))
@@ -52,6 +55,36 @@ def test_oracle_noise_jitters_misses_with_occlusion_and_adds_false_positives_rep
     assert 0.35 < fps < 0.65
     again = det.detect(_truth((BOX, 1.0, 3.0), (BOX, 0.45, 3.0), frame=7))
     assert np.array_equal(again.boxes, frames[7].boxes)  # noise of a frame depends only on (seed, frame)
+
+
+def _cut_at_right(share: float, frame: int):
+    """One person 100 px wide whose unclipped box runs past the image's right side but for ``share`` of it."""
+    u0 = 640.0 - 100.0 * share
+    truth = _truth(((u0, 190.0, 640.0, 470.0), 1.0, 3.0), frame=frame)
+    p = truth.people[0]
+    p.full_u_min, p.full_v_min, p.full_u_max, p.full_v_max = u0, 190.0, u0 + 100.0, 470.0
+    return truth
+
+
+def test_a_person_cut_by_the_image_side_is_found_as_often_as_the_real_detector_finds_them():
+    cfg = OracleSection()
+    det = OracleDetector(cfg)
+    frames = 800
+    for share in (0.15, 0.35, 0.5, 0.65, 0.9):
+        found = np.mean([0 in det.detect(_cut_at_right(share, f)).truth_ids for f in range(frames)])
+        expected = (1.0 - cfg.miss_rate) * side_cut_recall(share, cfg)
+        assert abs(found - expected) <= 4 * np.sqrt(expected * (1 - expected) / frames) + 0.01, (share, found, expected)
+    # The calibration's shape (bench/truncation.py, SSDLite on TUD-Stadtmitte): no sliver, half at half, most above.
+    assert side_cut_recall(0.15, cfg) < 0.02 and 0.4 < side_cut_recall(0.5, cfg) < 0.65 and side_cut_recall(0.8, cfg) > 0.95
+    assert side_cut_recall(0.1, OracleSection(side_cut_share_50=0.0)) == 1.0  # the switch to turn it off
+    assert width_share(_cut_at_right(0.3, 1).people[0], 640) == pytest.approx(0.3)
+
+
+def test_the_evaluator_does_not_expect_the_target_named_while_only_a_sliver_of_them_is_in_view():
+    cfg = OracleSection()
+    assert not detectable(_cut_at_right(0.3, 1).people[0], cfg)
+    assert detectable(_cut_at_right(0.6, 1).people[0], cfg)
+    assert detectable(_truth((BOX, 1.0, 3.0)).people[0], cfg)  # no unclipped box in the truth: not cut
 
 
 def test_truth_matcher_pairs_a_frame_with_the_nearest_truth_within_tolerance():

@@ -56,6 +56,12 @@ class OracleSection:
     false_positive_rate: float = setting(0.02, ge=0.0, le=5.0, doc="Mean false-positive boxes per frame (Poisson)")
     border_px: float = setting(4.0, ge=0.0, le=200.0, unit="px",
                                doc="A box this close to the image border counts as truncated")
-    border_miss: float = setting(0.15, ge=0.0, le=1.0, doc="Extra miss probability of a truncated box (cut at a side "
-                                                            "or the top, or cut at the bottom with under half the person in view)")
+    border_miss: float = setting(0.15, ge=0.0, le=1.0, doc="Extra miss probability of a box cut at the top, or cut at the "
+                                                            "bottom with under half the person in view")
+    side_cut_share_50: float = setting(0.495, ge=0.0, le=1.0,
+                                       doc="A person cut by the image's left or right side is found half the time with this "
+                                           "share of their width in the image (SSDLite on TUD-Stadtmitte: bench/truncation.py); "
+                                           "0 never misses for a side cut")
+    side_cut_spread: float = setting(0.08, ge=0.0, le=1.0,
+                                     doc="Width of the logistic of that recall over the share (0: a step at side_cut_share_50)")
     score_noise: float = setting(0.05, ge=0.0, le=1.0, doc="Std of the detection score")

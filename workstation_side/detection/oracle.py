@@ -3,8 +3,10 @@
 A COCO detector does not see rendered figures, so in the simulator perception takes its
 boxes from ``sim/truth`` instead — with the faults of a real detector, seeded so a run is
 repeatable: edge jitter proportional to the box size, misses that grow with occlusion and
-distance, boxes truncated at the image border (at a side or the top, or most of the person
-out of view) that are missed more often, and occasional false positives. ``truth_ids`` says which person each box came from (-1 for a false
+distance, people cut by the image's left or right side found as often as the real detector finds
+them with that share of their width in view (a logistic calibrated on SSDLite by bench/truncation.py:
+none below a fifth, half at about half, nearly all above 0.8), boxes cut at the top (or most of the
+person out of view below) missed more often, and occasional false positives. ``truth_ids`` says which person each box came from (-1 for a false
 positive), for evaluation only.
 
 The noise of frame n depends only on (seed, n), not on which frames came before, so a
@@ -21,6 +23,24 @@ import numpy as np
 from common import messages as m
 from common.config.sim import OracleSection
 from workstation_side.detection.types import Detections
+
+
+def width_share(p: Any, width: int) -> float:
+    """Share of a SimPerson's width inside the image's left and right sides (1 when not cut there, or when the
+    truth has no unclipped box)."""
+    full = p.full_u_max - p.full_u_min
+    if full <= 0:
+        return 1.0
+    return float(np.clip((min(p.full_u_max, width) - max(p.full_u_min, 0.0)) / full, 0.0, 1.0))
+
+
+def side_cut_recall(share: float, cfg: OracleSection) -> float:
+    """How often a detector finds a person with ``share`` of their width in the image, relative to in full view."""
+    if cfg.side_cut_share_50 <= 0.0 or share >= 1.0:
+        return 1.0
+    if cfg.side_cut_spread <= 0.0:
+        return 1.0 if share >= cfg.side_cut_share_50 else 0.0
+    return float(1.0 / (1.0 + np.exp(-(share - cfg.side_cut_share_50) / cfg.side_cut_spread)))
 
 
 class OracleDetector:
@@ -42,16 +62,16 @@ class OracleDetector:
                     or box[2] <= box[0]):
                 rng.random(6)  # keep the stream of draws per person aligned
                 continue
-            # Cut at a side or the top, or less than half of them in the image. A box cut only at the bottom
+            # Cut at the top, or less than half of them in the image below. A box cut only at the bottom
             # is how a person 1–3 m ahead of a camera 1.47 m up always looks (the feet leave the view below
             # ~3.2 m) and a COCO detector sees them; counting it as truncated missed a followed target 1 frame in 6.
-            truncated = (box[0] <= c.border_px or box[1] <= c.border_px or box[2] >= self.width - c.border_px
-                         or (box[3] >= self.height - c.border_px and p.in_image < 0.5))
+            # A cut at the left or right side costs what it costs the real detector (side_cut_recall).
+            truncated = box[1] <= c.border_px or (box[3] >= self.height - c.border_px and p.in_image < 0.5)
             far = max(0.0, p.distance_m - c.distance_ref_m)
             p_miss = c.miss_rate + c.miss_occlusion * (1.0 - unoccluded) ** 2 + c.miss_per_m * far \
                 + c.border_miss * truncated
             draws = rng.random(6)
-            if draws[0] < p_miss:
+            if draws[0] >= (1.0 - p_miss) * side_cut_recall(width_share(p, self.width), c):
                 continue
             jitter = rng.normal(0.0, c.jitter * h, 4)
             b = np.clip(box + jitter, [0, 0, 0, 0], [self.width, self.height, self.width, self.height])
