@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from common.camera import CameraModel, Intrinsics
+from common.config.identifier import IdentifierSection
 from workstation_side.identifier.color import HsvColorModel
 from workstation_side.identifier.features import (Reference, closeness, feature_matrix, measure, modified_iou,
                                                   occluded_by_nearer, pairwise_overlap)
@@ -96,6 +97,20 @@ def test_color_area_ratio_of_a_half_blue_half_white_shirt():
     model.learn(img, boxes[0])
     f1, _ = model.features(img, boxes)
     np.testing.assert_allclose(f1, [1.0, 0.5])   # 8 of 16 sample columns are blue
+
+
+def test_skin_in_the_target_roi_does_not_make_red_or_orange_shirts_the_target_colour():
+    """Hands and neck are a few per cent of an upper-body ROI, skin-hued like red and orange cloth: the
+    configured model must keep them out of the target's colour (at 4 % they were in it)."""
+    skin, orange, red = (120, 160, 220), (30, 120, 240), (40, 40, 200)  # BGR: OpenCV hue ≈ 13, 14, 0
+    img, boxes = shirt_image(BLUE, BLUE, orange, red, noise=0)
+    for x0, y0, x1, y1 in boxes.astype(int):  # a skin-coloured patch (a hand) on every shirt: an eighth of the ROI
+        rows, cols = range(int(y0 + 0.18 * (y1 - y0)), int(y0 + 0.5 * (y1 - y0))), (x0 + x1) // 2
+        img[rows.start:rows.start + len(rows) // 2, cols:cols + (x1 - x0) // 10] = skin
+    model = HsvColorModel.from_config(IdentifierSection())
+    model.learn(img, boxes[0])
+    f1, _ = model.features(img, boxes)
+    assert f1[1] > 0.85 and f1[2] < 0.2 and f1[3] < 0.2, f1
 
 
 def test_color_model_adapts_online_and_refuses_tiny_boxes():

@@ -24,6 +24,7 @@ from tests.network_util import Probe, stop_all
 from workstation_side.process import WorkstationProcess
 
 ROBOTS = ("robot1", "robot2")
+FOLLOW_AGAIN_S = 5.0  # after reaching the corridor, a robot must be following its own target within this
 
 
 class ColorArchive:
@@ -136,20 +137,29 @@ def test_each_robot_follows_its_own_target(following_fleet) -> None:
 
     # Each robot, in the same run, follows its own target out of the lab and through the door (x = 6.6 m)
     # into the corridor: past x = 9 m, still close behind it (the door costs a few metres, caught up along
-    # the corridor), its pipeline naming its own target and its controller following. (Later, at the
-    # crossing near x = 14 m, one of the two robots on this 2-core machine sometimes loses its target:
+    # the corridor), and then — at once or within a few seconds, the target often re-enters the view just
+    # there — its pipeline naming its own target and its controller following. (Later, at the crossing
+    # near x = 14 m, one of the two robots on this 2-core machine sometimes loses its target:
     # docs/follow.md, "Two robots, one workstation, live".)
-    reached: dict[str, bool] = {}
+    reached_at: dict[str, float] = {}
+    following: dict[str, bool] = {}
 
-    def both_reached() -> bool:
+    def both_following() -> bool:
         for p in ws.pipelines:
             ns = p.namespace
-            if ns not in reached and truths[ns] and truths[ns][-1].robot_x > 9.0 and gap_m(ns) < 6.0:
-                reached[ns] = naming_its_own_target(p) and p.stages["control"].state.name == "following"
-        return len(reached) == len(ROBOTS)
+            if ns not in reached_at and truths[ns] and truths[ns][-1].robot_x > 9.0 and gap_m(ns) < 6.0:
+                reached_at[ns] = time.monotonic()
+            if ns in reached_at and ns not in following and time.monotonic() - reached_at[ns] <= FOLLOW_AGAIN_S:
+                result = p.stages["perception"].last
+                if result.verdict.target_track_id is not None and naming_its_own_target(p) \
+                        and p.stages["control"].state.name == "following":
+                    following[ns] = True
+        return len(following) == len(ROBOTS) or (len(reached_at) == len(ROBOTS) and all(
+            time.monotonic() - t > FOLLOW_AGAIN_S for t in reached_at.values()))
 
-    assert wait_until(both_reached, 45), {ns: (truths[ns][-1].robot_x, gap_m(ns)) for ns in ROBOTS}
-    assert reached == {ns: True for ns in ROBOTS}
+    assert wait_until(both_following, 45 + FOLLOW_AGAIN_S), {ns: (truths[ns][-1].robot_x, gap_m(ns)) for ns in ROBOTS}
+    assert set(reached_at) == set(ROBOTS), {ns: (truths[ns][-1].robot_x, gap_m(ns)) for ns in ROBOTS}
+    assert following == {ns: True for ns in ROBOTS}, {ns: (truths[ns][-1].robot_x, gap_m(ns)) for ns in ROBOTS}
     for p in ws.pipelines:
         last = truths[p.namespace][-1]
         assert last.scenario == {"robot1": "corridor_blue", "robot2": "corridor_white"}[p.namespace]

@@ -57,7 +57,7 @@ class IdentifierSection:
     value_min: int = setting(50, ge=0, le=255, doc="Pixels darker than this are achromatic whatever their hue")
     hue_bins: int = setting(18, ge=2, le=180, doc="Hue bins of the chromatic part of the color model")
     value_bins: int = setting(8, ge=2, le=256, doc="Brightness bins of the achromatic part of the color model")
-    color_min_mass: float = setting(0.04, gt=0.0, le=1.0,
+    color_min_mass: float = setting(0.15, gt=0.0, le=1.0,
                                     doc="A color bin belongs to the target if it holds at least this share of its ROI")
     color_rate: float = setting(0.05, ge=0.0, le=1.0, doc="Online update rate of the color model per confirmed frame")
     depth_stride: int = setting(2, ge=1, le=16, unit="px",

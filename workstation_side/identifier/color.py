@@ -26,7 +26,7 @@ class HsvColorModel:
 
     def __init__(self, *, roi: tuple[float, float, float, float] = (0.25, 0.18, 0.75, 0.5),
                  roi_size: tuple[int, int] = (16, 24), s_min: int = 60, v_min: int = 50, hue_bins: int = 18,
-                 value_bins: int = 8, min_mass: float = 0.04, rate: float = 0.05, min_box_px: float = 8.0) -> None:
+                 value_bins: int = 8, min_mass: float = 0.15, rate: float = 0.05, min_box_px: float = 8.0) -> None:
         self.roi, self.roi_size = roi, roi_size
         self.s_min, self.v_min = s_min, v_min
         self.hue_bins, self.value_bins = hue_bins, value_bins
