@@ -208,6 +208,13 @@ def _target_row(msg: Any) -> tuple:
     return tuple(None if isinstance(x, float) and math.isnan(x) else x for x in row)
 
 
+def _counted_from_first(rows: list[tuple]) -> list[tuple]:
+    """Rows with the frame counter counted from the first row's: it counts the frames a process has paired
+    since it started, and a replay started at a frame's first message may pair one late image of the frame
+    before (the frames themselves are named by their stamps, which must agree)."""
+    return [(r[0], r[1] - rows[0][1], *r[2:]) for r in rows] if rows else rows
+
+
 def test_lockstep_replay_gives_the_live_target_state_sequence_every_time(sim_run) -> None:
     bag = Bag(sim_run["bag"])
     live = [m.decode(x.data, m.TARGET_STATE) for x in bag.messages() if x.topic == keys.TARGET.ros_name("robot1")]
@@ -229,7 +236,7 @@ def test_lockstep_replay_gives_the_live_target_state_sequence_every_time(sim_run
     runs = [_lockstep_replay(sim_run, f"targets{i}", "--start", start_s) for i in (1, 2)]
     for run in runs:
         rows = [_target_row(t) for t in run["targets"] if first_stamp <= m.stamp_ns(t.header.stamp) <= last_stamp]
-        assert rows == live_rows
+        assert _counted_from_first(rows) == _counted_from_first(live_rows)
     assert any(r[2] == live[0].TRACKING for r in live_rows)  # it selected and tracked someone
 
 
