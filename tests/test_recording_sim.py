@@ -33,6 +33,7 @@ from tests.recording_util import to_plain
 
 ROBOT_KEYS = ("camera/**", "scan", "odom", "sim/truth")  # what the robot publishes; the rest is the workstation's
 RECORD_S = 4.0  # at 5 fps (a loaded machine must not make the live workstation skip a frame)
+MIN_COMPARED_ROWS = 8  # the live TargetStates a replay is compared with, at least (else the test skips)
 # The workstation follows (the simulator's truth as detector, auto-selection), so the TargetStates it
 # publishes live and in lockstep replay carry real decisions: selection, tracks, boxes, distances.
 FOLLOW = ("--set", "detector.kind=oracle", "--set", "perception.auto_select=nearest",
@@ -229,6 +230,17 @@ def test_lockstep_replay_gives_the_live_target_state_sequence_every_time(sim_run
         pytest.skip(f"the live workstation decided on no TargetState for {len(missed)} of {len(in_range)} frames "
                     "(latest-only images on a busy host): nothing to compare the replay with")
     assert [r[0] for r in live_rows] == in_range
+    # The recorder is a best-effort subscriber like the workstation: an image it lost is a frame the replay
+    # cannot pair, after which the replay's tracker has seen other frames. Compare up to the first such frame.
+    depths = {header_stamp_ns(x.data) for x in bag.messages() if x.topic == keys.DEPTH.ros_name("robot1")}
+    truths = {header_stamp_ns(x.data) for x in bag.messages() if x.topic == keys.SIM_TRUTH.ros_name("robot1")}
+    unpaired = [r[0] for r in live_rows if r[0] not in depths or r[0] not in truths]
+    if unpaired:
+        live_rows = [r for r in live_rows if r[0] < unpaired[0]]
+        last_stamp = live_rows[-1][0] if live_rows else last_stamp
+    if len(live_rows) < MIN_COMPARED_ROWS or not any(r[2] == live[0].TRACKING for r in live_rows):
+        pytest.skip(f"the recording lost the depth image or the truth of frame {len(live_rows) + 1} of the live "
+                    "run: too few frames before it to compare the replay with")
     # Start the replay where the live workstation started: its first frame's messages (truth first).
     start = min(x.log_ns for x in bag.messages() if x.topic.startswith("/robot1/") and x.type != m.DIAGNOSTIC_ARRAY
                 and x.type != m.TARGET_STATE and _stamp_or_none(x) == first_stamp)
@@ -238,6 +250,7 @@ def test_lockstep_replay_gives_the_live_target_state_sequence_every_time(sim_run
         rows = [_target_row(t) for t in run["targets"] if first_stamp <= m.stamp_ns(t.header.stamp) <= last_stamp]
         assert _counted_from_first(rows) == _counted_from_first(live_rows)
     assert any(r[2] == live[0].TRACKING for r in live_rows)  # it selected and tracked someone
+    assert len(live_rows) >= MIN_COMPARED_ROWS
 
 
 def _stamp_or_none(msg: Any) -> int | None:
