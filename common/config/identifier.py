@@ -58,7 +58,8 @@ class IdentifierSection:
     hue_bins: int = setting(18, ge=2, le=180, doc="Hue bins of the chromatic part of the color model")
     value_bins: int = setting(8, ge=2, le=256, doc="Brightness bins of the achromatic part of the color model")
     color_min_mass: float = setting(0.15, gt=0.0, le=1.0,
-                                    doc="A color bin belongs to the target if it holds at least this share of its ROI")
+                                    doc="A color bin belongs to the target if it holds at least this share of its ROI "
+                                        "(much less lets the skin-hued bins of hands and neck match red and orange shirts)")
     color_rate: float = setting(0.05, ge=0.0, le=1.0, doc="Online update rate of the color model per confirmed frame")
     depth_stride: int = setting(2, ge=1, le=16, unit="px",
                                 doc="Distances read every n-th depth pixel of a box's torso patch (1 = all)")

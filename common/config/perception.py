@@ -53,7 +53,9 @@ class TrackerSection:
     new_track_score: float = setting(0.5, gt=0.0, le=1.0,
                                      doc="Detections below this score only continue tracks, matched after the "
                                          "confident ones; they never start a track")
-    min_hits: int = setting(2, ge=1, le=100, doc="A track is confirmed after this many matched frames (2 is enough against one-frame false positives; each more delays every re-entering person by a frame)")
+    min_hits: int = setting(2, ge=1, le=100,
+                            doc="A track is confirmed after this many matched frames (2 is enough against one-frame "
+                                "false positives; each more delays every re-entering person by a frame)")
     max_misses: int = setting(10, ge=0, le=1000, unit="frames",
                               doc="A confirmed track survives this many frames without a detection")
     position_noise: float = setting(0.05, gt=0.0, le=10.0, unit="box sizes",
