@@ -238,7 +238,7 @@ def test_lockstep_replay_gives_the_live_target_state_sequence_every_time(sim_run
     if unpaired:
         live_rows = [r for r in live_rows if r[0] < unpaired[0]]
         last_stamp = live_rows[-1][0] if live_rows else last_stamp
-    if len(live_rows) < MIN_COMPARED_ROWS or not any(r[2] == live[0].TRACKING for r in live_rows):
+    if unpaired and (len(live_rows) < MIN_COMPARED_ROWS or not any(r[2] == live[0].TRACKING for r in live_rows)):
         pytest.skip(f"the recording lost the depth image or the truth of frame {len(live_rows) + 1} of the live "
                     "run: too few frames before it to compare the replay with")
     # Start the replay where the live workstation started: its first frame's messages (truth first).
