@@ -25,6 +25,10 @@ class PerceptionSection:
     coast_frames: int = setting(2, ge=0, le=30, unit="frames",
                                 doc="When the detector misses the target for up to this many frames, report where its "
                                     "coasting track is predicted (TargetState predicted = true; state stays lost)")
+    select_retry_frames: int = setting(5, ge=0, le=300, unit="frames",
+                                       doc="A selection that finds nobody (a click where the detector missed the "
+                                           "person in that one frame) is tried on this many more frames before it "
+                                           "is refused")
     reconfirm_gap_s: float = setting(0.5, gt=0.0, le=60.0, unit="s",
                                      doc="After no frame for this long (a lost link), the first frame that tracks the "
                                          "target again is a re-confirmation: a Resume, so a robot that latched its "

@@ -95,6 +95,8 @@ class PerceptionStage:
         self.last: FrameResult | None = None
         self.on_frame: Any = None  # called with each FrameResult (lockstep evaluation, plots)
         self._request: Any = None
+        self._retrying: Any = None  # the request being tried again, and how many more frames it may take
+        self._retries_left = 0
         self._pending: CameraFrame | None = None
         self._last_state = "waiting"
         self._after_gap = False  # frames stopped for reconfirm_gap_s: the next tracking verdict re-confirms
@@ -185,6 +187,8 @@ class PerceptionStage:
     def _select(self, obs: Observation, stamp_ns: int, out: list[Output]) -> Verdict | None:
         """Apply a pending selection (or auto-select) on this frame; its verdict, or None if there was none."""
         request, self._request = self._request, None
+        if request is not None and request is not self._retrying:
+            self._retrying, self._retries_left = request, self.pcfg.select_retry_frames
         kwargs: dict[str, Any] | None = None
         if request is not None:
             kwargs = self._request_target(request, obs)
@@ -197,6 +201,10 @@ class PerceptionStage:
         try:
             verdict = self.identifier.select(obs, **kwargs)
         except SelectionError as exc:
+            if request is not None and self._retries_left > 0:
+                self._retries_left -= 1
+                self._request = request  # the next frame may show the person the operator saw
+                return None
             self.selection_errors += 1
             log.warning("selection refused: %s", exc)
             return None
