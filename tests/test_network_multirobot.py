@@ -25,6 +25,7 @@ from workstation_side.process import WorkstationProcess
 
 ROBOTS = ("robot1", "robot2")
 FOLLOW_AGAIN_S = 5.0  # after reaching the corridor, a robot must be following its own target within this
+REACH_GAP_M = 8.0  # how far behind its target a robot may come out of the lab door (docs/follow.md, two robots)
 
 
 class ColorArchive:
@@ -147,7 +148,7 @@ def test_each_robot_follows_its_own_target(following_fleet) -> None:
     def both_following() -> bool:
         for p in ws.pipelines:
             ns = p.namespace
-            if ns not in reached_at and truths[ns] and truths[ns][-1].robot_x > 9.0 and gap_m(ns) < 6.0:
+            if ns not in reached_at and truths[ns] and truths[ns][-1].robot_x > 9.0 and gap_m(ns) < REACH_GAP_M:
                 reached_at[ns] = time.monotonic()
             if ns in reached_at and ns not in following and time.monotonic() - reached_at[ns] <= FOLLOW_AGAIN_S:
                 result = p.stages["perception"].last
