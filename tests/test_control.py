@@ -197,3 +197,28 @@ def test_at_the_last_sighting_it_turns_the_way_the_target_left_the_view_never_st
     assert v == 0.0 and w == pytest.approx(-C.search_rate)  # it left the view on the right: turn right
     _, v, w = c.hold(target(math.nan, state="lost"), 3.0)
     assert w == pytest.approx(-C.search_rate)  # and on, until found or the search times out
+
+
+def test_lost_mid_image_it_turns_toward_where_the_target_was_walking_not_the_side_it_was_seen_on() -> None:
+    # Through a door and round into a corridor: the target, a little left of the image centre, walks off to
+    # the right and is hidden by the wall mid-image, never reaching the side of the view.
+    c = Clock()
+    c.feed(odom(), topic=keys.ODOM)
+    for k in range(19):  # 2 m ahead, from 0.8 m left of centre toward the right at 1 m/s
+        left = 0.8 - k / 30.0
+        c.feed(target(2.0, math.degrees(math.atan2(left, 2.0))))
+    assert math.degrees(c.ctl.sight(c.t).left_view_rad) > 5.0  # last seen left of centre
+    c.hold(target(math.nan, state="lost"), C.lost_coast_s + C.search_delay_s + 0.1)
+    c.feed(odom(2.0, 0.2, 0.0), topic=keys.ODOM, dt=0.1)  # where it was last seen, facing as before
+    _, v, w = c.hold(target(math.nan, state="lost"), 0.5)
+    assert v == 0.0 and w == pytest.approx(-C.search_rate)  # it was walking to the right: turn right
+    c.feed(odom(2.0, 0.2, -math.radians(120.0)), topic=keys.ODOM, dt=0.1)  # turned past where it walked to
+    _, v, w = c.hold(target(math.nan, state="lost"), 1.0)
+    assert w == pytest.approx(-C.search_rate)  # the turn chosen once: on the same way, not back and forth
+
+
+def test_a_target_that_stood_still_when_lost_gives_no_walking_direction() -> None:
+    c = Clock()
+    c.feed(odom(), topic=keys.ODOM)
+    c.hold(target(2.0, 12.0), 1.0)
+    assert math.isnan(c.ctl.sight(c.t).walking_to_rad)

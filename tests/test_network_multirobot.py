@@ -73,7 +73,7 @@ def _fleet(*, fps: int, workstation_sets: tuple[str, ...] = ()):
         stop_all(*robots, router)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="class")
 def fleet():
     yield from _fleet(fps=5)
 
@@ -84,39 +84,42 @@ def following_fleet():
     yield from _fleet(fps=10, workstation_sets=('perception.auto_select="nearest"', "perception.auto_select_frames=5"))
 
 
-def test_each_robots_streams_reach_its_own_pipeline_only(fleet) -> None:
-    ws, archive = fleet["ws"], fleet["archive"]
-    assert [p.namespace for p in ws.pipelines] == list(ROBOTS)
-    assert wait_until(lambda: all(p.counter.frames >= 3 and p.robot_alive for p in ws.pipelines), 30)
-    for p in ws.pipelines:
-        other = next(ns for ns in ROBOTS if ns != p.namespace)
-        assert {r.key.split("/")[0] for r in p.stats.reports()} == {p.namespace}
-        frame = p.counter.latest
-        assert wait_until(lambda: archive.image(p.namespace, frame.stamp_ns) is not None, 5)
-        assert np.array_equal(archive.image(p.namespace, frame.stamp_ns), frame.color)
-        theirs = archive.image(other, frame.stamp_ns)  # both sims start their clocks alike: same stamps happen
-        assert theirs is None or not np.array_equal(theirs, frame.color)
-    # Each pipeline reports on its own robot's status key.
-    probe = fleet["probe"]
-    assert wait_until(lambda: all(probe.value("workstation/streams", "frames", ns=ns) for ns in ROBOTS), 5)
+class TestRouting:
+    """Streams and commands of two robots through one router (the class ends the idle fleet before the
+    follow test starts its own: two fleets at once would be twice the load on a 2-core machine)."""
 
+    def test_each_robots_streams_reach_its_own_pipeline_only(self, fleet) -> None:
+        ws, archive = fleet["ws"], fleet["archive"]
+        assert [p.namespace for p in ws.pipelines] == list(ROBOTS)
+        assert wait_until(lambda: all(p.counter.frames >= 3 and p.robot_alive for p in ws.pipelines), 30)
+        for p in ws.pipelines:
+            other = next(ns for ns in ROBOTS if ns != p.namespace)
+            assert {r.key.split("/")[0] for r in p.stats.reports()} == {p.namespace}
+            frame = p.counter.latest
+            assert wait_until(lambda: archive.image(p.namespace, frame.stamp_ns) is not None, 5)
+            assert np.array_equal(archive.image(p.namespace, frame.stamp_ns), frame.color)
+            theirs = archive.image(other, frame.stamp_ns)  # both sims start their clocks alike: same stamps happen
+            assert theirs is None or not np.array_equal(theirs, frame.color)
+        # Each pipeline reports on its own robot's status key.
+        probe = fleet["probe"]
+        assert wait_until(lambda: all(probe.value("workstation/streams", "frames", ns=ns) for ns in ROBOTS), 5)
 
-@pytest.mark.parametrize("driven", ROBOTS)
-def test_cmd_vel_of_a_pipeline_moves_its_robot_only(fleet, driven: str) -> None:
-    ws, probe = fleet["ws"], fleet["probe"]
-    other = next(ns for ns in ROBOTS if ns != driven)
-    pipeline = ws.pipeline(driven)
-    pub = pipeline.wire.publisher(keys.CMD_VEL)
-    assert wait_until(lambda: pub.has_subscribers, 10)
-    other_x = probe.latest_odom(other)[1]
-    start = time.monotonic()
-    for _ in range(20):
-        pipeline.bus.publish(keys.CMD_VEL, m.twist(0.3, 0.0))  # the way the control stage will publish
-        time.sleep(0.05)
-    assert max(vx for _t, _x, vx in probe.odom_since(start, driven)) >= 0.29
-    assert all(vx == 0.0 for _t, _x, vx in probe.odom_since(start, other))
-    assert probe.latest_odom(other)[1] == other_x
-    assert wait_until(lambda: probe.latest_odom(driven)[2] == 0.0, 3)  # the watchdog stops it after
+    @pytest.mark.parametrize("driven", ROBOTS)
+    def test_cmd_vel_of_a_pipeline_moves_its_robot_only(self, fleet, driven: str) -> None:
+        ws, probe = fleet["ws"], fleet["probe"]
+        other = next(ns for ns in ROBOTS if ns != driven)
+        pipeline = ws.pipeline(driven)
+        pub = pipeline.wire.publisher(keys.CMD_VEL)
+        assert wait_until(lambda: pub.has_subscribers, 10)
+        other_x = probe.latest_odom(other)[1]
+        start = time.monotonic()
+        for _ in range(20):
+            pipeline.bus.publish(keys.CMD_VEL, m.twist(0.3, 0.0))  # the way the control stage will publish
+            time.sleep(0.05)
+        assert max(vx for _t, _x, vx in probe.odom_since(start, driven)) >= 0.29
+        assert all(vx == 0.0 for _t, _x, vx in probe.odom_since(start, other))
+        assert probe.latest_odom(other)[1] == other_x
+        assert wait_until(lambda: probe.latest_odom(driven)[2] == 0.0, 3)  # the watchdog stops it after
 
 
 def test_each_robot_follows_its_own_target(following_fleet) -> None:
@@ -158,9 +161,18 @@ def test_each_robot_follows_its_own_target(following_fleet) -> None:
         return len(following) == len(ROBOTS) or (len(reached_at) == len(ROBOTS) and all(
             time.monotonic() - t > FOLLOW_AGAIN_S for t in reached_at.values()))
 
-    assert wait_until(both_following, 45 + FOLLOW_AGAIN_S), {ns: (truths[ns][-1].robot_x, gap_m(ns)) for ns in ROBOTS}
-    assert set(reached_at) == set(ROBOTS), {ns: (truths[ns][-1].robot_x, gap_m(ns)) for ns in ROBOTS}
-    assert following == {ns: True for ns in ROBOTS}, {ns: (truths[ns][-1].robot_x, gap_m(ns)) for ns in ROBOTS}
+    def where() -> dict[str, str]:
+        out = {}
+        for p in ws.pipelines:
+            last, c = truths[p.namespace][-1], p.stages["control"]
+            out[p.namespace] = (f"robot at ({last.robot_x:.2f}, {last.robot_y:.2f}) m, {gap_m(p.namespace):.1f} m "
+                                f"from its target, control {c.state.name} {c.status().message}, "
+                                f"perception {p.stages['perception'].last.verdict.state}")
+        return out
+
+    assert wait_until(both_following, 45 + FOLLOW_AGAIN_S), where()
+    assert set(reached_at) == set(ROBOTS), where()
+    assert following == {ns: True for ns in ROBOTS}, where()
     for p in ws.pipelines:
         last = truths[p.namespace][-1]
         assert last.scenario == {"robot1": "corridor_blue", "robot2": "corridor_white"}[p.namespace]

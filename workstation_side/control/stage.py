@@ -26,6 +26,8 @@ from workstation_side.perception.messages import has_target, state_name
 
 MAX_RAMP_DT_S = 0.2  # a gap in the inputs must not turn into one big step of the command
 OUTLIER_SLACK_M = 0.3  # a sighting may be this much off the last one whatever the time between them
+WALKING_MIN_SPEED = 0.2  # m/s: slower than this when last seen, it was standing (no way it was walking)
+WALKING_ON_S = 2.0  # the search looks toward where the target's last walk leads this long after
 
 
 class FollowController:
@@ -123,7 +125,17 @@ class FollowController:
                 distance = last_seen_m
         speed = self.motion.speed(now) if held else 0.0
         return Sight(now, fresh, self._selected, fresh and self._seen_now, now - self._seen_s, distance, aim,
-                     last_seen, last_seen_m, speed, self._angle)
+                     last_seen, last_seen_m, speed, self._angle, self._walking_to(pose))
+
+    def _walking_to(self, pose: Pose | None) -> float:
+        """Bearing from ``pose`` of the point the target was walking toward when last seen (NaN if it stood)."""
+        walked = self.motion.walked()
+        if pose is None or walked is None:
+            return math.nan
+        (x, y), (vx, vy) = walked
+        if math.hypot(vx, vy) < WALKING_MIN_SPEED:
+            return math.nan
+        return pose.bearing(x + vx * WALKING_ON_S, y + vy * WALKING_ON_S)
 
     def _step(self, now: float) -> Any:
         s = self.sight(now)

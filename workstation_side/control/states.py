@@ -33,6 +33,7 @@ class Sight:
     last_seen_m: float = math.nan  # distance along the trail to where it was last seen (NaN: unknown)
     target_speed: float = 0.0      # the target's walking speed over the floor (m/s; 0 when unknown)
     left_view_rad: float = math.nan  # its angle in the camera when last seen: the side it left the view on
+    walking_to_rad: float = math.nan  # bearing of where it was walking to when last seen (NaN: standing, unknown)
 
 
 def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float, speed: float = 0.0) -> tuple[float, float]:
@@ -93,13 +94,14 @@ class Following(State):
 
 class Searching(State):
     """The target is lost: stop and wait a moment (at once if it was lost farther than the following
-    distance: it walked on), drive along its trail to where it was last seen and turn the way it left the
-    view; without a trail turn toward where it was last seen."""
+    distance: it walked on), drive along its trail to where it was last seen and turn toward where it was
+    walking (or the way it left the view); without a trail turn toward where it was last seen."""
 
     name = "searching"
 
     def __init__(self, lost_at_s: float) -> None:
         self.lost_at_s = lost_at_s
+        self.turn = 0.0  # the way it turns at the last sighting, chosen once there (+1 left, -1 right)
 
     def update(self, cfg: "ControlSection", s: Sight) -> State:
         if not (s.fresh and s.selected):
@@ -121,10 +123,18 @@ class Searching(State):
         if trail and s.last_seen_m > SEARCH_REACH_M:
             return _creep(cfg, s.aim_rad)  # along the trail to where it was last seen, slowly
         if trail:
-            # There and nothing in view: turn the way it left the camera's view (round a corner, out of a door,
-            # it left on the side it turned to) until it is found or the search times out; never stand.
-            a = s.left_view_rad if math.isfinite(s.left_view_rad) else a
-        elif math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
+            # There and nothing in view: turn toward where it was walking (through a door and round into a
+            # corridor it is often lost mid-image, hidden by the wall, not at the side of the view), else the
+            # way it left the camera's view, and keep turning that way until it is found or the search times
+            # out; never stand.
+            if not self.turn:
+                dead = math.radians(cfg.angle_deadband_deg)
+                walking = s.walking_to_rad if math.isfinite(s.walking_to_rad) and abs(s.walking_to_rad) > dead \
+                    else math.nan
+                a = walking if math.isfinite(walking) else s.left_view_rad if math.isfinite(s.left_view_rad) else a
+                self.turn = -1.0 if math.isfinite(a) and a < 0 else 1.0
+            return 0.0, self.turn * cfg.search_rate
+        if math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
             return 0.0, 0.0  # no trail, facing where it was: nothing to turn to
         return 0.0, (-1.0 if math.isfinite(a) and a < 0 else 1.0) * cfg.search_rate
 

@@ -91,6 +91,15 @@ class TargetMotion:
         old = next((s for s in reversed(self._seen) if newest[0] - s[0] >= self.window_s), self._seen[0])
         return (old, newest) if newest[0] > old[0] else None
 
+    def walked(self) -> tuple[tuple[float, float], tuple[float, float]] | None:
+        """Where it was last seen and its velocity (m/s) over the ``window_s`` before, however long ago that
+        was — the way it was walking when it went out of sight; None without two sightings."""
+        span = self._span()
+        if span is None:
+            return None
+        (t0, x0, y0), (t1, x1, y1) = span
+        return (x1, y1), ((x1 - x0) / (t1 - t0), (y1 - y0) / (t1 - t0))
+
     def speed(self, now: float) -> float:
         """m/s over the last ``window_s`` of sightings; 0 without two of them or once they are stale."""
         span = self._span()
