@@ -15,7 +15,7 @@ from workstation_side.identifier import Observation, TargetIdentifier, Verdict
 from workstation_side.identifier.features import pairwise_overlap
 from workstation_side.identifier.memory import TargetMemory
 from workstation_side.identifier.timing import FrameClock
-from workstation_side.identifier.synthetic import Corridor, Person, Scene
+from workstation_side.identifier.synthetic import RED, Corridor, Person, Scene
 
 CFG = load_config(None)
 CAMERA = CameraModel.from_config(CFG.camera)
@@ -230,3 +230,31 @@ def test_rates_per_frame_follow_the_measured_frame_rate():
     at30, at10 = lost_for(4, 1.0), lost_for(4, 3.0)
     assert at30.angle_slack_deg == pytest.approx(2.0) and at10.angle_slack_deg == pytest.approx(6.0)
     assert at30.box is not None and at10.box is None  # 12 nominal frames lost > the 8 the box counts for
+
+
+def test_its_id_handed_to_a_crosser_in_another_shirt_at_the_same_depth_is_given_up_for_the_target():
+    """The tracker gives the target's id to a red-shirted crosser that steps into the target's place at the
+    same depth, and the target, beside it, a new id: location, IoU and height all say the crosser (no depth
+    jump either). Its shirt says otherwise: the id is given up within ``color_veto_frames``, never learnt
+    from, and the target is re-identified under its new id (not refused as "seen beside" the crosser)."""
+    scene = Scene(CAMERA, [Person(TARGET, -0.3, 3.0, 1.75), Person(5, 1.4, 3.0, 1.74, shirt=RED)])
+    NEW = 9
+
+    def swap_at_60(t: int, people: list[Person]) -> None:
+        if t == 60:
+            people[0].track_id, people[0].x = NEW, 0.9
+            people[1].track_id, people[1].x = TARGET, -0.3
+
+    cfg = CFG.identifier
+    ident, records = run(scene, 130, swap_at_60)
+    followed_crosser = wrong_picks(records)
+    assert followed_crosser and followed_crosser[0] == 60, "the hijacking crosser must have been followed"
+    assert max(followed_crosser) < 60 + cfg.color_veto_frames + 1
+    assert NEW not in ident.memory.companions
+    # Location and IoU outvote color in the classifier until the lost target's angle slack has grown
+    # (about a second): then it is back, for good.
+    assert [v.target_track_id for t, v, _truth, _boxes in records if t >= 100] == [NEW] * 30
+    # Without the veto the crosser is followed to the end.
+    again = Scene(CAMERA, [Person(TARGET, -0.3, 3.0, 1.75), Person(5, 1.4, 3.0, 1.74, shirt=RED)])
+    _ident, records = run(again, 130, swap_at_60, cfg=replace(cfg, color_veto=0.0))
+    assert [v.target_track_id for t, v, _truth, _boxes in records if t >= 60] == [TARGET] * 70

@@ -41,6 +41,11 @@ class IdentifierSection:
                                        doc="While lost, the target's distance may have changed this much per frame "
                                            "(plus 0.3 m; walking and the robot's own motion, at 30 fps): its own track "
                                            "coming back farther off than that is someone else the tracker gave its id")
+    color_veto: float = setting(0.1, ge=0.0, le=1.0,
+                                doc="A followed track, clear of other boxes, whose color matches the target's less "
+                                    "than this is someone else (the tracker moved the id onto another shirt); 0 = off")
+    color_veto_frames: float = setting(6.0, ge=1.0, le=10000.0, unit="frames",
+                                       doc="For this long (nominal 30 fps frames) before the veto applies")
     update_margin: float = setting(0.15, ge=0.0, le=1.0,
                                    doc="Learn a frame only if the target outscores everyone else by this")
     overlap_ambiguous: float = setting(0.3, ge=0.0, le=1.0,

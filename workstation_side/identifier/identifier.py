@@ -229,7 +229,9 @@ class TargetIdentifier:
         self._target_index = i
         self.memory.observe(tid, frame.obs.boxes[i], float(frame.meas.angle_h_deg[i]),
                             continuous=tid == self.memory.track_id, distance_m=float(frame.meas.distance_m[i]))
-        self.memory.companions.update(t for t in frame.obs.track_ids.tolist() if t != tid)
+        other_shirt = bool(self._another_shirt(frame)[i])
+        if not other_shirt:  # beside someone in another shirt under the target's id proves nothing about anyone
+            self.memory.companions.update(t for t in frame.obs.track_ids.tolist() if t != tid)
         if frame.overlap[i] > cfg.overlap_ambiguous:
             return
         others = np.delete(frame.scores, i)
@@ -239,7 +241,7 @@ class TargetIdentifier:
         Y = np.zeros(len(frame.X), dtype=int)
         Y[i] = 1
         self.classifier.learn_many(frame.X, Y)
-        if frame.color_ok[i]:
+        if frame.color_ok[i] and not other_shirt:  # never learn another shirt
             self.color.learn_bins(frame.bins[i])
         self.memory.confirm_height(float(frame.meas.height_m[i]))
 
@@ -308,16 +310,15 @@ class TargetIdentifier:
         lost, span = self.memory.frames_lost, self.memory.lost_span
         in_view = self._in_view(frame.obs.boxes, frame.meas.distance_m)
         eligible = np.array([t not in self.memory.companions and self._looks_like_target(t) for t in ids],
-                            dtype=bool) & in_view
+                            dtype=bool) & in_view & ~self._another_shirt(frame)
         own = frame.index_of(self.memory.track_id)
         if own is not None:
             d = float(frame.meas.distance_m[own])
             if not self.reachable(d, span):
                 # Its id, but too far from where the target was: the tracker gave it to someone else. Until its
                 # depth agrees again it is a track like any other, its streak (the target's) starts again.
-                self.memory.handed_over = self.memory.track_id
-                self.evidence.get(ids[own]).streak = 0
-            elif np.isfinite(d):
+                self.handed_over(frame, own)
+            elif np.isfinite(d) and not self._another_shirt(frame)[own]:
                 self.memory.handed_over = None  # where the target could be after all: a bad depth reading passed
         if self.memory.handed_over == self.memory.track_id:
             own = None
@@ -335,6 +336,18 @@ class TargetIdentifier:
             if min(rec.streak, lost) >= cfg.reid_frames and s[k] >= best_s:
                 best, best_s = k, s[k]
         return best
+
+    def _another_shirt(self, frame: Frame) -> np.ndarray:
+        """People clear of other boxes whose color matches the target's less than ``color_veto``: not the
+        target, whatever location and height say."""
+        f1 = frame.features[:, COLOR]
+        with np.errstate(invalid="ignore"):
+            return (f1 < self.cfg.color_veto) & (frame.overlap <= self.cfg.overlap_ambiguous)
+
+    def handed_over(self, frame: Frame, i: int) -> None:
+        """The target's track ``i`` is someone else now (the tracker gave its id away)."""
+        self.memory.handed_over = self.memory.track_id
+        self.evidence.get(int(frame.obs.track_ids[i])).streak = 0
 
     def reachable(self, distance_m: float, frames: float) -> bool:
         """Whether the target could be at ``distance_m`` now, ``frames`` nominal (30 fps) frames after it was

@@ -9,6 +9,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numpy as np
+
+from workstation_side.identifier.features import COLOR
+
 if TYPE_CHECKING:
     from workstation_side.identifier.identifier import Frame, TargetIdentifier
 
@@ -54,11 +58,17 @@ class Tracking(State):
 
     def __init__(self) -> None:
         self.doubt = 0  # consecutive frames the classifier did not believe the followed track
+        self.other_shirt = 0.0  # nominal frames the followed track, clear of others, wore another color
 
     def update(self, ident: "TargetIdentifier", frame: "Frame") -> State:
         i = frame.index_of(ident.memory.track_id)
         if i is not None and not ident.reachable(float(frame.meas.distance_m[i]), ident.clock.scale):
             i = None  # the track jumped in depth: the tracker moved its id onto someone else (a crosser in front)
+        if i is not None and self._wears_another_color(ident, frame, i):
+            # The tracker moved its id onto someone in another shirt (a crosser at the same depth): not taken
+            # back at once as the target's own track coming back, its streak (the target's) starts again.
+            ident.handed_over(frame, i)
+            i = None
         if i is None:
             return Lost().update(ident, frame)
         better = ident.correction_candidate(frame, i)
@@ -75,6 +85,16 @@ class Tracking(State):
             return self
         ident.confirm(frame, i, trusted=False)
         return self
+
+    def _wears_another_color(self, ident: "TargetIdentifier", frame: "Frame", i: int) -> bool:
+        """The followed track's color has not matched the target's, with no other box over it (whose
+        shirt would be in its ROI), for ``color_veto_frames``."""
+        cfg = ident.cfg
+        f1 = float(frame.features[i, COLOR])
+        if cfg.color_veto <= 0 or not np.isfinite(f1) or frame.overlap[i] > cfg.overlap_ambiguous:
+            return False  # no color to tell, or someone else's shirt may be in the ROI: no evidence either way
+        self.other_shirt = self.other_shirt + ident.clock.scale if f1 < cfg.color_veto else 0.0
+        return self.other_shirt >= cfg.color_veto_frames
 
 
 class Lost(State):
