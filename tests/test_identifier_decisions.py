@@ -258,3 +258,24 @@ def test_its_id_handed_to_a_crosser_in_another_shirt_at_the_same_depth_is_given_
     again = Scene(CAMERA, [Person(TARGET, -0.3, 3.0, 1.75), Person(5, 1.4, 3.0, 1.74, shirt=RED)])
     _ident, records = run(again, 130, swap_at_60, cfg=replace(cfg, color_veto=0.0))
     assert [v.target_track_id for t, v, _truth, _boxes in records if t >= 60] == [TARGET] * 70
+
+
+def test_when_the_followed_track_is_lost_tracks_born_just_before_are_not_companions():
+    """A tracker swapping ids gives the target a new one just as the followed id goes to someone else:
+    that new track was "seen beside" a followed track that was no longer the target's. Long-seen
+    neighbours stay companions."""
+    scene = trio()
+    scene.people.append(Person(4, 0.4, 3.5, 1.75, visible=False))
+
+    def newcomer(t: int, people: list[Person]) -> None:
+        people[3].visible = t >= 36  # born 4 frames before the loss below
+
+    ident, records = run(scene, 40, newcomer)
+    assert {TALL, TWIN, 4} <= ident.memory.companions
+    last = records[-1]
+    obs = Observation(np.zeros((CAMERA.intrinsics.height, CAMERA.intrinsics.width, 3), np.uint8), None,
+                      last[1].track_ids, last[3])
+    frame = ident._assess(obs)
+    ident.newcomers_unproven(frame)
+    assert 4 not in ident.memory.companions  # within window_frames of the loss
+    assert {TALL, TWIN} <= ident.memory.companions  # beside the target for 40 frames

@@ -344,6 +344,16 @@ class TargetIdentifier:
         with np.errstate(invalid="ignore"):
             return (f1 < self.cfg.color_veto) & (frame.overlap <= self.cfg.overlap_ambiguous)
 
+    def newcomers_unproven(self, frame: Frame) -> None:
+        """The followed track is lost: tracks born in the last ``window_frames`` (nominal) were seen beside a
+        track that may already not have been the target's — a tracker swapping ids gives the target a new
+        one just then — so being seen beside it proves nothing; they are not companions."""
+        recent = self.frame_no - self.cfg.window_frames / max(self.clock.scale, 1e-9)
+        for tid in frame.obs.track_ids.tolist():
+            rec = self.evidence.get(tid)
+            if rec is not None and rec.first_seen >= recent:
+                self.memory.companions.discard(tid)
+
     def handed_over(self, frame: Frame, i: int) -> None:
         """The target's track ``i`` is someone else now (the tracker gave its id away)."""
         self.memory.handed_over = self.memory.track_id

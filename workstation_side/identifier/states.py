@@ -70,6 +70,7 @@ class Tracking(State):
             ident.handed_over(frame, i)
             i = None
         if i is None:
+            ident.newcomers_unproven(frame)
             return Lost().update(ident, frame)
         better = ident.correction_candidate(frame, i)
         if better is None and frame.scores[i] < ident.cfg.accept_score:
@@ -77,6 +78,7 @@ class Tracking(State):
             self.doubt = 0 if better is not None else self.doubt + 1
             if better is None and self.doubt >= ident.cfg.reid_frames:
                 ident.memory.missed(ident.clock.scale)
+                ident.newcomers_unproven(frame)
                 return Lost()
         else:
             self.doubt = 0
