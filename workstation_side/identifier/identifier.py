@@ -309,8 +309,9 @@ class TargetIdentifier:
         ids = frame.obs.track_ids.tolist()
         lost, span = self.memory.frames_lost, self.memory.lost_span
         in_view = self._in_view(frame.obs.boxes, frame.meas.distance_m)
+        other_shirt = self._another_shirt(frame)
         eligible = np.array([t not in self.memory.companions and self._looks_like_target(t) for t in ids],
-                            dtype=bool) & in_view & ~self._another_shirt(frame)
+                            dtype=bool) & in_view & ~other_shirt
         own = frame.index_of(self.memory.track_id)
         if own is not None:
             d = float(frame.meas.distance_m[own])
@@ -318,7 +319,7 @@ class TargetIdentifier:
                 # Its id, but too far from where the target was: the tracker gave it to someone else. Until its
                 # depth agrees again it is a track like any other, its streak (the target's) starts again.
                 self.handed_over(frame, own)
-            elif np.isfinite(d) and not self._another_shirt(frame)[own]:
+            elif np.isfinite(d) and not other_shirt[own]:
                 self.memory.handed_over = None  # where the target could be after all: a bad depth reading passed
         if self.memory.handed_over == self.memory.track_id:
             own = None
