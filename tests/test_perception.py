@@ -98,6 +98,15 @@ def test_a_click_on_a_frame_without_that_persons_box_is_applied_on_the_next_that
     assert rig.stage.selection_errors == 0 and [r.reason for r in rig.resumes] == [m.RESUME_SELECTED]
 
 
+def test_nearest_asked_while_nobody_is_tracked_yet_is_applied_once_someone_is() -> None:
+    rig = Rig(trio("tracker.min_hits=3"))
+    msg = rig.select(NEAREST)  # the first frame: no confirmed track yet
+    assert not msg.people and state_name(msg) == "waiting"
+    msg = rig.frames(2)
+    assert state_name(msg) == "training" and box_iou(_box(msg), rig.truth_box("A")[None])[0] > 0.9
+    assert rig.stage.selection_errors == 0
+
+
 def test_nearest_picks_the_nearest_person_near_the_image_centre_and_clear_forgets_it() -> None:
     rig = Rig(trio())
     rig.frames(5)

@@ -191,7 +191,10 @@ class PerceptionStage:
             self._retrying, self._retries_left = request, self.pcfg.select_retry_frames
         kwargs: dict[str, Any] | None = None
         if request is not None:
-            kwargs = self._request_target(request, obs)
+            try:
+                kwargs = self._request_target(request, obs)
+            except SelectionError as exc:
+                return self._refused(request, exc)
         elif self.auto is not None and self.identifier.state_name == "waiting":
             d = measure(self.camera, obs.boxes, obs.depth, depth_stride=self.cfg.identifier.depth_stride).distance_m
             tid = self.auto.update(obs.track_ids, obs.boxes, d, self.cfg.camera.width)
@@ -201,19 +204,24 @@ class PerceptionStage:
         try:
             verdict = self.identifier.select(obs, **kwargs)
         except SelectionError as exc:
-            if request is not None and self._retries_left > 0:
-                self._retries_left -= 1
-                self._request = request  # the next frame may show the person the operator saw
-                return None
-            self.selection_errors += 1
-            log.warning("selection refused: %s", exc)
-            return None
+            return self._refused(request, exc)
         self.auto = None
         self.selections += 1
         self.selection_epoch = time.time_ns()
         log.info("target selected: track %s (%s)", verdict.target_track_id, kwargs)
         out.append((keys.RESUME, m.resume(stamp_ns, m.RESUME_SELECTED, self.selection_epoch, verdict.target_track_id)))
         return verdict
+
+    def _refused(self, request: Any, exc: SelectionError) -> None:
+        """A selection that found nobody: tried again on the next frames (it may show the person the operator
+        saw), up to ``select_retry_frames``; then refused."""
+        if request is not None and self._retries_left > 0:
+            self._retries_left -= 1
+            self._request = request
+            return None
+        self.selection_errors += 1
+        log.warning("selection refused: %s", exc)
+        return None
 
     def _request_target(self, msg: Any, obs: Observation) -> dict[str, Any] | None:
         mode = int(msg.mode)
@@ -223,9 +231,7 @@ class PerceptionStage:
             return {"track_id": int(msg.track_id)}
         if mode == NEAREST:
             if not len(obs.track_ids):
-                self.selection_errors += 1
-                log.warning("selection refused: nobody in view")
-                return None
+                raise SelectionError("nobody in view")
             d = measure(self.camera, obs.boxes, obs.depth, depth_stride=self.cfg.identifier.depth_stride).distance_m
             return {"track_id": nearest_near_centre(obs.track_ids, obs.boxes, d, width=self.cfg.camera.width,
                                                     band=self.pcfg.centre_band)}
