@@ -31,7 +31,7 @@ from common.camera import CameraModel  # noqa: E402
 from common.config import load_config  # noqa: E402
 from workstation_side.identifier import Observation, TargetIdentifier  # noqa: E402
 from workstation_side.identifier.features import feature_matrix, measure  # noqa: E402
-from workstation_side.identifier.synthetic import BLACK, BLUE, WHITE, Corridor, Person, Scene  # noqa: E402
+from bench.synthetic_people import BLACK, BLUE, WHITE, Corridor, Person, Scene  # noqa: E402
 
 NAMES = ["color", "height", "location", "iou"]
 

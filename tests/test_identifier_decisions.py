@@ -15,7 +15,7 @@ from workstation_side.identifier import Observation, TargetIdentifier, Verdict
 from workstation_side.identifier.features import pairwise_overlap
 from workstation_side.identifier.memory import TargetMemory
 from workstation_side.identifier.timing import FrameClock
-from workstation_side.identifier.synthetic import RED, Corridor, Person, Scene
+from bench.synthetic_people import RED, Corridor, Person, Scene
 
 CFG = load_config(None)
 CAMERA = CameraModel.from_config(CFG.camera)
@@ -275,7 +275,7 @@ def test_when_the_followed_track_is_lost_tracks_born_just_before_are_not_compani
     last = records[-1]
     obs = Observation(np.zeros((CAMERA.intrinsics.height, CAMERA.intrinsics.width, 3), np.uint8), None,
                       last[1].track_ids, last[3])
-    frame = ident._assess(obs)
-    ident.newcomers_unproven(frame)
+    frame = ident.mode.assess(obs, ident.frame_no + 1, 0.0, ident.memory, ident.clock)
+    ident.rules.newcomers_unproven(frame, ident.memory, ident.frame_scale)
     assert 4 not in ident.memory.companions  # within window_frames of the loss
     assert {TALL, TWIN} <= ident.memory.companions  # beside the target for 40 frames

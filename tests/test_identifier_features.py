@@ -12,7 +12,7 @@ from common.config.identifier import IdentifierSection
 from workstation_side.identifier.color import HsvColorModel
 from workstation_side.identifier.features import (Reference, closeness, feature_matrix, measure, modified_iou,
                                                   occluded_by_nearer, pairwise_overlap)
-from workstation_side.identifier.synthetic import BLACK, BLUE, GREY, WHITE
+from bench.synthetic_people import BLACK, BLUE, GREY, WHITE
 
 CAMERA = CameraModel(Intrinsics.from_fov(640, 480, 60.0, 49.5), mount_height_m=1.47)
 

@@ -3,14 +3,64 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
-from common.config.loader import setting
+from common.config.loader import section, setting
+
+
+@dataclass(frozen=True)
+class IdentitySection:
+    """The identity mode (DESIGN §3b): where a person can be, what they look like, who they are not."""
+
+    walk_speed_max: float = setting(2.0, gt=0.0, le=10.0, unit="m/s",
+                                    doc="A hidden target walks at most this fast: after a loss, only people within "
+                                        "this speed times the time elapsed (plus noise) of where it was can be it")
+    walk_accel_max: float = setting(1.5, gt=0.0, le=20.0, unit="m/s²",
+                                    doc="A walker changes velocity at most this fast: after a loss, only people within "
+                                        "half this times the time elapsed squared (plus noise) of where its last "
+                                        "velocity would have taken it can be it")
+    velocity_noise: float = setting(0.3, ge=0.0, le=5.0, unit="m/s",
+                                    doc="Uncertainty of the target's last measured velocity (its share of the "
+                                        "reachable region grows with the time elapsed)")
+    reach_sigmas: float = setting(3.0, gt=0.0, le=10.0,
+                                  doc="Measurement noise allowed on top of the walking limits, in standard "
+                                      "deviations of the positions' covariances")
+    window_s: float = setting(0.3, gt=0.0, le=10.0, unit="s",
+                              doc="Appearance evidence is averaged over about this long (time, not frames: the "
+                                  "frame rate varies); a candidate is decided on only after this much of it")
+    min_evidence_frames: int = setting(2, ge=1, le=100, unit="frames",
+                                       doc="...and at least this many frames of it")
+    accept_score: float = setting(0.5, ge=0.0, le=1.0,
+                                  doc="A candidate's windowed appearance score must reach this to be the target")
+    margin: float = setting(0.15, ge=0.0, le=1.0,
+                            doc="...and beat every other reachable candidate's by this; otherwise nobody is named "
+                                "and the robot searches")
+    reject_score: float = setting(0.2, ge=0.0, le=1.0,
+                                  doc="The followed track whose windowed appearance score, seen clear of others, is "
+                                      "below this is someone else (the tracker gave them the target's track)")
+    height_bound_m: float = setting(0.1, gt=0.0, le=2.0, unit="m",
+                                    doc="Height difference at which the height similarity reaches 0")
+    init_thresholds: tuple[float, float, float, float] = setting(
+        (0.5, 0.5, 0.5, 0.5), ge=0.0, le=1.0,
+        doc="Initial samples: similarities >= these (head, torso, legs, height) are the target")
+    floor_sigma_m: float = setting(0.1, gt=0.0, le=5.0, unit="m",
+                                   doc="Without a floor tracker: standard deviation of a position measured from depth")
+    range_sigma: float = setting(0.15, gt=0.0, le=1.0,
+                                 doc="Without a floor tracker or depth: relative standard deviation of a distance "
+                                     "ranged from the box's height and a person's height")
+    nominal_height_m: float = setting(1.7, gt=0.5, le=2.5, unit="m",
+                                      doc="Height assumed to range a person without depth before the target's is known")
 
 
 @dataclass(frozen=True)
 class IdentifierSection:
     """Features, the online-boosting classifier and the decision rules of the target identifier."""
 
+    mode: Literal["paper", "identity"] = setting(
+        "paper", doc="paper: OzaBoost over color, height, location and IoU with heeler's rules (the paper's "
+                     "comparison); identity: continuity of the floor track, reachability after a loss, "
+                     "re-identification by appearance (DESIGN §3b)")
+    identity: IdentitySection = section(IdentitySection, doc="The identity mode's reachability and appearance decisions")
     learners: int = setting(40, ge=1, le=1000, doc="Weak learners (decision stumps) in the OzaBoost classifier")
     seed: int = setting(0, ge=0, doc="Seed of the initial samples and of OzaBoost's Poisson draws")
     two_features: bool = setting(False,

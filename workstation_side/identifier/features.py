@@ -129,3 +129,39 @@ def feature_matrix(color: np.ndarray, m: Measurements, boxes: np.ndarray, ref: R
         f[:, LOCATION] = closeness(np.maximum(np.abs(m.angle_h_deg - ref.angle_h_deg) - ref.angle_slack_deg, 0.0),
                                    angle_bound_deg)
     return f
+
+
+@dataclass(frozen=True)
+class Look:
+    """What the camera shows of everyone in a frame, whatever the mode: measurements (a person behind a
+    nearer, overlapping one has no distance or height of their own), the largest overlap of each box with
+    another, and who was detected in this frame (not a tracker's coasting prediction)."""
+
+    meas: Measurements
+    overlap: np.ndarray
+    visible: np.ndarray
+
+
+def look_at(camera: CameraModel, obs, cfg) -> Look:
+    """:class:`Look` of an observation (``obs``: identifier Observation; ``cfg``: IdentifierSection)."""
+    m = measure(camera, obs.boxes, obs.depth, depth_stride=cfg.depth_stride)
+    pairs = overlap_matrix(obs.boxes)
+    hidden = occluded_by_nearer(obs.boxes, cfg.overlap_ambiguous, pairs)
+    if hidden.any():  # a nearer person's depth would give them someone else's height
+        m = Measurements(np.where(hidden, np.nan, m.distance_m), np.where(hidden, np.nan, m.height_m),
+                         m.angle_h_deg)
+    visible = np.ones(len(obs.boxes), dtype=bool) if obs.visible is None else obs.visible
+    return Look(m, pairwise_overlap(obs.boxes, pairs), visible)
+
+
+EDGE_PX = 8.0  # a box this close to the image's left or right edge is cut there
+
+
+def in_view(camera: CameraModel, boxes: np.ndarray, distance_m: np.ndarray) -> np.ndarray:
+    """Boxes showing a person, not a sliver of one: clear of the image's left and right edges, or at least
+    :data:`PARTIAL_WIDTH` as wide as a person at their distance. A person half out of view shows too little (a
+    sliver's color and height are not the person's) to be judged by their looks."""
+    width = camera.intrinsics.width
+    clear = (boxes[:, 0] > EDGE_PX) & (boxes[:, 2] < width - EDGE_PX)
+    expected = camera.intrinsics.fx * PERSON_WIDTH_M / np.where(distance_m > 0, distance_m, np.inf)
+    return clear | (boxes[:, 2] - boxes[:, 0] >= PARTIAL_WIDTH * expected)

@@ -1,11 +1,13 @@
 """What the identifier remembers about the target between frames: its last tracked state (for
-f3/f4), a motion estimate to predict it while hidden, its long-term height (for f2), and the
-tracks that were seen beside it (so they are not mistaken for it after an occlusion)."""
+f3/f4), a motion estimate to predict it while hidden, its long-term height (for f2), where it was last
+seen on the floor, and the tracks that were seen beside it (so they are not mistaken for it after an
+occlusion)."""
 
 from __future__ import annotations
 
 import statistics
 from collections import deque
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -13,6 +15,28 @@ from workstation_side.identifier.features import Reference
 
 _VELOCITY_GAIN = 0.3     # EMA gain of the per-frame motion estimate
 _VELOCITY_DAMPING = 0.9  # per hidden frame: a hidden person is assumed to slow down, not to fly off
+
+
+@dataclass
+class Whereabouts:
+    """The target's last confirmed floor state (odometry frame)."""
+
+    seen_s: float = float("nan")                  # when (the frame's stamp)
+    xy: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    cov: np.ndarray = field(default_factory=lambda: np.eye(2) * 0.01)
+    recent: deque = field(default_factory=lambda: deque(maxlen=64))  # (t, x, y) of the latest sightings
+
+    @property
+    def known(self) -> bool:
+        return bool(np.isfinite(self.xy).all())
+
+    def predicted(self, now_s: float, horizon_s: float) -> np.ndarray:
+        """Where its last velocity takes it ``now_s``, for at most ``horizon_s`` (a hidden walker does not walk
+        on for ever: after that it is where it was headed then)."""
+        if not self.known:
+            return np.full(2, np.nan)
+        return self.xy + self.velocity * float(np.clip(now_s - self.seen_s, 0.0, horizon_s))
 
 
 class TargetMemory:
@@ -30,6 +54,7 @@ class TargetMemory:
         self.lost_span = 0.0  # the frames lost in nominal (30 fps) frames: what the per-frame rates apply to
         self.companions: set[int] = set()
         self.handed_over: int | None = None  # the target's id, seen on someone else since it was lost
+        self.where = Whereabouts()  # where it was last seen on the floor (the identity mode)
         self._height = float("nan")
 
     @property

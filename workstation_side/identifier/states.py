@@ -1,26 +1,52 @@
 """The identifier's state machine: one small class per state; ``update()`` returns the next state.
 
 waiting  → (operator selects) → training → tracking ⇄ lost → ... ; ``clear()`` → waiting.
-A state decides who the target is in a frame by calling the identifier's decision helpers
-(``confirm``, ``switch_to``, ...) and says which state comes next.
+A state sees the identifier only through :class:`Context`: the target's memory, the mode's rules, and
+three actions (this person is the target; the target is now this person; the target is not confirmed in
+this frame). Waiting, Training and Lost are the same in every mode (Lost asks the mode's ``rules.find``);
+each mode brings its Tracking.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-import numpy as np
-
-from workstation_side.identifier.features import COLOR
+from typing import TYPE_CHECKING, Any, Protocol
 
 if TYPE_CHECKING:
-    from workstation_side.identifier.identifier import Frame, TargetIdentifier
+    from common.config.identifier import IdentifierSection
+    from workstation_side.identifier.frame import Frame
+    from workstation_side.identifier.memory import TargetMemory
+
+
+class Context(Protocol):
+    """What a state may use of the identifier."""
+
+    @property
+    def cfg(self) -> "IdentifierSection": ...
+
+    @property
+    def memory(self) -> "TargetMemory": ...
+
+    @property
+    def rules(self) -> Any: ...  # the mode's decision functions
+
+    @property
+    def frame_scale(self) -> float: ...  # nominal (30 fps) frames per real frame
+
+    def confirm(self, frame: "Frame", i: int, *, trusted: bool) -> None: ...
+
+    def switch_to(self, frame: "Frame", i: int) -> None: ...
+
+    def missed(self, frame: "Frame") -> None: ...  # counted once per frame, however often it is said
+
+    def tracking(self) -> "State": ...
+
+    def lost(self) -> "State": ...
 
 
 class State:
     name = "?"
 
-    def update(self, ident: "TargetIdentifier", frame: "Frame") -> "State":
+    def update(self, ctx: Context, frame: "Frame") -> "State":
         raise NotImplementedError
 
 
@@ -29,7 +55,7 @@ class Waiting(State):
 
     name = "waiting"
 
-    def update(self, ident: "TargetIdentifier", frame: "Frame") -> State:
+    def update(self, ctx: Context, frame: "Frame") -> State:
         return self
 
 
@@ -41,78 +67,27 @@ class Training(State):
     def __init__(self, frames: int) -> None:
         self.remaining = frames
 
-    def update(self, ident: "TargetIdentifier", frame: "Frame") -> State:
-        i = frame.index_of(ident.memory.track_id)
-        if i is None:
-            return Lost().update(ident, frame)
-        ident.confirm(frame, i, trusted=True)
+    def update(self, ctx: Context, frame: "Frame") -> State:
+        i = frame.index_of(ctx.memory.track_id)
+        if i is None or not frame.visible[i]:
+            return ctx.lost().update(ctx, frame)
+        ctx.confirm(frame, i, trusted=True)
         self.remaining -= 1
-        return self if self.remaining > 0 else Tracking()
-
-
-class Tracking(State):
-    """The target's track is followed; a wrong pick is reverted on windowed height evidence; a track whose
-    distance jumps farther than a person moves in a frame is no longer the target's."""
-
-    name = "tracking"
-
-    def __init__(self) -> None:
-        self.doubt = 0  # consecutive frames the classifier did not believe the followed track
-        self.other_shirt = 0.0  # nominal frames the followed track, clear of others, wore another color
-
-    def update(self, ident: "TargetIdentifier", frame: "Frame") -> State:
-        i = frame.index_of(ident.memory.track_id)
-        if i is not None and not ident.reachable(float(frame.meas.distance_m[i]), ident.clock.scale):
-            i = None  # the track jumped in depth: the tracker moved its id onto someone else (a crosser in front)
-        if i is not None and self._wears_another_color(ident, frame, i):
-            # The tracker moved its id onto someone in another shirt (a crosser at the same depth): not taken
-            # back at once as the target's own track coming back, its streak (the target's) starts again.
-            ident.handed_over(frame, i)
-            i = None
-        if i is None:
-            ident.newcomers_unproven(frame)
-            return Lost().update(ident, frame)
-        better = ident.correction_candidate(frame, i)
-        if better is None and frame.scores[i] < ident.cfg.accept_score:
-            better = ident.takeover_candidate(frame, i)
-            self.doubt = 0 if better is not None else self.doubt + 1
-            if better is None and self.doubt >= ident.cfg.reid_frames:
-                ident.memory.missed(ident.clock.scale)
-                ident.newcomers_unproven(frame)
-                return Lost()
-        else:
-            self.doubt = 0
-        if better is not None:
-            ident.switch_to(frame, better)
-            return self
-        ident.confirm(frame, i, trusted=False)
-        return self
-
-    def _wears_another_color(self, ident: "TargetIdentifier", frame: "Frame", i: int) -> bool:
-        """The followed track's color has not matched the target's, with no other box over it (whose
-        shirt would be in its ROI), for ``color_veto_frames``."""
-        cfg = ident.cfg
-        f1 = float(frame.features[i, COLOR])
-        if cfg.color_veto <= 0 or not np.isfinite(f1) or frame.overlap[i] > cfg.overlap_ambiguous:
-            return False  # no color to tell, or someone else's shirt may be in the ROI: no evidence either way
-        self.other_shirt = self.other_shirt + ident.clock.scale if f1 < cfg.color_veto else 0.0
-        return self.other_shirt >= cfg.color_veto_frames
+        return self if self.remaining > 0 else ctx.tracking()
 
 
 class Lost(State):
-    """The target is not in view: re-identify it from the learnt model and its predicted state."""
+    """The target is not in view (hidden, out of view, or its track gone): find it again, or name nobody.
+
+    Every frame without a confirmed target counts, its own track in view or not: what the mode predicts of
+    the hidden target (where it may be by now) must move on while that track is doubted."""
 
     name = "lost"
 
-    def update(self, ident: "TargetIdentifier", frame: "Frame") -> State:
-        # Every frame without a confirmed target counts, its own track in view or not: the reference
-        # (angle slack, IoU box) must move on while the classifier doubts that track, or a stale box
-        # and angle would keep it from ever being taken back.
-        if frame.frame_no != ident.last_missed_frame:
-            ident.memory.missed(ident.clock.scale)
-            ident.last_missed_frame = frame.frame_no
-        k = ident.reidentify(frame)
+    def update(self, ctx: Context, frame: "Frame") -> State:
+        ctx.missed(frame)
+        k = ctx.rules.find(frame, ctx.memory)
         if k is None:
             return self
-        ident.switch_to(frame, k)
-        return Tracking()
+        ctx.switch_to(frame, k)
+        return ctx.tracking()

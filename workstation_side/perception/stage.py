@@ -28,6 +28,7 @@ from common.status import OK, WARN
 from workstation_side.detection import make_detector
 from workstation_side.detection.messages import detections_message
 from workstation_side.detection.oracle import OracleDetector, TruthMatcher
+from workstation_side.control.trail import Pose, PoseHistory
 from workstation_side.detection.types import Detections
 from workstation_side.identifier import Observation, TargetIdentifier, Verdict
 from workstation_side.identifier.features import measure
@@ -79,7 +80,8 @@ class PerceptionStage:
         self.uses_truth = cfg.detector.kind == "oracle"
         self.detector = detector if detector is not None else make_detector(
             cfg.detector, oracle=lambda _c: OracleDetector(cfg.oracle, width=cam.width, height=cam.height))
-        self.inputs = (FRAME, keys.SELECT) + ((keys.SIM_TRUTH,) if self.uses_truth else ())
+        self.inputs = (FRAME, keys.SELECT, keys.ODOM) + ((keys.SIM_TRUTH,) if self.uses_truth else ())
+        self.poses = PoseHistory()  # where the robot was when each frame was taken (people on the floor)
         self.truth = TruthMatcher()
         self.tracker = Tracker(cfg.tracker)
         self.camera = CameraModel.from_config(cam)
@@ -108,6 +110,11 @@ class PerceptionStage:
             if self._pending is not None and self.truth.match(self._pending.stamp_ns) is not None:
                 frame, self._pending = self._pending, None  # its truth came after the images
                 return self._timed(frame)
+            return ()
+        if topic.name == keys.ODOM.name:
+            p = msg.pose.pose
+            self.poses.add(m.stamp_ns(msg.header.stamp), Pose(float(p.position.x), float(p.position.y),
+                                                              m.yaw_of(p.orientation)))
             return ()
         if topic.name == keys.SELECT.name:
             self._request = msg
@@ -147,14 +154,15 @@ class PerceptionStage:
         tracks = self.tracker.update(found)
         people = [t for t in tracks if t.visible and (t.confirmed or not self.pcfg.confirmed_only)]
         boxes = np.array([t.box for t in people], dtype=np.float64).reshape(-1, 4)
+        pose = self.poses.at(frame.stamp_ns)
         obs = Observation(frame.color, frame.depth, np.array([t.track_id for t in people], dtype=np.int64), boxes,
-                          stamp_ns=frame.stamp_ns)
+                          stamp_ns=frame.stamp_ns, pose=None if pose is None else (pose.x, pose.y, pose.yaw))
         out: list[Output] = []
         verdict = self._select(obs, frame.stamp_ns, out)
         if verdict is None:
             verdict = self.identifier.update(obs)
         # The identifier's clock has just taken this frame's stamp: how long since the one before.
-        self._after_gap = self._after_gap or self.identifier.clock.last_gap_s > self.pcfg.reconfirm_gap_s
+        self._after_gap = self._after_gap or self.identifier.last_gap_s > self.pcfg.reconfirm_gap_s
         if verdict.state == "tracking" and (self._last_state == "lost" or self._after_gap):
             self._after_gap = False
             self.reconfirmations += 1
@@ -163,7 +171,7 @@ class PerceptionStage:
         self._last_state = verdict.state
         out.insert(0, (keys.TARGET, target_state(
             verdict, boxes, stamp_ns=frame.stamp_ns, frame=frame.frame, frame_id=frame.frame_id,
-            target_height_m=self.identifier.memory.height_m, selection_epoch=self.selection_epoch,
+            target_height_m=verdict.target_height_m, selection_epoch=self.selection_epoch,
             predicted=self._coasting(verdict, tracks))))
         out.insert(1, (keys.DETECTIONS, detections_message(found, stamp_ns=frame.stamp_ns, frame_id=frame.frame_id,
                                                            tracks=tracks)))
@@ -177,7 +185,7 @@ class PerceptionStage:
         n = self.pcfg.coast_frames
         if verdict.state != "lost" or not 0 < verdict.frames_lost <= n:
             return None
-        tid = self.identifier.memory.track_id
+        tid = verdict.last_track_id
         for t in tracks:
             if t.track_id == tid and 0 < t.misses <= n:
                 return tid, t.box, float(self.camera.horizontal_angle_deg((t.box[0] + t.box[2]) / 2.0))

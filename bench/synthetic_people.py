@@ -1,4 +1,4 @@
-"""Tiny synthetic RGB-D scenes of people, for the identifier's tests and benchmarks.
+"""Tiny synthetic RGB-D scenes of people, for the identifier's tests and benchmarks (test support: not product).
 
 People are upright boxes (head, shirt, trousers) standing on the floor at (x, z) metres in
 the camera frame (x right, z forward), rendered far to near into a colour image and a uint16

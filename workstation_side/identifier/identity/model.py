@@ -1,0 +1,129 @@
+"""The identity mode: people on the floor, scored by their looks; what is learnt from a confirmed frame.
+
+Per frame every person gets a floor position with its covariance (the floor tracker's, else measured here:
+:mod:`.floor`), appearance features against the target's (:mod:`.appearance`: head/hair, torso and legs
+colours, height) and OzaBoost's score on them; clear views feed each track's windowed evidence. Learning is
+discriminative: on each frame the target is confirmed in and seen clearly, it is the positive and everyone
+else seen clearly is a negative — the people seen alongside it are who it is not.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from common.camera import CameraModel
+from common.config.identifier import IdentifierSection
+from common.errors import SelectionError
+from workstation_side.identifier.features import N_FEATURES, in_view, look_at
+from workstation_side.identifier.frame import Frame, Observation
+from workstation_side.identifier.identity.appearance import HEIGHT, N_APPEARANCE, TORSO, PartColors, with_worst
+from workstation_side.identifier.identity.evidence import Evidence
+from workstation_side.identifier.identity.floor import place
+from workstation_side.identifier.identity.reach import seen
+from workstation_side.identifier.identity.rules import IdentityRules
+from workstation_side.identifier.memory import TargetMemory
+from workstation_side.identifier.paper.model import pretrained
+from workstation_side.identifier.states import Lost, State
+from workstation_side.identifier.timing import FrameClock
+
+PREDICT_S = 1.0  # a hidden target is reported moving on its last velocity for at most this long
+
+
+class IdentityMode:
+    """Continuity, reachability and re-identification by appearance (DESIGN §3b)."""
+
+    name = "identity"
+
+    def __init__(self, cfg: IdentifierSection, camera: CameraModel) -> None:
+        self.cfg, self.camera = cfg, camera
+        # Four features (head, torso, legs, height) and the worst of them; two (the paper's comparison with
+        # Koide et al.): torso colour and height.
+        self.used = [TORSO, HEIGHT] if cfg.two_features else list(range(N_APPEARANCE))
+        self.evidence = Evidence(cfg.identity.window_s)
+        self.rules = IdentityRules(cfg, self.evidence)
+        self.parts = PartColors(cfg)
+        self.reset()
+
+    def reset(self) -> None:
+        thresholds = np.asarray(self.cfg.identity.init_thresholds)
+        if self.cfg.two_features:
+            self.classifier = pretrained(2, thresholds[[TORSO, HEIGHT]], self.cfg)
+        else:
+            self.classifier = pretrained(4, thresholds, self.cfg, derive=with_worst)
+        self.parts.reset()
+        self.evidence.clear()
+
+    def tracking(self) -> State:
+        from workstation_side.identifier.identity.states import Tracking
+        return Tracking()
+
+    def lost(self) -> State:
+        return Lost()
+
+    # -- per frame ---------------------------------------------------------------------------------
+    def assess(self, obs: Observation, frame_no: int, time_s: float, memory: TargetMemory,
+               clock: FrameClock) -> Frame:
+        """Floor positions, appearance features and scores of everyone; clear views feed the evidence."""
+        look = look_at(self.camera, obs, self.cfg)
+        height = look.meas.height_m if obs.height_m is None else np.where(np.isfinite(obs.height_m), obs.height_m,
+                                                                            look.meas.height_m)
+        looks = self.parts.look(obs.color, obs.boxes, height, memory.height_m)
+        X = np.ascontiguousarray(looks.X[:, self.used])
+        scores = self.classifier.predict_proba_many(X)[:, 1] if len(X) else np.zeros(0)
+        xy, cov = place(self.camera, obs.boxes, look.meas, obs.pose, memory.height_m, self.cfg.identity)
+        if obs.floor_xy is not None:  # a floor tracker's filtered positions where it has them
+            known = np.isfinite(obs.floor_xy).all(axis=1)
+            xy = np.where(known[:, None], obs.floor_xy, xy)
+            if obs.floor_cov is not None:
+                cov = np.where(known[:, None, None], obs.floor_cov, cov)
+        clear = look.visible & (look.overlap <= self.cfg.overlap_ambiguous) \
+            & in_view(self.camera, obs.boxes, look.meas.distance_m)
+        features = np.full((len(X), N_FEATURES), np.nan)  # the Verdict's: color = torso, height
+        features[:, 0], features[:, 1] = looks.X[:, TORSO], looks.X[:, HEIGHT]
+        self.evidence.update(time_s, obs.track_ids, scores, clear)
+        return Frame(frame_no, time_s, obs, look.meas, features, X, scores, look.overlap, look.visible, looks,
+                     clear, xy, cov)
+
+    # -- what the target's frames teach -------------------------------------------------------------
+    def begin(self, obs: Observation, i: int, memory: TargetMemory) -> None:
+        """The operator picked person ``i``: learn their looks."""
+        looks = self.parts.look(obs.color, obs.boxes, np.full(len(obs.boxes), np.nan), np.nan)
+        if not self.parts.learn(looks, i):
+            raise SelectionError(f"track {int(obs.track_ids[i])}'s box {obs.boxes[i].tolist()} is too small to "
+                                 "learn its looks from")
+        m = look_at(self.camera, obs, self.cfg).meas
+        memory.observe(int(obs.track_ids[i]), obs.boxes[i], float(m.angle_h_deg[i]), continuous=False)
+
+    def confirm(self, frame: Frame, i: int, memory: TargetMemory, *, trusted: bool) -> None:
+        """Person i is the target: where it is, who is somebody else, and — seen clearly — what it looks like
+        against everyone else seen clearly."""
+        obs = frame.obs
+        tid = int(obs.track_ids[i])
+        memory.observe(tid, obs.boxes[i], float(frame.meas.angle_h_deg[i]), continuous=tid == memory.track_id,
+                       distance_m=float(frame.meas.distance_m[i]))
+        memory.companions.update(obs.track_ids[self.rules.others(frame, i)].tolist())
+        memory.companions.discard(tid)
+        if not frame.clear[i]:
+            return  # partly hidden: where it is and what it looks like are not its own
+        velocity = obs.floor_velocity[i] if obs.floor_velocity is not None else None
+        seen(memory.where, frame.time_s, frame.floor_xy[i], frame.floor_cov[i], velocity, self.cfg.identity)
+        use = frame.clear.copy()
+        Y = (np.arange(frame.n) == i).astype(int)
+        self.classifier.learn_many(frame.X if use.all() else frame.X[use], Y[use])
+        self.parts.learn(frame.colors, i)
+        height = obs.height_m[i] if obs.height_m is not None and np.isfinite(obs.height_m[i]) \
+            else frame.meas.height_m[i]
+        memory.confirm_height(float(height))
+
+    def switch_to(self, frame: Frame, i: int, memory: TargetMemory) -> None:
+        """The target is now person i (its own track back, or re-identified)."""
+        memory.observe(int(frame.obs.track_ids[i]), frame.obs.boxes[i], float(frame.meas.angle_h_deg[i]),
+                       continuous=False)
+        self.confirm(frame, i, memory, trusted=False)
+
+    def whereabouts(self, frame: Frame, i: int | None, memory: TargetMemory) -> dict:
+        """Where the target is on the floor for the Verdict: seen now, or predicted from its last sighting."""
+        where = memory.where
+        xy = frame.floor_xy[i] if i is not None else where.predicted(frame.time_s, PREDICT_S)
+        lost = 0.0 if i is not None or not where.known else max(frame.time_s - where.seen_s, 0.0)
+        return {"target_floor_xy": np.asarray(xy, dtype=np.float64).copy(), "seconds_lost": lost}

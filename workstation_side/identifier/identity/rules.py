@@ -1,0 +1,80 @@
+"""The identity mode's decisions, as functions of a frame and the target's memory (DESIGN §3b).
+
+1. **Continuity**: while the target's track is followed (detected, and not refuted by its looks), it is the
+   target; when the tracker brings that track back after a loss, where the target could be, it is again.
+2. **Reachability**: after a loss, only people physically reachable from the target's last floor position
+   and velocity in the time elapsed (:mod:`.reach`) are candidates; people tracked as someone else while the
+   target was in view (its companions) never are.
+3. **Re-identification by appearance**: among the candidates, the one whose windowed appearance score
+   (:mod:`.evidence`) reaches ``accept_score`` and beats every other candidate's by ``margin``, over at least
+   ``window_s``; otherwise nobody — the robot searches rather than guessing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from common.config.identifier import IdentifierSection
+from workstation_side.identifier.frame import Frame
+from workstation_side.identifier.identity.evidence import Evidence
+from workstation_side.identifier.identity.reach import reachable
+from workstation_side.identifier.memory import TargetMemory, Whereabouts
+
+
+class IdentityRules:
+    """Continuity, reachability and re-identification by appearance over (frame, memory)."""
+
+    def __init__(self, cfg: IdentifierSection, evidence: Evidence) -> None:
+        self.cfg, self.icfg, self.evidence = cfg, cfg.identity, evidence
+
+    def followed(self, frame: Frame, memory: TargetMemory) -> int | None:
+        """Row of the target's own track when it is detected in this frame and still the target's (None else)."""
+        i = frame.index_of(memory.track_id)
+        if i is None or not frame.visible[i] or memory.handed_over == memory.track_id:
+            return None
+        return i
+
+    def refuted(self, frame: Frame, i: int) -> bool:
+        """The followed track's windowed looks, seen clearly for a whole window, say it is not the target: the
+        tracker gave its track to someone else (who stepped into its place while it was hidden)."""
+        score, enough = self.evidence.of(frame.obs.track_ids[i:i + 1], frame.time_s, self.icfg.min_evidence_frames)
+        return bool(enough[0] and score[0] < self.icfg.reject_score)
+
+    def disown(self, frame: Frame, memory: TargetMemory, i: int) -> None:
+        """Track ``i`` is someone else from now on: its id is not the target's, its evidence starts over."""
+        memory.handed_over = int(frame.obs.track_ids[i])
+        self.evidence.restart(int(frame.obs.track_ids[i]))
+
+    def reachable(self, frame: Frame, memory: TargetMemory) -> np.ndarray:
+        """(N,) the target could be there by now."""
+        return reachable(memory.where, frame.time_s, frame.floor_xy, frame.floor_cov, self.icfg)
+
+    def others(self, frame: Frame, i: int) -> np.ndarray:
+        """(N,) people in the frame who cannot be person ``i`` (the target): somewhere else on the floor."""
+        here = Whereabouts(frame.time_s, frame.floor_xy[i], np.zeros(2), frame.floor_cov[i])
+        apart = ~reachable(here, frame.time_s, frame.floor_xy, frame.floor_cov, self.icfg)
+        apart[i] = False
+        return apart
+
+    def find(self, frame: Frame, memory: TargetMemory) -> int | None:
+        """While lost: the target's own track back where it could be (continuity), else the candidate the
+        appearance evidence names with a margin (re-identification); None when nobody is clearly it."""
+        reach = self.reachable(frame, memory)
+        own = self.followed(frame, memory)
+        if own is not None and reach[own]:
+            return own
+        if own is not None:
+            self.disown(frame, memory, own)  # its track, but where the target cannot be: the tracker gave it away
+        ids = frame.obs.track_ids
+        companion = np.isin(ids, np.fromiter(memory.companions, dtype=np.int64, count=len(memory.companions)))
+        candidate = frame.visible & reach & ~companion
+        score, enough = self.evidence.of(ids, frame.time_s, self.icfg.min_evidence_frames)
+        ranked = np.where(candidate & np.isfinite(score), score, -np.inf)
+        if not len(ranked) or not np.isfinite(ranked.max()):
+            return None
+        k = int(np.argmax(ranked))
+        rivals = np.delete(ranked, k)
+        margin = ranked[k] - (rivals.max() if len(rivals) and np.isfinite(rivals.max()) else -np.inf)
+        if frame.clear[k] and enough[k] and ranked[k] >= self.icfg.accept_score and margin >= self.icfg.margin:
+            return k
+        return None
