@@ -30,7 +30,7 @@ def test_the_robot_follows_the_true_target_to_the_destination(runs, placement: s
     assert row.collisions == 0 and row.final_distance_m < 2.0
     target = run.evaluator.last_truth.people[run.evaluator.last_truth.target_id]
     assert run.evaluator.last_truth.robot_x < target.x  # behind the target, not past it
-    assert run.perception.selections == 1 and run.control.state.name == "following"
+    assert run.perception.selection.selections == 1 and run.control.state.name == "following"
 
 
 def test_placement_moves_the_stages_not_the_result(runs) -> None:

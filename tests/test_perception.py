@@ -79,9 +79,9 @@ def test_a_pixel_on_nobody_is_refused_and_the_target_stays() -> None:
     b = rig.truth_box("A")
     rig.select(PIXEL, u=int((b[0] + b[2]) / 2), v=int((b[1] + b[3]) / 2))
     msg = rig.select(PIXEL, u=2, v=2)  # the ceiling
-    assert rig.stage.selection_errors == 0  # tried again on the next frames first
+    assert rig.stage.selection.errors == 0  # tried again on the next frames first
     msg = rig.frames(rig.stage.pcfg.select_retry_frames)
-    assert rig.stage.selection_errors == 1 and len(rig.resumes) == 1
+    assert rig.stage.selection.errors == 1 and len(rig.resumes) == 1
     assert state_name(msg) == "training" and box_iou(_box(msg), b[None])[0] > 0.9
 
 
@@ -95,7 +95,7 @@ def test_a_click_on_a_frame_without_that_persons_box_is_applied_on_the_next_that
     assert not msg.people and state_name(msg) == "waiting"  # the click's frame: no confirmed track yet
     msg = rig.frames(1)
     assert state_name(msg) == "training" and box_iou(_box(msg), b[None])[0] > 0.9
-    assert rig.stage.selection_errors == 0 and [r.reason for r in rig.resumes] == [m.RESUME_SELECTED]
+    assert rig.stage.selection.errors == 0 and [r.reason for r in rig.resumes] == [m.RESUME_SELECTED]
 
 
 def test_nearest_asked_while_nobody_is_tracked_yet_is_applied_once_someone_is() -> None:
@@ -104,7 +104,7 @@ def test_nearest_asked_while_nobody_is_tracked_yet_is_applied_once_someone_is() 
     assert not msg.people and state_name(msg) == "waiting"
     msg = rig.frames(2)
     assert state_name(msg) == "training" and box_iou(_box(msg), rig.truth_box("A")[None])[0] > 0.9
-    assert rig.stage.selection_errors == 0
+    assert rig.stage.selection.errors == 0
 
 
 def test_nearest_picks_the_nearest_person_near_the_image_centre_and_clear_forgets_it() -> None:
