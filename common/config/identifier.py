@@ -31,7 +31,12 @@ class IdentitySection:
     min_evidence_frames: int = setting(2, ge=1, le=100, unit="frames",
                                        doc="...and at least this many frames of it")
     accept_score: float = setting(0.5, ge=0.0, le=1.0,
-                                  doc="A candidate's windowed appearance score must reach this to be the target")
+                                  doc="A candidate's windowed appearance score must reach this to be the target, "
+                                      "or (if less) the target's own usual score less the margin")
+    usual_s: float = setting(3.0, gt=0.0, le=600.0, unit="s",
+                             doc="The target's own usual score is the median score the model gives its looks of the "
+                                 "last this long (followed, seen clearly): beside a look-alike the model is less sure "
+                                 "of the target too")
     margin: float = setting(0.15, ge=0.0, le=1.0,
                             doc="...and beat every other reachable candidate's by this; otherwise nobody is named "
                                 "and the robot searches")

@@ -6,11 +6,15 @@
    and velocity in the time elapsed (:mod:`.reach`) are candidates; people tracked as someone else while the
    target was in view (its companions) never are.
 3. **Re-identification by appearance**: among the candidates, the one whose windowed appearance score
-   (:mod:`.evidence`) reaches ``accept_score`` and beats every other candidate's by ``margin``, over at least
-   ``window_s``; otherwise nobody — the robot searches rather than guessing.
+   (:mod:`.evidence`) reaches ``accept_score`` (or, if that is less, the target's own usual score less the
+   margin: beside a look-alike the model is less sure of the target itself) and beats every other
+   candidate's by ``margin``, over at least ``window_s``; otherwise nobody — the robot searches rather than
+   guessing.
 """
 
 from __future__ import annotations
+
+from typing import Callable
 
 import numpy as np
 
@@ -24,8 +28,9 @@ from workstation_side.identifier.memory import TargetMemory, Whereabouts
 class IdentityRules:
     """Continuity, reachability and re-identification by appearance over (frame, memory)."""
 
-    def __init__(self, cfg: IdentifierSection, evidence: Evidence) -> None:
-        self.cfg, self.icfg, self.evidence = cfg, cfg.identity, evidence
+    def __init__(self, cfg: IdentifierSection, evidence: Evidence,
+                 usual_score: Callable[[TargetMemory], float]) -> None:
+        self.cfg, self.icfg, self.evidence, self.usual_score = cfg, cfg.identity, evidence, usual_score
 
     def followed(self, frame: Frame, memory: TargetMemory) -> int | None:
         """Row of the target's own track when it is detected in this frame and still the target's (None else)."""
@@ -75,6 +80,7 @@ class IdentityRules:
         k = int(np.argmax(ranked))
         rivals = np.delete(ranked, k)
         margin = ranked[k] - (rivals.max() if len(rivals) and np.isfinite(rivals.max()) else -np.inf)
-        if frame.clear[k] and enough[k] and ranked[k] >= self.icfg.accept_score and margin >= self.icfg.margin:
-            return k
-        return None
+        if not (frame.clear[k] and enough[k] and margin >= self.icfg.margin):
+            return None
+        return k if ranked[k] >= self.icfg.accept_score or ranked[k] >= self.usual_score(memory) - self.icfg.margin \
+            else None

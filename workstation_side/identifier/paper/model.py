@@ -10,7 +10,7 @@ from common.config.identifier import IdentifierSection
 from common.errors import SelectionError
 from workstation_side.identifier.boosting.ozaboost import OzaBoost
 from workstation_side.identifier.color import HsvColorModel
-from workstation_side.identifier.evidence import TrackEvidence
+from workstation_side.identifier.paper.evidence import TrackEvidence
 from workstation_side.identifier.features import COLOR, HEIGHT, N_FEATURES, feature_matrix, look_at, measure
 from workstation_side.identifier.frame import Frame, Observation
 from workstation_side.identifier.memory import TargetMemory

@@ -11,7 +11,7 @@ import numpy as np
 
 from common.camera import CameraModel
 from common.config.identifier import IdentifierSection
-from workstation_side.identifier.evidence import TrackEvidence
+from workstation_side.identifier.paper.evidence import TrackEvidence
 from workstation_side.identifier.features import COLOR, in_view
 from workstation_side.identifier.frame import Frame
 from workstation_side.identifier.memory import TargetMemory

@@ -1,0 +1,194 @@
+"""The identity mode (DESIGN §3b) on synthetic RGB-D sequences: continuity, reachability, companions, the
+appearance margin, time windows at any frame rate, and a track handed to someone in another shirt.
+
+People are box figures (bench/synthetic_people.py) standing at (x right, z forward) metres; the robot does
+not move, so the floor frame is the camera's. Each test says what fails without the mechanism it checks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from bench.synthetic_people import RED, Person, Scene
+from common.camera import CameraModel
+from common.config import load_config
+from workstation_side.identifier import Observation, TargetIdentifier
+from workstation_side.identifier.identity.reach import reachable, seen
+from workstation_side.identifier.identity.rules import IdentityRules
+from workstation_side.identifier.memory import Whereabouts
+
+CFG = load_config(None, overrides=['identifier.mode="identity"'])
+CAMERA = CameraModel.from_config(CFG.camera)
+TARGET, TWIN, OTHER = 1, 2, 3
+FPS = 30.0
+
+
+def run(scene: Scene, frames: int, step, *, cfg=CFG.identifier, fps: float = FPS, seed: int = 1):
+    """Select person 0 in frame 0, then ``step(t, people)`` before each frame; per frame (verdict, who) where
+    ``who`` is the track id person 0 (the target) has in that frame, or None when it is not detected."""
+    rng = np.random.default_rng(seed)
+    ident = TargetIdentifier(cfg, CAMERA)
+
+    def observe(t: int):
+        color, depth, ids, boxes, who = scene.render(rng)
+        return Observation(color, depth, ids, boxes, stamp_ns=int(1e9 * (10.0 + t / fps))), who
+
+    obs, _ = observe(0)
+    ident.select(obs, track_id=scene.people[0].track_id)
+    out = []
+    for t in range(1, frames):
+        step(t, scene.people)
+        obs, who = observe(t)
+        v = ident.update(obs)
+        out.append((t, v, scene.people[0].track_id if 0 in who else None))
+    return ident, out
+
+
+def named(records, t0: int = 0, t1: int = 10**9) -> set:
+    return {v.target_track_id for t, v, _ in records if t0 <= t < t1} - {None}
+
+
+def wrong(records) -> list[int]:
+    return [t for t, v, truth in records if v.target_track_id is not None and v.target_track_id != truth]
+
+
+def test_a_look_alike_out_of_reach_is_not_taken_while_the_target_is_hidden():
+    """The target vanishes (an occluder, a door) at 3 m; 0.2 s later its identical twin, never seen beside
+    it, comes into view 5 m further on. Nobody could walk that far that fast: the twin is not the target,
+    however alike. The target comes back near where it vanished, 1 s later: it is."""
+    scene = Scene(CAMERA, [Person(TARGET, 0.0, 3.0, 1.75), Person(TWIN, 1.0, 8.0, 1.75, visible=False)])
+
+    def step(t: int, people: list[Person]) -> None:
+        people[0].visible = not 30 <= t < 60
+        people[1].visible = t >= 36
+        if t == 60:
+            people[0].track_id, people[0].x = 7, 0.4  # back under a new id, a step further
+
+    _ident, records = run(scene, 90, step)
+    assert named(records, 30, 60) == set(), "nobody while the target is hidden and the twin out of its reach"
+    assert wrong(records) == []
+    assert named(records, 75) == {7}
+    # Without the walking limits the twin is taken for the target.
+    loose = replace(CFG.identifier, identity=replace(CFG.identifier.identity, walk_speed_max=100.0,
+                                                      walk_accel_max=1000.0))
+    scene.people[:] = [Person(TARGET, 0.0, 3.0, 1.75), Person(TWIN, 1.0, 8.0, 1.75, visible=False)]
+    _ident, records = run(scene, 60, step, cfg=loose)
+    assert TWIN in named(records, 30, 60)
+
+
+def test_someone_seen_beside_the_target_is_never_taken_for_it(monkeypatch):
+    """A twin — the same looks, to the pixel — comes up beside the target (a companion); the target vanishes,
+    the twin stays, where the target could be. The twin was tracked as someone else while the target was in
+    view: never the target, though looks cannot tell. The target comes back under a new id: looking as much
+    like the target as the target itself did (the model is no surer of either), and the twin accounted for,
+    it is the target."""
+    scene = Scene(CAMERA, [Person(TARGET, -0.4, 3.0, 1.75), Person(TWIN, 0.4, 3.0, 1.75, visible=False)])
+
+    def step(t: int, people: list[Person]) -> None:
+        people[1].visible = t >= 25
+        people[0].visible = not 40 <= t < 80
+        if t == 80:
+            people[0].track_id = 7
+
+    ident, records = run(scene, 110, step)
+    assert TWIN in ident.memory.companions
+    assert named(records, 40, 80) == set() and wrong(records) == []
+    assert named(records, 95) == {7}
+    # Without companions (nobody proven someone else) the twin is taken for the target once it is hidden.
+    monkeypatch.setattr(IdentityRules, "others", lambda self, frame, i: np.zeros(frame.n, dtype=bool))
+    scene.people[:] = [Person(TARGET, -0.4, 3.0, 1.75), Person(TWIN, 0.4, 3.0, 1.75, visible=False)]
+    _ident, records = run(scene, 80, step)
+    assert TWIN in named(records, 40, 80)
+
+
+def test_two_alike_candidates_leave_nobody_named():
+    """The target vanishes; two people who look just like it appear where it could be, neither seen beside
+    it. Which one it is cannot be told: nobody is named (the robot searches), rather than a guess."""
+    scene = Scene(CAMERA, [Person(TARGET, 0.0, 3.0, 1.75), Person(TWIN, -0.5, 3.2, 1.75, visible=False),
+                           Person(OTHER, 0.5, 3.2, 1.75, visible=False)])
+
+    def step(t: int, people: list[Person]) -> None:
+        people[0].visible = t < 30
+        people[1].visible = people[2].visible = t >= 35
+
+    _ident, records = run(scene, 80, step)
+    assert named(records, 30) == set()
+    assert records[-1][1].state == "lost"
+
+
+@pytest.mark.parametrize("fps", [10.0, 30.0])
+def test_evidence_is_gathered_over_time_not_frames(fps: float):
+    """A target back under a new id after 1 s hidden is named once its looks have been seen for ``window_s``:
+    the same time at 10 fps as at 30."""
+    scene = Scene(CAMERA, [Person(TARGET, 0.0, 3.0, 1.75)])
+    back = int(2 * fps)
+
+    def step(t: int, people: list[Person]) -> None:
+        people[0].visible = not int(fps) <= t < back
+        if t == back:
+            people[0].track_id = 7
+
+    _ident, records = run(scene, int(4 * fps), step, fps=fps)
+    first = min(t for t, v, _ in records if v.target_track_id == 7)
+    delay_s = (first - back) / fps
+    window = CFG.identifier.identity.window_s
+    assert window - 1.0 / fps <= delay_s <= window + 1.5 / fps
+
+
+def test_its_track_handed_to_someone_in_another_shirt_is_given_up_for_the_target():
+    """The tracker gives the target's track to a red-shirted person stepping into its place, and the target,
+    beside, a new track: place and height say the red one. Its looks refute it within a window; the target is
+    named again under its new id (not refused as seen beside it: it did not look like the target then)."""
+    scene = Scene(CAMERA, [Person(TARGET, -0.3, 3.0, 1.75), Person(5, 1.4, 3.0, 1.74, shirt=RED)])
+    NEW = 9
+
+    def swap(t: int, people: list[Person]) -> None:
+        if t == 60:
+            people[0].track_id, people[0].x = NEW, 0.9
+            people[1].track_id, people[1].x = TARGET, -0.3
+
+    ident, records = run(scene, 120, swap)
+    followed_red = wrong(records)
+    window_frames = CFG.identifier.identity.window_s * FPS
+    # The windowed score (an exponential average over window_s) falls below reject_score within two windows.
+    assert followed_red and followed_red[0] == 60 and max(followed_red) <= 60 + 2 * window_frames
+    assert NEW not in ident.memory.companions
+    assert [v.target_track_id for t, v, _ in records if t >= 60 + 3 * window_frames] == \
+        [NEW] * len([t for t, _, _ in records if t >= 60 + 3 * window_frames])
+
+
+def test_a_hidden_target_is_reported_moving_on_where_it_was_walking():
+    """While hidden, the Verdict says where the target is on the floor: its last sighting moved on by its
+    walking velocity (for a short while), so a controller can keep going its way."""
+    scene = Scene(CAMERA, [Person(TARGET, 0.0, 3.0, 1.75)])
+
+    def walk(t: int, people: list[Person]) -> None:
+        people[0].z = 3.0 + 0.8 * t / FPS  # walking away at 0.8 m/s
+        people[0].visible = t < 45
+
+    _ident, records = run(scene, 60, walk)
+    seen_at = records[43][1].target_floor_xy
+    hidden = records[55][1]
+    assert hidden.state == "lost" and hidden.seconds_lost == pytest.approx(12 / FPS, abs=0.02)
+    ahead = hidden.target_floor_xy - seen_at
+    assert ahead[0] == pytest.approx(0.8 * 12 / FPS, abs=0.1) and abs(ahead[1]) < 0.1
+
+
+def test_reachable_region_grows_with_time_and_follows_the_walk():
+    """Reachability alone: walking limits plus measurement noise; the velocity's course; unknown means possible."""
+    cfg = CFG.identifier.identity
+    where = Whereabouts()
+    for k in range(10):  # walking along x at 1 m/s
+        seen(where, 0.1 * k, np.array([0.1 * k, 0.0]), np.eye(2) * 0.01, None, cfg)
+    assert where.velocity == pytest.approx([1.0, 0.0], abs=1e-6)
+    cov = np.eye(2)[None] * 0.01
+    at = lambda t, x, y: bool(reachable(where, 0.9 + t, np.array([[x, y]]), cov, cfg)[0])  # noqa: E731
+    assert at(1.0, 1.9, 0.0)                          # walked on
+    assert at(1.0, 0.9, 0.0)                          # stopped
+    assert not at(0.2, 3.0, 0.0)                      # 2 m in 0.2 s
+    assert not at(1.0, 0.9, 2.5) and at(3.0, 0.9, 2.5)  # off its course: only later
+    assert not at(1.0, -1.6, 0.0)                     # 2.5 m back against its walk in 1 s
+    assert bool(reachable(where, 1.0, np.array([[np.nan, np.nan]]), cov, cfg)[0])  # unknown: not ruled out
