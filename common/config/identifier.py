@@ -33,6 +33,9 @@ class IdentitySection:
     accept_score: float = setting(0.5, ge=0.0, le=1.0,
                                   doc="A candidate's windowed appearance score must reach this to be the target, "
                                       "or (if less) the target's own usual score less the margin")
+    accept_floor: float = setting(0.3, ge=0.0, le=1.0,
+                                  doc="...but never less than this: below it the model cannot tell anybody is the "
+                                      "target (it cannot tell the target from the people around it), nobody is named")
     usual_s: float = setting(3.0, gt=0.0, le=600.0, unit="s",
                              doc="The target's own usual score is the median score the model gives its looks of the "
                                  "last this long (followed, seen clearly): beside a look-alike the model is less sure "

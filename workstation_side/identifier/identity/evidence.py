@@ -64,8 +64,8 @@ class Evidence:
         self.score[gone], self.since_s[gone], self.last_s[gone], self.frames[gone] = np.nan, np.nan, np.nan, 0
 
     def of(self, track_ids: np.ndarray, now_s: float, min_frames: int) -> tuple[np.ndarray, np.ndarray]:
-        """(windowed score, whether it has been gathered for a whole window and ``min_frames``) of each track;
-        NaN/False for tracks without evidence."""
+        """(windowed score, whether it has been gathered for a whole window and ``min_frames``, the latest within
+        the last window: it says what the person looks like now) of each track; NaN/False without evidence."""
         if not len(self.ids):
             return np.full(len(track_ids), np.nan), np.zeros(len(track_ids), dtype=bool)
         order = np.argsort(self.ids)
@@ -73,5 +73,6 @@ class Evidence:
         r = order[pos]
         found = self.ids[r] == track_ids
         score = np.where(found, self.score[r], np.nan)
-        enough = found & (self.frames[r] >= min_frames) & (now_s - self.since_s[r] >= self.window_s * (1 - 1e-6))
+        enough = found & (self.frames[r] >= min_frames) & (now_s - self.since_s[r] >= self.window_s * (1 - 1e-6)) \
+            & (now_s - self.last_s[r] <= self.window_s)
         return score, enough

@@ -60,11 +60,13 @@ class IdentityMode:
     def lost(self) -> State:
         return Lost()
 
-    def usual_score(self, memory: TargetMemory) -> float:
-        """The median score the model gives now to the target's own looks of the last ``usual_s`` (NaN: none)."""
-        if not memory.looks:
+    def usual_score(self, memory: TargetMemory, until_s: float) -> float:
+        """The median score the model gives now to the target's own looks of ``usual_s`` before ``until_s``
+        (NaN: none)."""
+        looks = [x for t, x in memory.looks if t <= until_s]
+        if not looks:
             return float("nan")
-        return float(np.median(self.classifier.predict_proba_many(np.stack([x for _, x in memory.looks]))[:, 1]))
+        return float(np.median(self.classifier.predict_proba_many(np.stack(looks))[:, 1]))
 
     # -- per frame ---------------------------------------------------------------------------------
     def assess(self, obs: Observation, frame_no: int, time_s: float, memory: TargetMemory,
@@ -102,28 +104,33 @@ class IdentityMode:
 
     def confirm(self, frame: Frame, i: int, memory: TargetMemory, *, trusted: bool) -> None:
         """Person i is the target: where it is, who is somebody else, and — seen clearly — what it looks like
-        against everyone else seen clearly. Only while it looks like the target (``trusted``: just after the
-        selection) are the people beside it proven someone else, and only while it does not look unlike it
-        is it learnt from: a track the tracker gave to someone else is followed until its looks refute it,
-        and neither its looks nor its neighbours are the target's."""
+        against everyone else seen clearly. Only while it does not look unlike the target (``rules.unlike``; always
+        when ``trusted``, just after the selection) are the people beside it proven someone else, and is it learnt
+        from: a track the tracker gave to someone else is followed until its looks refute it, and neither its
+        looks nor its neighbours are the target's."""
         obs = frame.obs
         tid = int(obs.track_ids[i])
         memory.observe(tid, obs.boxes[i], float(frame.meas.angle_h_deg[i]), continuous=tid == memory.track_id,
                        distance_m=float(frame.meas.distance_m[i]))
-        if trusted or frame.scores[i] >= self.cfg.identity.accept_score:  # beside someone who does not look like the target (yet its track), nobody is proven
-            memory.companions.update(obs.track_ids[self.rules.others(frame, i)].tolist())  # someone else
+        score = float(frame.scores[i])
+        unlike = not trusted and score < self.cfg.identity.reject_score and score < self.rules.unlike(memory,
+                                                                                                     frame.time_s)
+        if not unlike:
+            memory.companions.update(obs.track_ids[self.rules.others(frame, i)].tolist())  # somebody else
         memory.companions.discard(tid)
-        if not frame.clear[i] or (not trusted and frame.scores[i] < self.cfg.identity.reject_score):
-            return  # partly hidden, or not looking like it: where it is and what it looks like are not its own
+        if not frame.clear[i]:
+            return  # partly hidden: where it is and what it looks like are not its own
+        memory.looks.append((frame.time_s, frame.X[i].copy()))  # what the target's track looks like, whatever it is
+        while frame.time_s - memory.looks[0][0] > self.cfg.identity.usual_s + self.cfg.identity.window_s:
+            memory.looks.popleft()
+        if unlike:
+            return  # unlike the target (a track handed to someone else until refuted): nothing of it is the target's
         velocity = obs.floor_velocity[i] if obs.floor_velocity is not None else None
         seen(memory.where, frame.time_s, frame.floor_xy[i], frame.floor_cov[i], velocity, self.cfg.identity)
         use = frame.clear.copy()
         Y = (np.arange(frame.n) == i).astype(int)
         self.classifier.learn_many(frame.X if use.all() else frame.X[use], Y[use])
         self.parts.learn(frame.colors, i)
-        memory.looks.append((frame.time_s, frame.X[i].copy()))
-        while frame.time_s - memory.looks[0][0] > self.cfg.identity.usual_s:
-            memory.looks.popleft()
         height = obs.height_m[i] if obs.height_m is not None and np.isfinite(obs.height_m[i]) \
             else frame.meas.height_m[i]
         memory.confirm_height(float(height))

@@ -29,8 +29,25 @@ class IdentityRules:
     """Continuity, reachability and re-identification by appearance over (frame, memory)."""
 
     def __init__(self, cfg: IdentifierSection, evidence: Evidence,
-                 usual_score: Callable[[TargetMemory], float]) -> None:
+                 usual_score: Callable[[TargetMemory, float], float]) -> None:
         self.cfg, self.icfg, self.evidence, self.usual_score = cfg, cfg.identity, evidence, usual_score
+
+    # -- how target-like is target-like: the model's own view of the target ------------------------
+    def unlike(self, memory: TargetMemory, now_s: float) -> float:
+        """A score below this is unlike the target: ``reject_score``, or less where the model gives the target's
+        own looks (before the last window: not what a track just handed over looks like) less than that plus the
+        margin — a model that cannot tell the target from the people around it refutes nobody."""
+        usual = self.usual_score(memory, now_s - self.icfg.window_s)
+        return self.icfg.reject_score if not np.isfinite(usual) else min(self.icfg.reject_score,
+                                                                          usual - self.icfg.margin)
+
+    def accept(self, memory: TargetMemory, now_s: float) -> float:
+        """A candidate must reach this: ``accept_score``, or less where the model gives the target's own looks less
+        than that plus the margin (beside a look-alike it is less sure of the target too), never below
+        ``accept_floor`` (below it the model cannot tell that anybody is the target)."""
+        usual = self.usual_score(memory, now_s)
+        bar = self.icfg.accept_score if not np.isfinite(usual) else min(self.icfg.accept_score, usual - self.icfg.margin)
+        return max(bar, self.icfg.accept_floor)
 
     def followed(self, frame: Frame, memory: TargetMemory) -> int | None:
         """Row of the target's own track when it is detected in this frame and still the target's (None else)."""
@@ -39,11 +56,11 @@ class IdentityRules:
             return None
         return i
 
-    def refuted(self, frame: Frame, i: int) -> bool:
-        """The followed track's windowed looks, seen clearly for a whole window, say it is not the target: the
+    def refuted(self, frame: Frame, memory: TargetMemory, i: int) -> bool:
+        """The followed track's windowed looks, seen clearly for a whole window, are unlike the target's: the
         tracker gave its track to someone else (who stepped into its place while it was hidden)."""
         score, enough = self.evidence.of(frame.obs.track_ids[i:i + 1], frame.time_s, self.icfg.min_evidence_frames)
-        return bool(enough[0] and score[0] < self.icfg.reject_score)
+        return bool(enough[0] and score[0] < self.icfg.reject_score and score[0] < self.unlike(memory, frame.time_s))
 
     def disown(self, frame: Frame, memory: TargetMemory, i: int) -> None:
         """Track ``i`` is someone else from now on: its id is not the target's, its evidence starts over."""
@@ -82,5 +99,4 @@ class IdentityRules:
         margin = ranked[k] - (rivals.max() if len(rivals) and np.isfinite(rivals.max()) else -np.inf)
         if not (frame.clear[k] and enough[k] and margin >= self.icfg.margin):
             return None
-        return k if ranked[k] >= self.icfg.accept_score or ranked[k] >= self.usual_score(memory) - self.icfg.margin \
-            else None
+        return k if ranked[k] >= self.icfg.accept_score or ranked[k] >= self.accept(memory, frame.time_s) else None

@@ -18,7 +18,7 @@ class Tracking(State):
     def update(self, ctx: Context, frame: "Frame") -> State:
         rules, memory = ctx.rules, ctx.memory
         i = rules.followed(frame, memory)
-        if i is not None and rules.refuted(frame, i):
+        if i is not None and rules.refuted(frame, memory, i):
             rules.disown(frame, memory, i)
             i = None
         if i is None:
