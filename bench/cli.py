@@ -1,4 +1,4 @@
-"""``heeler bench``: benchmarks a user runs by name (``heeler bench paper``)."""
+"""``heeler bench``: benchmarks a user runs by name (``heeler bench paper``, ``heeler bench stress``)."""
 
 from __future__ import annotations
 
@@ -29,6 +29,24 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="override one setting for every run (repeatable)")
 
 
+    stress = sub.add_parser("stress", help="following through random look-alike scenarios, failures by cause",
+                            description="N random scenarios on the paper's map from the seed (look-alikes at the door, "
+                                        "beside the corridor and near its end, companions, occluders, crossers, stops, "
+                                        "lighting; each physically valid and decidable by a careful watcher), run in "
+                                        "lockstep and judged as `bench paper` judges; every failure named by its cause.")
+    stress.add_argument("--n", type=int, default=100, help="scenarios (default 100; scenario i of a seed is always the same)")
+    stress.add_argument("--seed", type=int, default=1, help="seed of the scenarios (default 1)")
+    stress.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    stress.add_argument("--json", metavar="OUT", help="write every run and the summary as JSON, after each run")
+    stress.add_argument("--save", metavar="DIR", help="keep the scenario files here (replay: heeler demo --scenario FILE)")
+    stress.add_argument("--features", type=lambda s: [int(s)], default=[4], metavar="4|2", help="identifier features (default 4)")
+    stress.add_argument("--short", action="store_true", help="short walks (to x 9.5-11 m) with look-alikes only: a quick look")
+    stress.add_argument("--no-progress", action="store_true", help="no progress bar")
+    stress.add_argument("--config", metavar="FILE", help="base TOML configuration (default: built-in defaults)")
+    stress.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
+                        help="override one setting for every run (repeatable)")
+
+
 def _run(args: argparse.Namespace) -> int:
     from common.errors import ConfigError
 
@@ -40,13 +58,21 @@ def _run(args: argparse.Namespace) -> int:
         if args.runs < 1 or args.jobs < 1 or any(f not in (2, 4) for f in args.features):
             raise ConfigError("heeler bench paper", "--runs/--jobs/--features", "runs and jobs ≥ 1, features 2 or 4")
         return main(args)
+    if args.bench == "stress":
+        from bench.stress import main as stress_main
+
+        if args.n < 1 or args.jobs < 1 or args.seed < 0 or args.features[0] not in (2, 4):
+            raise ConfigError("heeler bench stress", "--n/--jobs/--seed/--features",
+                              "n and jobs ≥ 1, seed ≥ 0, features 2 or 4")
+        return stress_main(args)
     return 2
 
 
 BENCH = Command(
     name="bench",
-    help="benchmarks: `heeler bench paper` runs the paper's following experiments",
+    help="benchmarks: `heeler bench paper` (the paper's following experiments), `heeler bench stress` (random look-alikes)",
     add_arguments=_add_arguments,
     run=_run,
-    description="Benchmarks a user runs by name. paper: the paper's §4.3 following experiments as its tables.",
+    description="Benchmarks a user runs by name. paper: the paper's §4.3 following experiments as its tables. "
+                "stress: random look-alike scenarios on the paper's map, failures by cause.",
 )

@@ -8,18 +8,17 @@ run of the simulated robot and heeler's perception and control (oracle detector)
 
 from __future__ import annotations
 
-import json
 import math
-import multiprocessing as mp
 import statistics
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Sequence
 
 from bench.evaluation import RunRow
 from bench.paper_data import NO_TOTAL, PAPER, ROWS, SUCCESSFUL_ONLY, TABLE1
+from bench.runner import Report, group_label, run_pool, write_json_atomic
 
 DEFAULT_GROUPS = (("corridor_blue", 4), ("corridor_white", 4), ("corridor_black", 4), ("corridor_black", 2))
 PLOT_SEED = 0  # the run of each color that is plotted (Figs. 10–14)
@@ -36,20 +35,27 @@ class Job:
 
     @property
     def group(self) -> str:
-        return f"{self.scenario}/{self.features}"
+        return f"{group_label(self.scenario)}/{self.features}"
 
 
-def run_job(job: Job) -> tuple[Job, RunRow, list | None]:
+def run_job(job: Job, report: Report) -> tuple[Job, RunRow, list | None]:
     """One lockstep run (in a worker process): its row, and its frame records when they are to be plotted."""
     import cv2
 
     from bench.follow import follow_config, lockstep_follow
 
-    cv2.setNumThreads(1)  # the workers are the parallelism
+    cv2.setNumThreads(1)  # the workers are the parallelism (and one run is the same run either way)
     cfg = follow_config(job.config, scenario=job.scenario, seed=job.seed, features=job.features,
                         overrides=job.overrides)
-    run = lockstep_follow(cfg, keep_people=job.keep_people)
+    run = lockstep_follow(cfg, keep_people=job.keep_people, on_frame=lambda f: report(f.time_s))
     return job, run.row, (run.evaluator.records if job.keep_people else None)
+
+
+def expected_s(job: Job) -> float:
+    """The most simulated time a job can take: its scenario's duration (it usually ends sooner, when judged)."""
+    from robot_side.sim.scenario import load_scenario
+
+    return load_scenario(job.scenario).spec.duration_s
 
 
 def jobs_for(groups: Sequence[tuple[str, int]], runs: int, *, plots: bool, config: str | None = None,
@@ -65,56 +71,14 @@ def jobs_for(groups: Sequence[tuple[str, int]], runs: int, *, plots: bool, confi
     return out
 
 
-def run_all(jobs: list[Job], *, workers: int, progress: bool = True) -> list[tuple[Job, RunRow, list | None]]:
-    """Every job, in ``workers`` processes, with a progress bar on stderr."""
-    bar = Progress(len(jobs), progress)
-    done: list[tuple[Job, RunRow, list | None]] = []
-    if workers <= 1:
-        results: Iterable = map(run_job, jobs)
-        pool = None
-    else:
-        pool = mp.get_context("spawn").Pool(workers)
-        results = pool.imap_unordered(run_job, jobs)
-    try:
-        for job, row, recs in results:
-            done.append((job, row, recs))
-            bar.update(f"{job.group} seed {job.seed}: {row.status} rate {row.rate:.3f}")
-    finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
-        bar.close()
-    order = {(j.group, j.seed): k for k, j in enumerate(jobs)}
-    return sorted(done, key=lambda d: order[(d[0].group, d[0].seed)])
+Result = tuple[Job, RunRow, list | None]  # a run: its job, its row, its frame records when plotted
 
 
-class Progress:
-    """tqdm when installed (the bench extra), else a line per run; both on stderr."""
-
-    def __init__(self, total: int, enabled: bool) -> None:
-        self.total, self.n, self.enabled, self._bar = total, 0, enabled, None
-        self._t0 = time.monotonic()
-        if enabled:
-            try:
-                from tqdm import tqdm
-
-                self._bar = tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
-            except ImportError:
-                pass
-
-    def update(self, text: str) -> None:
-        self.n += 1
-        if not self.enabled:
-            return
-        if self._bar is not None:
-            self._bar.set_postfix_str(text, refresh=False)
-            self._bar.update(1)
-        else:
-            print(f"[{self.n}/{self.total} {time.monotonic() - self._t0:.0f} s] {text}", file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
+def run_all(jobs: list[Job], *, workers: int, progress: bool = True,
+            on_result: Callable[[int, Job, Result], None] | None = None) -> list[Result]:
+    """Every job, in ``workers`` processes, with a progress bar in simulated time on stderr."""
+    return run_pool(jobs, run_job, workers=workers, expected_s=expected_s, progress=progress, on_result=on_result,
+                    label=lambda job, res: f"{job.group} seed {job.seed}: {res[1].status} rate {res[1].rate:.3f}")
 
 
 # -- statistics and tables --------------------------------------------------------------------------
@@ -204,16 +168,26 @@ def table1(groups: dict[str, list[RunRow]]) -> str:
     return "\n".join(lines)
 
 
-def report(results: Sequence[tuple[Job, RunRow, list | None]]) -> tuple[str, dict]:
+def document(results: Sequence[Result]) -> dict:
+    """The JSON document of the runs so far: every run and the summary per group."""
+    groups = _groups(results)
+    return {"runs": [{**r.as_dict(), "group": j.group} for j, r, _ in results],
+            "summary": {g: {**summary(rows), **({"paper_successes": PAPER[g]["successes"]} if g in PAPER else {})}
+                        for g, rows in groups.items()}}
+
+
+def report(results: Sequence[Result]) -> tuple[str, dict]:
     """The printed tables and the JSON document of a bench."""
+    groups = _groups(results)
+    text = "\n\n".join([group_table(g, rows) for g, rows in groups.items()] + [table1(groups)])
+    return text, document(results)
+
+
+def _groups(results: Sequence[Result]) -> dict[str, list[RunRow]]:
     groups: dict[str, list[RunRow]] = {}
     for job, row, _ in results:
         groups.setdefault(job.group, []).append(row)
-    text = "\n\n".join([group_table(g, rows) for g, rows in groups.items()] + [table1(groups)])
-    doc = {"runs": [{**r.as_dict(), "group": j.group} for j, r, _ in results],
-           "summary": {g: {**summary(rows), **({"paper_successes": PAPER[g]["successes"]} if g in PAPER else {})}
-                       for g, rows in groups.items()}}
-    return text, doc
+    return groups
 
 
 def main(args: Any) -> int:
@@ -221,14 +195,24 @@ def main(args: Any) -> int:
         (s.strip(), f) for s in args.scenarios.split(",") if s.strip() for f in args.features)
     jobs = jobs_for(groups, args.runs, plots=args.plots is not None, config=args.config, overrides=args.overrides)
     t0 = time.monotonic()
-    results = run_all(jobs, workers=args.jobs, progress=not args.no_progress)
+    command = " ".join(sys.argv)
+    done: dict[int, Result] = {}
+
+    def keep(index: int, _job: Job, result: Result) -> None:  # the JSON so far, after every run
+        done[index] = result
+        if args.json:
+            write_json_atomic(args.json, {**document([done[k] for k in sorted(done)]), "command": command,
+                                          "planned_runs": len(jobs), "complete": False})
+
+    results = run_all(jobs, workers=args.jobs, progress=not args.no_progress, on_result=keep)
     text, doc = report(results)
     doc["wall_s"] = time.monotonic() - t0
-    doc["command"] = " ".join(sys.argv)
+    doc["command"] = command
+    doc["planned_runs"], doc["complete"] = len(jobs), True
     print(text)
     print(f"\n{len(jobs)} runs in {doc['wall_s']:.0f} s with {args.jobs} worker(s)")
     if args.json:
-        Path(args.json).write_text(json.dumps(_finite(doc), indent=1))
+        write_json_atomic(args.json, doc)
         print(f"wrote {args.json}")
     if args.plots is not None:
         from bench.plots import paper_figures
@@ -236,14 +220,3 @@ def main(args: Any) -> int:
         for path in paper_figures({j.scenario: recs for j, _, recs in results if recs is not None}, Path(args.plots)):
             print(f"wrote {path}")
     return 0
-
-
-def _finite(x: Any) -> Any:
-    """The document with NaN as null (JSON has no NaN)."""
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_finite(v) for v in x]
-    return x

@@ -1,0 +1,246 @@
+"""TUD-Stadtmitte in the loop: the packaged detector and tracker feeding the identifier on real street frames.
+
+    python bench/tud_loop.py [--gt] [--json OUT] [--set KEY=VALUE ...]
+
+179 frames (640×480, no depth) of ten people walking, many in similar dark jackets, with MOT15 ground
+truth (``../shared/data/tud_stadtmitte``). The per-frame loop is heeler's own, through public APIs
+only — ``make_detector`` → ``Tracker.update`` → the confirmed tracks seen in the frame (as perception
+gives them) → ``TargetIdentifier.select``/``update`` — so a product command (``heeler track``) can wrap
+:func:`people_in_frame` and :func:`identify` as they are. Detection and tracking do not depend on who is
+followed, so they run once; the identifier then follows each person in a pass of its own.
+
+Per ground-truth id: it is selected as the track that best overlaps its box at the first frame where some
+track does (the operator's click), then from there on, over its visible frames (it is in the truth):
+
+* **named** — the identifier's target is a track whose box shows this person (the truth box it overlaps
+  most, at IoU ≥ ``MATCH_IOU``, is theirs);
+* **someone else** — the identifier names a track whose box shows another person, or nobody (counted
+  apart while they are out of view: ``wrong_unseen``);
+* **ceiling** — some track given to the identifier shows this person: the frames it could be named in.
+
+Goals (issue 16): named ≥ 0.8 of the ceiling frames, someone else ≤ 0.05 of the visible frames. ``--gt``
+feeds the ground-truth boxes and ids instead of the detector and tracker (tests/test_identifier_tud.py's
+setting; the ceiling is then every visible frame).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+if __package__ in (None, ""):  # python bench/tud_loop.py
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from bench.evaluation import MATCH_IOU, box_iou  # noqa: E402
+from common.camera import CameraModel  # noqa: E402
+from common.config import HeelerConfig, load_config  # noqa: E402
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "tud_stadtmitte"
+FPS = 25.0            # TUD-Stadtmitte's frame rate (MOT15 seqinfo)
+MIN_FRAMES = 30       # ids in view for fewer frames are listed but left out of the summary
+GOAL_NAMED, GOAL_WRONG = 0.8, 0.05
+
+Frames = dict[int, tuple[np.ndarray, np.ndarray]]  # frame → (ids (N,), boxes (N, 4))
+
+
+# -- the per-frame loop (public APIs only) ---------------------------------------------------------
+
+def people_in_frame(detector: Any, tracker: Any, image: np.ndarray, *, confirmed_only: bool = True
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Detect and track one frame; the ids and boxes of the tracks seen in it (what the identifier gets)."""
+    tracks = tracker.update(detector.detect(image))
+    people = [t for t in tracks if t.visible and (t.confirmed or not confirmed_only)]
+    return (np.array([t.track_id for t in people], dtype=np.int64),
+            np.array([t.box for t in people], dtype=np.float64).reshape(-1, 4))
+
+
+def identify(cfg: HeelerConfig, images: Mapping[int, np.ndarray], people: Frames, *, start: int, track_id: int,
+             fps: float = FPS) -> dict[int, int | None]:
+    """Follow ``track_id`` selected at frame ``start``: the identifier's target track in every frame from there."""
+    from workstation_side.identifier import Observation, TargetIdentifier
+
+    ident = TargetIdentifier(cfg.identifier, CameraModel.from_config(cfg.camera))
+    named: dict[int, int | None] = {}
+    for f in sorted(k for k in people if k >= start):
+        ids, boxes = people[f]
+        obs = Observation(images[f], None, ids, boxes, stamp_ns=round(f * 1e9 / fps))
+        verdict = ident.select(obs, track_id=track_id) if f == start else ident.update(obs)
+        named[f] = verdict.target_track_id
+    return named
+
+
+# -- judging -------------------------------------------------------------------------------------------
+
+@dataclass
+class PersonResult:
+    """One followed person: their frames from the selection, and the shares of the issue's goals."""
+
+    person: int
+    selected_frame: int | None
+    visible: int        # frames they are in the truth, from the selection on
+    ceiling: int        # ... in which some track shows them
+    named: int          # ... in which the identifier's target shows them
+    wrong: int          # ... in which it names a track showing someone else (or nobody)
+    wrong_unseen: int   # frames after the selection in which they are not in view and someone is named
+
+    @property
+    def named_of_ceiling(self) -> float:
+        return self.named / self.ceiling if self.ceiling else float("nan")
+
+    @property
+    def wrong_of_visible(self) -> float:
+        return self.wrong / self.visible if self.visible else float("nan")
+
+    @property
+    def ceiling_of_visible(self) -> float:
+        return self.ceiling / self.visible if self.visible else float("nan")
+
+
+def shown(box: np.ndarray, truth: tuple[np.ndarray, np.ndarray]) -> int:
+    """The truth id a box shows: the truth box it overlaps most, at IoU ≥ MATCH_IOU (-1: nobody)."""
+    ids, boxes = truth
+    if not len(ids):
+        return -1
+    iou = box_iou(np.asarray(box, dtype=np.float64), boxes)
+    k = int(np.argmax(iou))
+    return int(ids[k]) if iou[k] >= MATCH_IOU else -1
+
+
+def follow_person(cfg: HeelerConfig, person: int, images: Mapping[int, np.ndarray], people: Frames,
+                  truth: Frames) -> PersonResult:
+    """Select ``person`` as the best-overlapping track at the first frame some track shows them; judge the rest."""
+    frames = sorted(truth)
+    shows = {f: [shown(b, truth[f]) for b in people.get(f, (np.zeros(0), np.zeros((0, 4))))[1]] for f in frames}
+    start = track = None
+    for f in frames:
+        ids, boxes = truth[f]
+        if person in ids.tolist() and person in shows[f]:
+            mine = boxes[ids.tolist().index(person)]
+            iou = box_iou(mine, people[f][1])
+            start, track = f, int(people[f][0][int(np.argmax(iou))])
+            break
+    if start is None:
+        return PersonResult(person, None, 0, 0, 0, 0, 0)
+    named = identify(cfg, images, people, start=start, track_id=track)
+    visible = ceiling = hits = wrong = wrong_unseen = 0
+    for f in frames:
+        if f < start:
+            continue
+        target = named.get(f)
+        who = None
+        if target is not None:
+            ids, boxes = people[f]
+            who = shown(boxes[ids.tolist().index(target)], truth[f])
+        if person in truth[f][0].tolist():
+            visible += 1
+            ceiling += person in shows[f]
+            hits += who == person
+            wrong += who is not None and who != person
+        else:
+            wrong_unseen += who is not None
+    return PersonResult(person, start, visible, ceiling, hits, wrong, wrong_unseen)
+
+
+# -- the data --------------------------------------------------------------------------------------
+
+def load(folder: Path = DATA) -> tuple[dict[int, np.ndarray], Frames]:
+    """The frames (BGR) and the ground truth of TUD-Stadtmitte."""
+    import cv2
+
+    from workstation_side.tracking.evaluation import read_mot
+
+    truth = read_mot(folder / "gt.txt")
+    images = {}
+    for f in sorted(truth):
+        image = cv2.imread(str(folder / "frames" / f"{f:06d}.jpg"))
+        if image is None:
+            raise FileNotFoundError(folder / "frames" / f"{f:06d}.jpg")
+        images[f] = image
+    return images, truth
+
+
+def detected_people(cfg: HeelerConfig, images: Mapping[int, np.ndarray]) -> Frames:
+    """The packaged detector and the tracker over every frame, in order."""
+    from workstation_side.detection import make_detector
+    from workstation_side.tracking import Tracker
+
+    detector, tracker = make_detector(cfg.detector), Tracker(cfg.tracker)
+    return {f: people_in_frame(detector, tracker, images[f], confirmed_only=cfg.perception.confirmed_only)
+            for f in sorted(images)}
+
+
+def evaluate(cfg: HeelerConfig, images: Mapping[int, np.ndarray], truth: Frames, *, gt: bool = False,
+             persons: Iterable[int] | None = None) -> list[PersonResult]:
+    people = truth if gt else detected_people(cfg, images)
+    ids = sorted({int(i) for ids, _ in truth.values() for i in ids}) if persons is None else list(persons)
+    return [follow_person(cfg, p, images, people, truth) for p in ids]
+
+
+def summarise(results: Sequence[PersonResult], truth: Frames) -> dict:
+    """Pooled and per-id shares over the ids in view for at least MIN_FRAMES frames."""
+    counts: dict[int, int] = {}
+    for ids, _ in truth.values():
+        for i in ids.tolist():
+            counts[i] = counts.get(i, 0) + 1
+    use = [r for r in results if counts.get(r.person, 0) >= MIN_FRAMES and r.selected_frame is not None]
+    vis, ceil = sum(r.visible for r in use), sum(r.ceiling for r in use)
+    named, wrong = sum(r.named for r in use), sum(r.wrong for r in use)
+    return {"ids": [r.person for r in use], "named_of_ceiling": named / ceil if ceil else None,
+            "wrong_of_visible": wrong / vis if vis else None, "ceiling_of_visible": ceil / vis if vis else None,
+            "named_out_of_view": sum(r.wrong_unseen for r in use),
+            "min_named_of_ceiling": min((r.named_of_ceiling for r in use), default=None),
+            "max_wrong_of_visible": max((r.wrong_of_visible for r in use), default=None),
+            "goal_named_of_ceiling": GOAL_NAMED, "goal_wrong_of_visible": GOAL_WRONG,
+            "frames_in_view": {str(k): v for k, v in sorted(counts.items())}}
+
+
+def table(results: Sequence[PersonResult], truth: Frames) -> str:
+    s = summarise(results, truth)
+    head = f"{'id':>4}{'selected':>10}{'visible':>9}{'ceiling':>9}{'named':>7}{'wrong':>7}" \
+           f"{'named/ceiling':>15}{'wrong/visible':>15}{'named, out of view':>20}"
+    lines = [head, "-" * len(head)]
+    for r in results:
+        mark = "" if r.person in s["ids"] else "  (fewer than 30 frames in view: not in the summary)"
+        sel = "-" if r.selected_frame is None else str(r.selected_frame)
+        lines.append(f"{r.person:>4}{sel:>10}{r.visible:>9}{r.ceiling:>9}{r.named:>7}{r.wrong:>7}"
+                     f"{r.named_of_ceiling:>15.3f}{r.wrong_of_visible:>15.3f}{r.wrong_unseen:>20}{mark}")
+    lines.append(f"pooled over {len(s['ids'])} ids: named {s['named_of_ceiling']:.3f} of the ceiling frames "
+                 f"(goal ≥ {GOAL_NAMED}), someone else {s['wrong_of_visible']:.3f} of the visible frames "
+                 f"(goal ≤ {GOAL_WRONG}); ceiling {s['ceiling_of_visible']:.3f} of the visible frames; "
+                 f"someone named in {s['named_out_of_view']} frames with the target out of view")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--gt", action="store_true", help="ground-truth boxes and ids instead of the detector and tracker")
+    ap.add_argument("--data", type=Path, default=DATA, help=f"the sequence folder (default {DATA})")
+    ap.add_argument("--json", metavar="OUT", help="write the per-id results and the summary as JSON")
+    ap.add_argument("--config", metavar="FILE", help="base TOML configuration")
+    ap.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides")
+    args = ap.parse_args(argv)
+    if not (args.data / "gt.txt").is_file():
+        print(f"TUD-Stadtmitte not found at {args.data} (provide ../shared/data or --data)", file=sys.stderr)
+        return 2
+    cfg = load_config(args.config, overrides=args.overrides)
+    images, truth = load(args.data)
+    results = evaluate(cfg, images, truth, gt=args.gt)
+    source = "ground-truth boxes" if args.gt else f"detector {cfg.detector.kind} + tracker"
+    print(f"TUD-Stadtmitte in the loop ({source}), {len(images)} frames")
+    print(table(results, truth))
+    if args.json:
+        doc = {"source": source, "command": " ".join(sys.argv), "persons": [asdict(r) for r in results],
+               "summary": summarise(results, truth)}
+        Path(args.json).write_text(json.dumps(doc, indent=1))
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
