@@ -32,7 +32,8 @@ from common.acl import access_control_json
 from common.config import HeelerConfig
 from common.config.access import AccessControlSection
 from common.config.transport import EndpointsSection, TlsSection, ZenohSection
-from common.errors import ConfigError, WireError
+from common.errors import ConfigError, DecodeError, WireError
+from common.finite import message_problem
 from common.keys import Delivery, Topic, alive_key, key
 
 log = logging.getLogger(__name__)
@@ -173,6 +174,16 @@ class BadInput:
         return self._period
 
 
+def decode_checked(payload: bytes, typename: str) -> Any:
+    """Decode CDR ``payload`` as ``typename`` and refuse a message whose numbers are not numbers
+    (:mod:`common.finite`); DecodeError either way, so the caller counts it as bad input."""
+    msg = m.decode(payload, typename)
+    problem = message_problem(msg, typename)
+    if problem is not None:
+        raise DecodeError(f"{typename}: {problem}")
+    return msg
+
+
 class TopicPublisher:
     """Publishes messages of one topic, CDR-encoded, with the topic's QoS."""
 
@@ -261,7 +272,7 @@ class Subscription:
                 msg: Any = payload
             else:
                 assert self._topic is not None
-                msg = m.decode(payload, self._topic.type)
+                msg = decode_checked(payload, self._topic.type)
         except WireError as exc:
             self._bad.record(key_expr, str(exc))
             return
@@ -374,7 +385,7 @@ class Wire:
         for reply in self.session.get(self.key(topic), timeout=timeout_s):
             if reply.ok is not None:
                 try:
-                    return m.decode(reply.ok.payload.to_bytes(), topic.type)
+                    return decode_checked(reply.ok.payload.to_bytes(), topic.type)
                 except WireError as exc:
                     self.bad_input.record(self.key(topic), str(exc))
         return None

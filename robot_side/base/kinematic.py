@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from common.config.robot import BaseSection
-from common.ramps import approach
+from common.ramps import approach, clamp
 from robot_side.base import OdomState
 
 
@@ -14,16 +14,22 @@ class VelocityRamp:
 
     Normal changes follow the acceleration limits; after ``stop()`` the speed falls at
     ``stop_decel`` (a safety stop). Shared by every simulated body (kinematic base, sim robot).
+    A non-finite speed is no command: ``drive`` then brakes as ``stop()`` does, and counts it.
     """
 
     def __init__(self, cfg: BaseSection) -> None:
         self._cfg = cfg
         self.want = (0.0, 0.0)
         self.braking = False
+        self.refused = 0  # drive() calls with a non-finite speed
 
     def drive(self, vx: float, wz: float) -> None:
+        if not (math.isfinite(vx) and math.isfinite(wz)):
+            self.refused += 1
+            self.stop()
+            return
         c = self._cfg
-        self.want = (max(-c.max_linear, min(c.max_linear, vx)), max(-c.max_angular, min(c.max_angular, wz)))
+        self.want = (clamp(vx, c.max_linear), clamp(wz, c.max_angular))
         self.braking = False
 
     def stop(self) -> None:

@@ -16,6 +16,12 @@ simulated clock in lockstep). In order of precedence:
 Stops and limits carry their reason; :meth:`SafetyLayer.status` publishes them and
 ``on_change`` fires whenever the set of active reasons changes, so the robot process
 can publish status at once instead of at the next 1 Hz tick.
+
+Finite or nothing: a cmd_vel with a NaN or infinite speed is refused (counted, logged at a
+bounded rate) as if it never came, so the watchdog stops the base when only such commands
+arrive; a scan with non-finite geometry is refused and does not count as fresh. Whatever
+reaches the ramps and zones despite that (defence in depth) cannot reach the base: every
+clamp and zone test reads NaN as "stop", and a non-finite output is replaced by a stop.
 """
 
 from __future__ import annotations
@@ -29,8 +35,9 @@ from typing import Any, Callable
 
 from common import messages as m
 from common.config.robot import SafetySection
-from common.ramps import ramp
+from common.ramps import clamp, ramp
 from common.status import OK, WARN
+from common.transport import BadInput
 from robot_side.safety.estop import EStopLatch
 from robot_side.safety.watchdog import CommandWatchdog
 from robot_side.safety.zones import Pose2D, ScanMemory, ZoneCheck, check_zones
@@ -80,21 +87,40 @@ class SafetyLayer:
         self._kinds: frozenset[str] = frozenset({"watchdog"})  # no cmd_vel yet: the idle state, not a stop
         self._lock = threading.RLock()
         self._gates: list[Callable[[float], str | None]] = []
+        self.refused = BadInput(logger=log)  # inputs refused as not finite, per kind ("cmd_vel", "scan")
+        self._refused_since_valid = 0  # non-finite cmd_vel since the last valid one (said in the watchdog's reason)
 
     def add_gate(self, gate: Callable[[float], str | None]) -> None:
         """Add a stop condition checked before the watchdog: ``gate(now_s)`` returns a reason to stop, or None."""
         self._gates.append(gate)
 
     # -- inputs ----------------------------------------------------------------------------
-    def on_cmd_vel(self, vx: float, wz: float, now_s: float) -> None:
-        self.watchdog.feed(vx, wz, now_s)
-
-    def on_scan(self, scan_msg: Any, now_s: float) -> None:
-        """A sensor_msgs/LaserScan in the LiDAR frame: a whole revolution or one arc of it (NaN elsewhere)."""
-        if self.scans is None:
-            return
+    def on_cmd_vel(self, vx: float, wz: float, now_s: float) -> bool:
+        """Take a velocity command; a non-finite one is refused (counted) and the watchdog does not see it."""
+        if not (math.isfinite(vx) and math.isfinite(wz)):
+            with self._lock:
+                self._refused_since_valid += 1
+            self.refused.record("cmd_vel", f"non-finite cmd_vel ({vx!r}, {wz!r}) refused")
+            return False
         with self._lock:
-            self.scans.update(scan_msg, now_s)
+            self._refused_since_valid = 0
+        self.watchdog.feed(vx, wz, now_s)
+        return True
+
+    def on_scan(self, scan_msg: Any, now_s: float) -> bool:
+        """A sensor_msgs/LaserScan in the LiDAR frame: a whole revolution or one arc of it (NaN elsewhere).
+
+        A scan whose angles or range limits are not finite is refused (counted) and leaves the memory as it was.
+        """
+        if self.scans is None:
+            return True
+        with self._lock:
+            try:
+                self.scans.update(scan_msg, now_s)
+            except ValueError as exc:
+                self.refused.record("scan", str(exc))
+                return False
+        return True
 
     def on_estop(self, engaged: bool, now_s: float, source: str) -> None:
         """Engage (True) or release (False) the e-stop latch; after a release only a new cmd_vel moves the base."""
@@ -138,22 +164,28 @@ class SafetyLayer:
         cmd = self.watchdog.command(now_s)
         if cmd is None:
             age = self.watchdog.age(now_s)
-            reason = ("watchdog: no cmd_vel yet" if age is None
-                      else f"watchdog: no cmd_vel for {age:.2f} s (limit {self.watchdog.timeout_s:.2f} s)")
+            refused = self._refused_since_valid
+            reason = ("watchdog: no cmd_vel yet" if age is None and not refused
+                      else f"watchdog: no valid cmd_vel yet ({refused} non-finite refused)" if age is None
+                      else f"watchdog: no cmd_vel for {age:.2f} s (limit {self.watchdog.timeout_s:.2f} s)" if not refused
+                      else f"watchdog: no valid cmd_vel for {age:.2f} s (limit {self.watchdog.timeout_s:.2f} s; "
+                           f"{refused} non-finite refused)")
             return self._stop(reason, now_s), frozenset({"watchdog"})
         vx, wz = self._ramped(cmd, now_s)
+        if not (math.isfinite(vx) and math.isfinite(wz)):  # cannot happen after on_cmd_vel; never reaches the base
+            return self._stop(f"safety: non-finite command ({vx!r}, {wz!r}) refused", now_s), frozenset({"non_finite"})
         limits, kinds = [], set()
         if self.scans is not None:
-            direction = int(math.copysign(1, vx)) if vx else (int(math.copysign(1, cmd[0])) if cmd[0] else 0)
+            direction = _sign(vx) or _sign(cmd[0])  # NaN has no sign: it cannot turn the zones round
             zone = check_zones(*self.scans.points(now_s, self.cfg.scan_timeout_s), direction, self.cfg)
             self.last_zone = zone
             where = "ahead" if direction > 0 else "behind"
-            if zone.in_stop and vx:
+            if zone.in_stop and vx != 0.0:  # written so that NaN is stopped too
                 vx = 0.0
                 limits.append(f"lidar stop zone: obstacle {zone.clearance_m:.2f} m {where} (turning in place allowed)")
                 kinds.add("lidar_stop")
-            elif zone.in_slow and abs(vx) > self.cfg.slow_speed:
-                vx = math.copysign(self.cfg.slow_speed, vx)
+            elif zone.in_slow and not abs(vx) <= self.cfg.slow_speed:  # NaN is capped (to 0) too
+                vx = clamp(vx, self.cfg.slow_speed)
                 limits.append(f"lidar slow zone: obstacle {zone.clearance_m:.2f} m {where}, "
                               f"speed capped at {self.cfg.slow_speed:.2f} m/s")
                 kinds.add("lidar_slow")
@@ -180,8 +212,9 @@ class SafetyLayer:
             scan_age = (None if self.scans is None or self.scans.last_scan_s is None
                         else self._out_at - self.scans.last_scan_s if self._out_at is not None else None)
             counts = dict(self.counts)
+        refused = dict(self.refused.counts)
         idle = d.stop_reason in ("watchdog: no cmd_vel yet", "not started")
-        level = WARN if (d.reason and not idle) else OK
+        level = WARN if (d.reason and not idle) or refused else OK
         return m.diagnostic_status(
             "robot/safety", level, d.reason or "clear",
             {"stop_reason": d.stop_reason or "", "limits": "; ".join(d.limits), "active": ",".join(sorted(kinds)),
@@ -189,4 +222,10 @@ class SafetyLayer:
              "estop_source": self.estop.source, "estop_engagements": self.estop.engagements,
              "clearance_m": zone.clearance_m if math.isfinite(zone.clearance_m) else "",
              "scan_age_s": scan_age if scan_age is not None else "", "stops": self.stops,
-             "watchdog_trips": self.watchdog.trips, **{f"count:{k}": v for k, v in sorted(counts.items())}})
+             "watchdog_trips": self.watchdog.trips, **{f"count:{k}": v for k, v in sorted(counts.items())},
+             **{f"refused:{k}": v for k, v in sorted(refused.items())}})
+
+
+def _sign(v: float) -> int:
+    """+1, -1, or 0 for zero and NaN (``math.copysign`` would give -NaN a direction)."""
+    return 1 if v > 0.0 else -1 if v < 0.0 else 0

@@ -6,6 +6,7 @@ a bad request raises :class:`BadCommand` with a sentence for the HTTP 400 reply.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -23,8 +24,8 @@ class BadCommand(ValueError):
 
 def _int(body: dict[str, Any], name: str, lo: int, hi: int) -> int:
     value = body.get(name)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value:
-        raise BadCommand(f"{name} must be a number, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise BadCommand(f"{name} must be a number, got {value!r}")  # JSON NaN and Infinity too
     i = int(round(value))
     if not lo <= i <= hi:
         raise BadCommand(f"{name} = {i} is outside [{lo}, {hi}]")

@@ -24,6 +24,7 @@ from basicmicro.exceptions import BasicmicroError
 from common import messages as m
 from common.config.robot import BaseSection, RoboClawSection
 from common.errors import DeviceError
+from common.ramps import clamp
 from common.status import ERROR, OK, WARN
 from common.transport import BadInput
 from robot_side.base import OdomState
@@ -152,10 +153,13 @@ class RoboClawBase:
 
     # -- the Base protocol -----------------------------------------------------------------
     def drive(self, vx: float, wz: float) -> None:
+        """Wheel speeds for (vx, wz) within the base's limits; a non-finite speed stops the wheels (counted)."""
+        if not (math.isfinite(vx) and math.isfinite(wz)):
+            self.bad_input.record("drive", f"non-finite drive({vx!r}, {wz!r}): wheels stopped")
+            self._want = (0, 0)
+            return
         b = self.base_cfg
-        vx = max(-b.max_linear, min(b.max_linear, vx))
-        wz = max(-b.max_angular, min(b.max_angular, wz))
-        self._want = wheel_qpps(vx, wz, self.cfg)
+        self._want = wheel_qpps(clamp(vx, b.max_linear), clamp(wz, b.max_angular), self.cfg)
 
     def stop(self) -> None:
         self._want = (0, 0)
@@ -298,5 +302,6 @@ class RoboClawBase:
              "qpps_left": self._want[0], "qpps_right": self._want[1],
              "enc_left": self._enc[0] if self._enc else "", "enc_right": self._enc[1] if self._enc else "",
              "retries": self.retries, "failures": self.failures, "consecutive_failures": self.consecutive_failures,
-             "faults": self.faults, "recoveries": self.recoveries},
+             "faults": self.faults, "recoveries": self.recoveries,
+             "refused_drive": self.bad_input.counts.get("drive", 0)},
             hardware_id=self.firmware)
