@@ -28,7 +28,7 @@ sys.path.insert(0, str(REPO))
 from common.config.perception import DetectorSection, TrackerSection  # noqa: E402
 from workstation_side.detection import make_detector  # noqa: E402
 from workstation_side.tracking import Tracker  # noqa: E402
-from workstation_side.tracking.evaluation import (  # noqa: E402
+from bench.mot_metrics import (  # noqa: E402
     degrade, detection_score, read_mot, track_sequence, tracking_score)
 
 DATA = Path(os.environ.get("HEELER_DATA", REPO.parent / "shared" / "data"))

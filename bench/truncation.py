@@ -29,7 +29,7 @@ from common.config.perception import DetectorSection  # noqa: E402
 from common.config.sim import OracleSection  # noqa: E402
 from workstation_side.detection import make_detector  # noqa: E402
 from workstation_side.detection.oracle import side_cut_recall  # noqa: E402
-from workstation_side.tracking.evaluation import read_mot  # noqa: E402
+from bench.mot_metrics import read_mot  # noqa: E402
 
 DATA = Path(os.environ.get("HEELER_DATA", REPO.parent / "shared" / "data"))
 TUD = DATA / "tud_stadtmitte"

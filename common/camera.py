@@ -23,6 +23,8 @@ import numpy as np
 
 from common.config.camera import CameraSection
 
+DEPTH_GRID = (16, 32)  # depth samples per box patch (columns, rows): 512, as many as a far person's patch has
+
 # The paper's eq. 4 for the Astra at 640 x 480: degrees per pixel and offsets.
 _LINEAR_H_SLOPE, _LINEAR_H_OFFSET = -0.09375, 30.0
 _LINEAR_V_SLOPE, _LINEAR_V_OFFSET = -0.1031, 24.75
@@ -174,16 +176,31 @@ class CameraModel:
         return np.where(valid, h, np.nan)
 
 
-def _median(v: np.ndarray) -> float:
-    """np.median of a 1-D array by partitioning (the same value; np.median's overhead is ~10x this)."""
-    n = v.size
-    if n == 0:
-        return float("nan")
-    half = n // 2
-    if n % 2:
-        return float(np.partition(v, half)[half])
-    part = np.partition(v, (half - 1, half))
-    return (float(part[half - 1]) + float(part[half])) / 2.0
+def _patch_bounds(boxes: np.ndarray, patch: tuple[float, float, float, float], w: int, h: int) -> np.ndarray:
+    """Integer pixel bounds (x0, y0, x1, y1) of each box's patch: floor of the low and ceil of the high
+    edges, clipped to the image (x0, y0 to its last pixel); (N, 4)."""
+    if not np.isfinite(boxes).all():
+        boxes = np.nan_to_num(boxes, nan=0.0, posinf=0.0, neginf=0.0)
+    fx0, fy0, fx1, fy1 = patch
+    # Patch edges as a linear map of the box edges; ceil(x) = -floor(-x).
+    mix = np.array([[1 - fx0, 0, -(1 - fx1), 0], [0, 1 - fy0, 0, -(1 - fy1)],
+                    [fx0, 0, -fx1, 0], [0, fy0, 0, -fy1]], dtype=np.float64)
+    edges = np.floor(boxes @ mix) * _CEIL_SIGN
+    return np.minimum(np.maximum(edges, 0.0), np.array([w - 1, h - 1, w, h], dtype=np.float64)).astype(np.intp)
+
+
+_CEIL_SIGN = np.array([1.0, 1.0, -1.0, -1.0])
+_TOP_MM = 65535  # the largest uint16: where invalid samples sort
+
+
+def _run_median(keys: np.ndarray, start: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """Median of the millimetres of each sorted run ``keys[start:start + count]``; NaN where count is 0."""
+    last = keys.size - 1
+    lo = keys[np.minimum(start + np.maximum(count - 1, 0) // 2, last)] & _TOP_MM
+    hi = keys[np.minimum(start + count // 2, last)] & _TOP_MM
+    med = (lo + hi) / 2.0
+    med[count <= 0] = np.nan
+    return med
 
 
 def box_depth_m(
@@ -195,6 +212,7 @@ def box_depth_m(
     min_mm: int = 150,
     max_mm: int = 12000,
     cluster_m: float = 0.3,
+    grid: tuple[int, int] = DEPTH_GRID,
 ) -> np.ndarray:
     """Robust forward distance (m) of each box from a uint16 depth image in mm; 0 = no valid depth.
 
@@ -202,27 +220,57 @@ def box_depth_m(
     torso, away from arms and the background between the legs), drops zeros and out-of-range
     pixels, takes the median, then the median again of the pixels within ``cluster_m`` of it,
     so a background strip behind the person or a few wild pixels do not move the answer.
+
+    All boxes in one pass (issue 18 item 3): each patch is sampled on a fixed ``grid`` (columns,
+    rows) of pixels — every pixel of a patch no larger than the grid (each once: its medians are exact),
+    an even strided sample of a larger one — gathered into one (boxes, samples) array and sorted once row by row (a radix sort
+    of the 16-bit millimetres); keyed by row, the medians and the cluster around the first are then
+    found by index and binary search for all boxes at once. A near person's big patch costs no more
+    than a far one's, and the frame costs a few numpy calls, not a few per box.
     """
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    n = len(b)
+    out = np.zeros(n, dtype=np.float64)
+    if not n:
+        return out
+    if max_mm >= _TOP_MM:
+        raise ValueError(f"max_mm must be below {_TOP_MM} (invalid samples sort there)")
     h, w = depth_mm.shape[:2]
-    out = np.zeros(len(b), dtype=np.float64)
-    fx0, fy0, fx1, fy1 = patch
-    for i, (u0, v0, u1, v1) in enumerate(b.tolist()):  # plain floats: scalar numpy calls cost µs each
-        bw, bh = u1 - u0, v1 - v0
-        x0 = min(max(math.floor(u0 + fx0 * bw), 0), w)
-        x1 = min(max(math.ceil(u0 + fx1 * bw), 0), w)
-        y0 = min(max(math.floor(v0 + fy0 * bh), 0), h)
-        y1 = min(max(math.ceil(v0 + fy1 * bh), 0), h)
-        if x1 <= x0 or y1 <= y0:
-            continue
-        roi = depth_mm[y0:y1, x0:x1]
-        vals = roi[(roi >= min_mm) & (roi <= max_mm)]
-        if vals.size == 0 or vals.size < min_valid_fraction * roi.size:
-            continue
-        first = _median(vals)
-        near = vals[np.abs(vals.astype(np.float64) - first) <= cluster_m * 1000.0]
-        if near.size:  # empty when the two middle values straddle a gap: no one distance, no depth
-            out[i] = _median(near) / 1000.0
+    x0, y0, x1, y1 = _patch_bounds(b, patch, w, h).T
+    pw, ph = np.maximum(x1 - x0, 0), np.maximum(y1 - y0, 0)
+    gc, gr = grid
+    cols = x0[:, None] + (pw[:, None] * (2 * np.arange(gc) + 1)) // (2 * gc)    # in [x0, x1)
+    rows = y0[:, None] + (ph[:, None] * (2 * np.arange(gr) + 1)) // (2 * gr)
+    vals = depth_mm[rows[:, :, None], cols[:, None, :]].reshape(n, -1)
+    # A patch smaller than the grid repeats pixels: each counts once, so its medians are exact.
+    repeat_c = np.zeros(cols.shape, dtype=bool)
+    repeat_c[:, 1:] = cols[:, 1:] == cols[:, :-1]
+    repeat_r = np.zeros(rows.shape, dtype=bool)
+    repeat_r[:, 1:] = rows[:, 1:] == rows[:, :-1]
+    repeat = (repeat_r[:, :, None] | repeat_c[:, None, :]).reshape(n, -1)
+    distinct = np.minimum(pw, gc) * np.minimum(ph, gr)
+    invalid = (vals < min_mm) | (vals > max_mm) | repeat
+    invalid[distinct == 0] = True
+    vals[invalid] = _TOP_MM
+    vals.sort(axis=1, kind="stable")                                            # valid samples first
+    samples = vals.shape[1]
+    row_key = np.arange(n, dtype=np.int64) << 16
+    keys = (vals + row_key[:, None]).ravel()                                    # sorted: row, then mm
+    row_start = np.arange(n) * samples
+    n_valid = np.searchsorted(keys, row_key + _TOP_MM) - row_start
+    first = _run_median(keys, row_start, n_valid)
+    has = n_valid > 0
+    # |v - first| <= r for integer millimetres v: ceil(first - r) <= v <= floor(first + r).
+    radius = cluster_m * 1000.0
+    first[~has] = 0.0
+    low = np.minimum(np.maximum(np.ceil(first - radius), 0), _TOP_MM).astype(np.int64)
+    high = np.minimum(np.maximum(np.floor(first + radius) + 1, 0), _TOP_MM).astype(np.int64)
+    start, stop = np.searchsorted(keys, np.concatenate([row_key + low, row_key + high])).reshape(2, n)
+    count = np.maximum(np.minimum(stop, row_start + n_valid) - start, 0)
+    # count is 0 when the two middle values straddle a gap: no one distance, no depth.
+    second = _run_median(keys, start, count)
+    good = has & (n_valid >= min_valid_fraction * distinct) & (count > 0)
+    out[good] = second[good] / 1000.0
     return out
 
 

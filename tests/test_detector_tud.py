@@ -13,7 +13,7 @@ from common.config.perception import DetectorSection, TrackerSection
 from conftest import data_path
 from workstation_side.detection import make_detector
 from workstation_side.tracking import Tracker
-from workstation_side.tracking.evaluation import detection_score, read_mot, track_sequence, tracking_score
+from bench.mot_metrics import detection_score, read_mot, track_sequence, tracking_score
 
 FRAMES = range(1, 180)
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from workstation_side.tracking.evaluation import detection_score, read_mot, tracking_score
+from bench.mot_metrics import detection_score, read_mot, tracking_score
 
 A = [0.0, 0.0, 10.0, 20.0]
 B = [50.0, 0.0, 60.0, 20.0]

@@ -12,7 +12,7 @@ import pytest
 from common.config.perception import TrackerSection
 from conftest import data_path
 from workstation_side.tracking import Tracker
-from workstation_side.tracking.evaluation import degrade, read_mot, track_sequence, tracking_score
+from bench.mot_metrics import degrade, read_mot, track_sequence, tracking_score
 
 FRAMES = range(1, 180)
 

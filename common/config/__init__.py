@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Sequence
 
 from common.config.access import AccessControlSection
+from common.config.appearance import AppearanceSection
 from common.config.camera import CameraSection, CodecSection
 from common.config.follow import ControlSection, PerceptionSection
 from common.config.identifier import IdentifierSection
@@ -43,6 +44,7 @@ class HeelerConfig:
     status: StatusSection = section(StatusSection, doc="Diagnostics")
     detector: DetectorSection = section(DetectorSection, doc="Person detector")
     tracker: TrackerSection = section(TrackerSection, doc="Multi-person tracker")
+    appearance: AppearanceSection = section(AppearanceSection, doc="Appearance descriptor shared by tracker and identifier")
     sim: SimSection = section(SimSection, doc="Simulator (camera, LiDAR and base of the embedded default)")
     oracle: OracleSection = section(OracleSection, doc="Oracle detector: boxes from the simulator's truth")
     access_control: AccessControlSection = section(AccessControlSection, doc="Who may drive or watch which robot")

@@ -21,6 +21,10 @@ class CameraSection:
     cx: float = setting(-1.0, ge=-1.0, unit="px", doc="Principal point x; -1 = image centre")
     cy: float = setting(-1.0, ge=-1.0, unit="px", doc="Principal point y; -1 = image centre")
     mount_height_m: float = setting(1.47, ge=0.0, le=5.0, unit="m", doc="Camera height above the floor")
+    mount_x_m: float = setting(0.0, ge=-5.0, le=5.0, unit="m",
+                               doc="Camera position ahead of the base's origin (base_link x; the simulator's camera is at 0)")
+    mount_y_m: float = setting(0.0, ge=-5.0, le=5.0, unit="m",
+                               doc="Camera position left of the base's origin (base_link y)")
     angle_model: Literal["pinhole", "linear"] = setting(
         "pinhole", doc="How pixel columns/rows become angles: atan through the intrinsics, or the paper's eq. 4")
     fps: float = setting(30.0, gt=0.0, le=240.0, unit="Hz", doc="Frame rate the camera (or its stand-in) delivers")

@@ -44,6 +44,10 @@ class DetectorSection:
 class TrackerSection:
     """How detections are linked into tracks whose ids survive short misses and crossings."""
 
+    kind: Literal["image", "floor"] = setting(
+        "image", doc="image: boxes tracked in the image (a Kalman filter on the box); floor: people tracked on the "
+                     "floor in the odometry frame (metres, constant velocity), associated by floor distance, image "
+                     "overlap and appearance, coasting while hidden or out of view (docs/tracking.md)")
     cost: Literal["iou", "centre"] = setting(
         "iou", doc="Association cost between a track's predicted box and a detection: 1 − IoU, or the "
                    "centre distance in units of the predicted box height")
@@ -64,3 +68,45 @@ class TrackerSection:
                                     doc="Kalman process noise of the box velocity per frame")
     measurement_noise: float = setting(0.15, gt=0.0, le=10.0, unit="box sizes",
                                        doc="Kalman measurement noise of a detected box")
+    # -- the floor tracker (kind = "floor") ---------------------------------------------------------------
+    coast_s: float = setting(2.0, ge=0.0, le=60.0, unit="s",
+                             doc="floor: a confirmed track unseen (hidden or out of view) survives this long, coasting "
+                                 "on the floor, and is given back to the person who reappears where it could be")
+    accel_sigma: float = setting(1.5, gt=0.0, le=20.0, unit="m/s²",
+                                 doc="floor: how hard a person may change their velocity (white-acceleration noise of the "
+                                     "constant-velocity filter); sets how fast a coasting track's gate grows")
+    initial_speed_sigma: float = setting(1.0, gt=0.0, le=10.0, unit="m/s",
+                                         doc="floor: velocity uncertainty of a new track (a walker's speed)")
+    max_speed: float = setting(2.5, gt=0.0, le=20.0, unit="m/s",
+                               doc="floor: a track's speed is held to this (a brisk walk; a jump in position is not a run)")
+    gate_chi2: float = setting(9.21, gt=0.0, le=1000.0,
+                               doc="floor: a detection farther than this squared Mahalanobis distance from a track's "
+                                   "predicted floor position never continues it (9.21 = 99 % for 2 dof)")
+    floor_weight: float = setting(1.0, ge=0.0, le=10.0, doc="floor: weight of the floor distance in the association cost")
+    overlap_weight: float = setting(1.0, ge=0.0, le=10.0,
+                                    doc="floor: weight of 1 − IoU with the track's predicted box in the association cost")
+    appearance_weight: float = setting(1.0, ge=0.0, le=10.0,
+                                       doc="floor: weight of the appearance distance in the association cost")
+    cost_limit: float = setting(0.75, gt=0.0, le=10.0,
+                                doc="floor: a pair whose weighted mean cost is this or more never matches")
+    reid_distance: float = setting(0.35, gt=0.0, le=1.0,
+                                   doc="floor: a track not seen for max_misses frames is given back only to a "
+                                       "detection whose appearance distance is below this")
+    depth_noise_k: float = setting(0.0015, ge=0.0, le=0.1, unit="1/m",
+                                   doc="floor: depth noise σ = k·z² of the camera (structured light)")
+    body_sigma_m: float = setting(0.08, gt=0.0, le=1.0, unit="m",
+                                  doc="floor: spread of a person's visible surface around their axis (σ of every cue)")
+    body_radius_m: float = setting(0.12, ge=0.0, le=1.0, unit="m",
+                                   doc="floor: a person's axis lies this far behind the surface the camera sees")
+    edge_sigma: float = setting(0.04, gt=0.0, le=1.0, unit="box heights",
+                                doc="floor: σ of a box's top or bottom edge (foot-point and head-top cues)")
+    centre_sigma: float = setting(0.08, gt=0.0, le=1.0, unit="box widths", doc="floor: σ of a box's centre column")
+    nominal_height_m: float = setting(1.70, gt=0.5, le=2.5, unit="m",
+                                      doc="floor: height of a person whose own is not learnt yet (head-top cue)")
+    nominal_height_sigma_m: float = setting(0.09, gt=0.0, le=1.0, unit="m",
+                                            doc="floor: σ of the nominal height (adults)")
+    learnt_height_sigma_m: float = setting(0.04, gt=0.0, le=1.0, unit="m", doc="floor: σ of a track's learnt height")
+    cut_margin_px: float = setting(2.0, ge=0.0, le=100.0, unit="px",
+                                   doc="floor: a box edge this close to the image border is cut (no foot point or head top)")
+    height_samples: int = setting(30, ge=1, le=10000,
+                                  doc="floor: a track's height is the median of its last this-many measured heights")

@@ -22,6 +22,7 @@ from common import messages as m
 from common.camera import CameraModel
 from common.config import HeelerConfig
 from common.errors import SelectionError
+from common.floor import OdometryBuffer
 from common.frames import FRAME, CameraFrame
 from common.stage import Output
 from common.status import OK, WARN
@@ -33,7 +34,7 @@ from workstation_side.identifier import Observation, TargetIdentifier, Verdict
 from workstation_side.identifier.features import measure
 from workstation_side.perception.messages import target_state
 from workstation_side.perception.selection import AutoSelect, nearest_near_centre
-from workstation_side.tracking import Tracker
+from workstation_side.tracking import FrameContext, make_tracker
 from workstation_side.tracking.tracker import Track
 
 log = logging.getLogger(__name__)
@@ -79,9 +80,11 @@ class PerceptionStage:
         self.uses_truth = cfg.detector.kind == "oracle"
         self.detector = detector if detector is not None else make_detector(
             cfg.detector, oracle=lambda _c: OracleDetector(cfg.oracle, width=cam.width, height=cam.height))
-        self.inputs = (FRAME, keys.SELECT) + ((keys.SIM_TRUTH,) if self.uses_truth else ())
+        self.inputs = (FRAME, keys.SELECT) + ((keys.SIM_TRUTH,) if self.uses_truth else ()) \
+            + ((keys.ODOM,) if cfg.tracker.kind == "floor" else ())
         self.truth = TruthMatcher()
-        self.tracker = Tracker(cfg.tracker)
+        self.tracker = make_tracker(cfg)
+        self.odometry = OdometryBuffer()  # the base's pose at each frame's stamp (the floor tracker's odom frame)
         self.camera = CameraModel.from_config(cam)
         self.identifier = TargetIdentifier(cfg.identifier, self.camera)
         self.auto = AutoSelect(self.pcfg.auto_select_frames, self.pcfg.centre_band) \
@@ -103,6 +106,9 @@ class PerceptionStage:
 
     # -- the stage ---------------------------------------------------------------------------------
     def handle(self, topic: Any, msg: Any, now_ns: int) -> Iterable[Output]:
+        if topic.name == keys.ODOM.name:
+            self.odometry.add_message(msg)
+            return ()
         if topic.name == keys.SIM_TRUTH.name:
             self.truth.add(msg)
             if self._pending is not None and self.truth.match(self._pending.stamp_ns) is not None:
@@ -144,7 +150,8 @@ class PerceptionStage:
         found = self._detect(frame)
         if found is None:
             return []
-        tracks = self.tracker.update(found)
+        tracks = self.tracker.update(found, FrameContext(frame.stamp_ns, frame.color, frame.depth,
+                                                        self.odometry.pose_at(frame.stamp_ns)))
         people = [t for t in tracks if t.visible and (t.confirmed or not self.pcfg.confirmed_only)]
         boxes = np.array([t.box for t in people], dtype=np.float64).reshape(-1, 4)
         obs = Observation(frame.color, frame.depth, np.array([t.track_id for t in people], dtype=np.int64), boxes,

@@ -10,6 +10,7 @@ an id outlives a short occlusion and the identifier can keep accumulating eviden
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -39,6 +40,12 @@ class Track:
     detection_index: int
     velocity: np.ndarray = field(repr=False)
     truth_id: int | None = None
+    floor_xy: np.ndarray = field(default_factory=lambda: np.full(2, np.nan), repr=False)
+    floor_velocity: np.ndarray = field(default_factory=lambda: np.full(2, np.nan), repr=False)
+    floor_cov: np.ndarray = field(default_factory=lambda: np.full((2, 2), np.nan), repr=False)
+    last_seen_ns: int | None = None
+    descriptor: Any = field(default=None, repr=False)
+    height_m: float = float("nan")
 
     @property
     def time_since_update(self) -> int:
@@ -48,6 +55,10 @@ class Track:
     def visible(self) -> bool:
         """Seen in the current frame."""
         return self.misses == 0
+
+    def unseen_s(self, now_ns: int) -> float:
+        """Seconds since the track last took a detection (NaN with the image tracker)."""
+        return float("nan") if self.last_seen_ns is None else (now_ns - self.last_seen_ns) / 1e9
 
 
 class _LiveTrack:
@@ -102,8 +113,11 @@ class Tracker:
         self._tracks: list[_LiveTrack] = []
         self._next_id = 1
 
-    def update(self, detections: Detections) -> list[Track]:
-        """Advance one frame with this frame's detections; every live track, in id order."""
+    def update(self, detections: Detections, context: Any = None) -> list[Track]:
+        """Advance one frame with this frame's detections; every live track, in id order.
+
+        ``context`` (a :class:`~workstation_side.tracking.context.FrameContext`) is not needed by the image
+        tracker; it is accepted so both trackers are driven alike."""
         for t in self._tracks:
             t.predict()
         confident = detections.scores >= self.cfg.new_track_score

@@ -1,5 +1,7 @@
 """How good detections and tracks are against ground truth: precision/recall, ID switches, IDF1.
 
+Test and bench support (not part of the product): the MOT metrics the tracker's tests and benches use.
+
 Frames are dicts ``frame number → (ids (N,), boxes (N, 4))``. A box matches a truth box at
 IoU ≥ ``iou`` (0.5, as MOTChallenge). ID switches follow CLEAR MOT (Bernardin & Stiefelhagen
 2008, as py-motmetrics counts them): a truth keeps last frame's partner while they still
@@ -12,14 +14,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from workstation_side.detection.boxes import iou_matrix
 from workstation_side.detection.types import Detections
-from workstation_side.tracking.tracker import Tracker
+from workstation_side.tracking.context import FrameContext
 
 Frames = Mapping[int, tuple[np.ndarray, np.ndarray]]
 
@@ -178,11 +180,16 @@ def degrade(truth: Frames, *, drop: float, jitter: float, seed: int) -> dict[int
     return out
 
 
-def track_sequence(tracker: Tracker, detections: Mapping[int, Detections], frames: range) -> Frames:
-    """Run ``tracker`` over ``frames`` and keep, per frame, the confirmed tracks seen in it."""
+def track_sequence(tracker: Any, detections: Mapping[int, Detections], frames: range, *,
+                   context: Callable[[int], FrameContext | None] | None = None) -> Frames:
+    """Run ``tracker`` over ``frames`` and keep, per frame, the confirmed tracks seen in it.
+
+    ``context(frame)`` gives each frame's :class:`FrameContext` (stamp, images, pose) when the tracker
+    wants one (the floor tracker)."""
     out = {}
     for f in frames:
-        tracks = [t for t in tracker.update(detections.get(f, Detections.empty())) if t.confirmed and t.visible]
+        ctx = context(f) if context is not None else None
+        tracks = [t for t in tracker.update(detections.get(f, Detections.empty()), ctx) if t.confirmed and t.visible]
         out[f] = (np.array([t.track_id for t in tracks], dtype=int),
                   np.array([t.box for t in tracks], dtype=np.float64).reshape(-1, 4))
     return out

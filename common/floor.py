@@ -1,0 +1,324 @@
+"""Where people stand: a box's ground-plane position with a covariance, in the base and odometry frames.
+
+A tracker that keeps people through occlusions and the robot's turns needs them where they are, on the
+floor, not where their boxes are in the image. Each box becomes a point on the floor of the robot's base
+frame (x forward, y left, metres, origin on the floor below the base's origin) from one of three cues, each
+with a covariance that says how good it is:
+
+* **depth** — the box's robust depth through the camera model; structured-light noise grows with z², and a
+  person's visible surface lies in front of their axis by about a body radius;
+* **foot point** — without depth, the ray through the bottom-centre of the box meets the floor, when the
+  box's bottom is not cut by the image;
+* **head top** — the ray through the top-centre meets the plane of the person's height (their learnt one,
+  else a nominal one), when the top is not cut. Poorly conditioned when the camera is near head height:
+  the covariance says so, and the two image cues are fused by their information when both exist.
+
+A depth that disagrees with the image cues beyond their joint uncertainty belongs to someone else (a nearer
+person covering the torso, the wall behind a thin box): the image cues are used instead.
+
+The floor is the camera model's :class:`~common.camera.FloorPlane`, so a tilted camera (TUD-Stadtmitte's,
+from its calibration) works like the robot's level one. :class:`OdometryBuffer` gives the base's pose in
+the odometry frame at a frame's stamp, interpolated between odometry messages; :meth:`Pose2D.to_world` puts
+positions and covariances there.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from common.camera import CameraModel
+
+NONE, DEPTH, FOOT, HEAD, FOOT_HEAD = range(5)  # which cue a floor position came from
+SOURCE_NAMES = ("none", "depth", "foot", "head", "foot+head")
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    """A planar pose: the base frame's origin and heading in the odometry frame."""
+
+    x: float = 0.0
+    y: float = 0.0
+    yaw: float = 0.0
+
+    def rotation(self) -> np.ndarray:
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return np.array([[c, -s], [s, c]])
+
+    def to_world(self, xy: np.ndarray, cov: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """Base-frame points (N, 2) and covariances (N, 2, 2) into the odometry frame."""
+        r = self.rotation()
+        out = np.asarray(xy, dtype=np.float64).reshape(-1, 2) @ r.T + (self.x, self.y)
+        return out, None if cov is None else r @ np.asarray(cov, dtype=np.float64) @ r.T
+
+    def to_local(self, xy: np.ndarray) -> np.ndarray:
+        """Odometry-frame points (N, 2) into the base frame."""
+        r = self.rotation()
+        return (np.asarray(xy, dtype=np.float64).reshape(-1, 2) - (self.x, self.y)) @ r
+
+
+class OdometryBuffer:
+    """The last few seconds of odometry, so a camera frame gets the pose at its own stamp.
+
+    Odometry comes faster than frames but not at the same instants: the pose at a frame's stamp is
+    interpolated between the two messages around it (the heading along the shorter arc), held beyond the
+    newest for up to ``max_hold_s`` (then still held, and counted as stale: a base whose odometry stopped
+    is not moving), and unknown before the first. Non-finite poses and messages older than the newest are
+    bad input: counted and dropped.
+    """
+
+    def __init__(self, *, horizon_s: float = 5.0, max_hold_s: float = 0.5) -> None:
+        self.horizon_ns = int(horizon_s * 1e9)
+        self.max_hold_ns = int(max_hold_s * 1e9)
+        self._stamps: list[int] = []
+        self._poses: list[tuple[float, float, float]] = []
+        self.rejected = 0
+        self.stale = 0
+
+    def __len__(self) -> int:
+        return len(self._stamps)
+
+    def add(self, stamp_ns: int, x: float, y: float, yaw: float) -> bool:
+        """Keep one pose; False (and counted) when it is not finite or older than the newest kept."""
+        if not all(math.isfinite(v) for v in (x, y, yaw)) or (self._stamps and stamp_ns < self._stamps[-1]):
+            self.rejected += 1
+            return False
+        if self._stamps and stamp_ns == self._stamps[-1]:
+            self._poses[-1] = (x, y, yaw)
+            return True
+        self._stamps.append(int(stamp_ns))
+        self._poses.append((float(x), float(y), float(yaw)))
+        cut = bisect.bisect_left(self._stamps, stamp_ns - self.horizon_ns)
+        if cut > 0:
+            del self._stamps[:cut], self._poses[:cut]
+        return True
+
+    def add_message(self, msg: object) -> bool:
+        """Keep a nav_msgs/Odometry's planar pose at its header stamp."""
+        st = msg.header.stamp  # type: ignore[attr-defined]
+        p = msg.pose.pose  # type: ignore[attr-defined]
+        q = p.orientation
+        yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        return self.add(int(st.sec) * 1_000_000_000 + int(st.nanosec), float(p.position.x), float(p.position.y), yaw)
+
+    def pose_at(self, stamp_ns: int) -> Pose2D | None:
+        """The base's pose at ``stamp_ns``; None before any odometry."""
+        if not self._stamps:
+            return None
+        i = bisect.bisect_left(self._stamps, stamp_ns)
+        if i >= len(self._stamps):
+            if stamp_ns - self._stamps[-1] > self.max_hold_ns:
+                self.stale += 1
+            return Pose2D(*self._poses[-1])
+        if i == 0 or self._stamps[i] == stamp_ns:
+            return Pose2D(*self._poses[i])
+        t0, t1 = self._stamps[i - 1], self._stamps[i]
+        a = (stamp_ns - t0) / (t1 - t0)
+        (x0, y0, h0), (x1, y1, h1) = self._poses[i - 1], self._poses[i]
+        turn = math.atan2(math.sin(h1 - h0), math.cos(h1 - h0))
+        return Pose2D(x0 + a * (x1 - x0), y0 + a * (y1 - y0), math.atan2(math.sin(h0 + a * turn), math.cos(h0 + a * turn)))
+
+
+@dataclass(frozen=True)
+class FloorNoise:
+    """How good each cue is (see ``[tracker]`` in the config)."""
+
+    depth_k: float = 0.0015           # 1/m: depth σ = k·z² (structured light)
+    body_m: float = 0.08              # spread of a person's visible surface around their axis, σ
+    body_radius_m: float = 0.12       # the axis lies this far behind the visible surface
+    edge_px: float = 0.04             # σ of a box's top or bottom edge, share of the box height
+    centre_px: float = 0.08           # σ of a box's centre column, share of the box width
+    nominal_height_m: float = 1.70    # a person of unknown height
+    nominal_height_sigma_m: float = 0.09
+    learnt_height_sigma_m: float = 0.04
+    cut_margin_px: float = 2.0        # an edge this close to the image's border is cut
+    consistency_chi2: float = 13.8    # depth vs image cues: farther apart than this (99.9 %, 2 dof) disagree
+
+
+@dataclass(frozen=True)
+class FloorMeasurements:
+    """Ground-plane positions of a frame's boxes in the base frame; NaN rows where no cue applies."""
+
+    xy: np.ndarray        # (N, 2) m
+    cov: np.ndarray       # (N, 2, 2) m²
+    source: np.ndarray    # (N,) NONE, DEPTH, FOOT, HEAD or FOOT_HEAD
+    height_m: np.ndarray  # (N,) the head top's height above the floor where it is seen, else NaN
+
+    @property
+    def valid(self) -> np.ndarray:
+        return self.source != NONE
+
+    def take(self, rows: np.ndarray) -> "FloorMeasurements":
+        return FloorMeasurements(self.xy[rows], self.cov[rows], self.source[rows], self.height_m[rows])
+
+
+class FloorGeometry:
+    """Boxes (and their depths) to floor positions for one camera mounted on the base."""
+
+    def __init__(self, camera: CameraModel, *, mount_xy: tuple[float, float] = (0.0, 0.0),
+                 noise: FloorNoise = FloorNoise()) -> None:
+        self.camera, self.noise = camera, noise
+        self.mount = np.asarray(mount_xy, dtype=np.float64)
+        f = camera.floor
+        n = np.array([f.a, f.b, f.c], dtype=np.float64)
+        norm = float(np.linalg.norm(n))
+        sign = 1.0 if f.b >= 0 else -1.0
+        self.up = -sign * n / norm                      # unit floor normal, pointing up, camera coords
+        self.offset = -sign * f.d / norm                # height of a point p = up·p + offset
+        fwd = np.array([0.0, 0.0, 1.0]) - self.up[2] * self.up
+        self.forward = fwd / np.linalg.norm(fwd)
+        self.left = np.cross(self.up, self.forward)
+        self.foot = -self.offset * self.up              # the floor below the camera
+
+    # -- camera points to the base frame ----------------------------------------------------
+    def to_base(self, points: np.ndarray) -> np.ndarray:
+        """Camera-frame points (..., 3) dropped onto the floor, as base-frame (x, y) (..., 2)."""
+        p = np.asarray(points, dtype=np.float64)
+        on_floor = p - (p @ self.up + self.offset)[..., None] * self.up
+        rel = on_floor - self.foot
+        return np.stack([rel @ self.forward, rel @ self.left], axis=-1) + self.mount
+
+    def ray_at_height(self, u: np.ndarray, v: np.ndarray, height_m: np.ndarray) -> np.ndarray:
+        """Base-frame (x, y) where pixel rays reach ``height_m`` above the floor; NaN behind the camera."""
+        k = self.camera.intrinsics
+        d = np.stack([(np.asarray(u, dtype=np.float64) - k.cx) / k.fx, (np.asarray(v, dtype=np.float64) - k.cy) / k.fy,
+                      np.ones(np.shape(u))], axis=-1)
+        rise = d @ self.up
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (np.asarray(height_m, dtype=np.float64) - self.offset) / rise
+        t = np.where(t > 0, t, np.nan)
+        return self.to_base(d * t[..., None])
+
+    def project(self, xy_base: np.ndarray, height_m: float | np.ndarray = 0.0) -> np.ndarray:
+        """Pixels (u, v) (N, 2) of base-frame floor points raised by ``height_m``; NaN behind the camera."""
+        xy = np.asarray(xy_base, dtype=np.float64).reshape(-1, 2) - self.mount
+        p = self.foot + xy[:, :1] * self.forward + xy[:, 1:] * self.left \
+            + np.asarray(height_m, dtype=np.float64).reshape(-1, 1) * self.up
+        k = self.camera.intrinsics
+        z = np.where(p[:, 2] > 1e-6, p[:, 2], np.nan)
+        return np.stack([k.cx + k.fx * p[:, 0] / z, k.cy + k.fy * p[:, 1] / z], axis=1)
+
+    # -- the cues ----------------------------------------------------------------------------
+    def measure(self, boxes: np.ndarray, depth_m: np.ndarray | None = None,
+                heights_m: np.ndarray | None = None) -> FloorMeasurements:
+        """Floor positions of ``boxes`` (N, 4) from their depths (N,) (0 or NaN = none) and, for the head-top
+        cue, the people's heights (N,) (NaN = unknown: the nominal height)."""
+        b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+        n, nz = len(b), self.noise
+        k = self.camera.intrinsics
+        z = np.zeros(n) if depth_m is None else np.nan_to_num(np.asarray(depth_m, dtype=np.float64), nan=0.0)
+        hgt = np.full(n, np.nan) if heights_m is None else np.asarray(heights_m, dtype=np.float64).reshape(n)
+        known = np.isfinite(hgt)
+        h_sigma = np.where(known, nz.learnt_height_sigma_m, nz.nominal_height_sigma_m)
+        hgt = np.where(known, hgt, nz.nominal_height_m)
+        bw, bh = b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]
+        uc = (b[:, 0] + b[:, 2]) / 2.0
+        side_cut = (b[:, 0] <= nz.cut_margin_px) | (b[:, 2] >= k.width - 1 - nz.cut_margin_px)
+        sigma_u = np.where(side_cut, bw, nz.centre_px * bw)  # cut at the side: the centre is anywhere in it
+        sigma_v = nz.edge_px * bh
+        top_ok = b[:, 1] > nz.cut_margin_px
+        bottom_ok = b[:, 3] < k.height - 1 - nz.cut_margin_px
+        zero = np.zeros(n)
+        foot, foot_cov = self._ray_cue(uc, b[:, 3], zero, sigma_u, sigma_v, zero)
+        head, head_cov = self._ray_cue(uc, b[:, 1], hgt, sigma_u, sigma_v, h_sigma)
+        foot_ok = bottom_ok & np.isfinite(foot).all(axis=1)
+        head_ok = top_ok & np.isfinite(head).all(axis=1)
+        img_xy, img_cov = _fuse(foot, foot_cov, foot_ok, head, head_cov, head_ok)
+        img_ok = foot_ok | head_ok
+        source = np.where(foot_ok & head_ok, FOOT_HEAD, np.where(foot_ok, FOOT, np.where(head_ok, HEAD, NONE)))
+        xy, cov = img_xy, img_cov
+        has_depth = z > 0
+        if has_depth.any():
+            d_xy, d_cov = self._depth_cue(b, z, sigma_u)
+            gap = d_xy - img_xy
+            both = d_cov + img_cov
+            with np.errstate(invalid="ignore"):
+                d2 = np.einsum("ni,nij,nj->n", gap, _inv2(both), gap)
+            agree = has_depth & ~(img_ok & (d2 > nz.consistency_chi2))
+            xy = np.where(agree[:, None], d_xy, xy)
+            cov = np.where(agree[:, None, None], d_cov, cov)
+            source = np.where(agree, DEPTH, source)
+        # Where the head top is seen: its height above the floor at the position found.
+        height = self._head_height(b, xy, top_ok & (source != NONE) & (source != HEAD))
+        xy = np.where((source != NONE)[:, None], xy, np.nan)
+        cov = np.where((source != NONE)[:, None, None], cov, np.nan)
+        return FloorMeasurements(xy, cov, source, height)
+
+    def _depth_cue(self, b: np.ndarray, z: np.ndarray, sigma_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        nz, k = self.noise, self.camera.intrinsics
+        uc = (b[:, 0] + b[:, 2]) / 2.0
+        vt = b[:, 1] + 0.35 * (b[:, 3] - b[:, 1])    # the torso patch's centre row (camera.box_depth_m)
+        xy, radial = self._behind_surface(self.to_base(self.camera.backproject(uc, vt, z)))
+        sigma_r = np.hypot(nz.depth_k * z ** 2, nz.body_m)
+        sigma_t = np.hypot(z * sigma_u / k.fx, nz.body_m)
+        tangent = np.stack([-radial[:, 1], radial[:, 0]], axis=1)
+        cov = (sigma_r ** 2)[:, None, None] * radial[:, :, None] * radial[:, None, :] \
+            + (sigma_t ** 2)[:, None, None] * tangent[:, :, None] * tangent[:, None, :]
+        return xy, cov
+
+    def _ray_cue(self, u: np.ndarray, v: np.ndarray, h: np.ndarray, su: np.ndarray, sv: np.ndarray,
+                 sh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A ray cue's position and covariance: the Jacobian over (u, v, height) by central differences."""
+        du, dv, dh = 0.5, 0.5, 0.01
+        us = np.stack([u, u - du, u + du, u, u, u, u])
+        vs = np.stack([v, v, v, v - dv, v + dv, v, v])
+        hs = np.stack([h, h, h, h, h, h - dh, h + dh])
+        p = self.ray_at_height(us, vs, hs)            # (7, N, 2)
+        jac = np.stack([(p[2] - p[1]) / (2 * du), (p[4] - p[3]) / (2 * dv), (p[6] - p[5]) / (2 * dh)], axis=2)
+        s = np.stack([su, sv, sh], axis=1) ** 2        # (N, 3)
+        cov = np.einsum("nik,nk,njk->nij", jac, s, jac) + self.noise.body_m ** 2 * np.eye(2)
+        return self._behind_surface(p[0])[0], cov
+
+    def _behind_surface(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every cue sees the front of a person: their axis is a body radius farther along the view."""
+        ray = xy - self.mount
+        dist = np.linalg.norm(ray, axis=1)
+        radial = ray / np.where(dist > 1e-9, dist, 1.0)[:, None]
+        return xy + self.noise.body_radius_m * radial, radial
+
+    def _head_height(self, b: np.ndarray, xy: np.ndarray, ok: np.ndarray) -> np.ndarray:
+        """Height above the floor of the head-top ray where it is over ``xy`` (the person's position)."""
+        out = np.full(len(b), np.nan)
+        if not ok.any():
+            return out
+        k = self.camera.intrinsics
+        rows = np.flatnonzero(ok)
+        uc = (b[rows, 0] + b[rows, 2]) / 2.0
+        d = np.stack([(uc - k.cx) / k.fx, (b[rows, 1] - k.cy) / k.fy, np.ones(len(rows))], axis=1)
+        # The ray point as far out over the floor as the person's front (their axis less a body radius).
+        target = np.linalg.norm(xy[rows] - self.mount, axis=1) - self.noise.body_radius_m
+        flat = self.to_base(d) - self.mount
+        reach = np.linalg.norm(flat, axis=1)
+        t = target / np.where(reach > 1e-9, reach, np.nan)
+        out[rows] = (d * t[:, None]) @ self.up + self.offset
+        return out
+
+
+def _inv2(m: np.ndarray) -> np.ndarray:
+    """Inverses of (N, 2, 2) matrices in closed form (NaN where singular)."""
+    a, b, c, d = m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1]
+    det = a * d - b * c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.stack([np.stack([d, -b], axis=1), np.stack([-c, a], axis=1)], axis=1) / det[:, None, None]
+    return inv
+
+
+def _fuse(xa: np.ndarray, pa: np.ndarray, oka: np.ndarray, xb: np.ndarray, pb: np.ndarray,
+          okb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Information-weighted fusion of two Gaussian cues, each present where its mask says."""
+    n = len(xa)
+    xy = np.full((n, 2), np.nan)
+    cov = np.full((n, 2, 2), np.nan)
+    xy[oka], cov[oka] = xa[oka], pa[oka]
+    only_b = okb & ~oka
+    xy[only_b], cov[only_b] = xb[only_b], pb[only_b]
+    both = oka & okb
+    if both.any():
+        ia, ib = _inv2(pa[both]), _inv2(pb[both])
+        p = _inv2(ia + ib)
+        cov[both] = p
+        xy[both] = np.einsum("nij,nj->ni", p, np.einsum("nij,nj->ni", ia, xa[both]) + np.einsum("nij,nj->ni", ib, xb[both]))
+    return xy, cov

@@ -1,0 +1,135 @@
+"""What a person looks like: colour histograms of head/hair, torso and legs, plus height.
+
+One pass per frame: every region of every box is sampled on a fixed grid (nearest pixel), all samples
+are converted to HSV at once and binned by table look-up (:mod:`.binning`'s gating), and the histograms
+of all regions come from one ``bincount``. A sample that falls outside the image or inside the box of a
+nearer person is masked, not averaged in: a half-hidden person is described by what is visible of them,
+and a region with too little of itself visible (``appearance.min_coverage``) is marked invalid rather
+than described by someone else's coat.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from common.config.appearance import AppearanceSection
+from workstation_side.appearance.binning import HsvBinning
+from workstation_side.appearance.sampling import grid_points
+
+PARTS = ("head", "torso", "legs")
+
+
+@dataclass(frozen=True)
+class Descriptor:
+    """One person's appearance: per-region normalised histograms, which regions were seen, their height."""
+
+    hist: np.ndarray      # (P, B), each valid row sums to 1
+    valid: np.ndarray     # (P,) bool
+    height_m: float = float("nan")
+
+    def with_height(self, height_m: float) -> "Descriptor":
+        return Descriptor(self.hist, self.valid, float(height_m))
+
+    def blend(self, new: "Descriptor", rate: float) -> "Descriptor":
+        """This running descriptor with ``rate`` of ``new`` folded into each region ``new`` saw (a region
+        this one had not seen yet is taken whole); the height stays this one's."""
+        take = new.valid & ~self.valid
+        mix = new.valid & self.valid
+        hist = self.hist.copy()
+        hist[take] = new.hist[take]
+        hist[mix] = (1.0 - rate) * self.hist[mix] + rate * new.hist[mix]
+        return Descriptor(hist, self.valid | new.valid, self.height_m)
+
+
+@dataclass(frozen=True)
+class Descriptors:
+    """The descriptors of a frame's boxes, as arrays."""
+
+    hist: np.ndarray      # (N, P, B)
+    valid: np.ndarray     # (N, P)
+    height_m: np.ndarray  # (N,)
+    coverage: np.ndarray  # (N, P) share of each region's samples that were usable
+
+    def __len__(self) -> int:
+        return len(self.valid)
+
+    def __getitem__(self, i: int) -> Descriptor:
+        return Descriptor(self.hist[i].copy(), self.valid[i].copy(), float(self.height_m[i]))
+
+    @classmethod
+    def empty(cls, parts: int, bins: int) -> "Descriptors":
+        return cls(np.zeros((0, parts, bins)), np.zeros((0, parts), dtype=bool), np.zeros(0), np.zeros((0, parts)))
+
+    @classmethod
+    def stack(cls, items: list[Descriptor]) -> "Descriptors":
+        """Single descriptors (e.g. the tracks' running ones) as one array set."""
+        hist = np.stack([d.hist for d in items])
+        valid = np.stack([d.valid for d in items])
+        return cls(hist, valid, np.array([d.height_m for d in items], dtype=np.float64), valid.astype(np.float64))
+
+
+class AppearanceExtractor:
+    """Describes every box of a frame at once."""
+
+    def __init__(self, cfg: AppearanceSection, binning: HsvBinning) -> None:
+        self.cfg, self.binning = cfg, binning
+        self.parts = np.array(cfg.parts, dtype=np.float64)          # (P, 4) fractions of the box
+        self.samples = cfg.grid[0] * cfg.grid[1]
+
+    @classmethod
+    def from_config(cls, cfg: object) -> "AppearanceExtractor":
+        """From a HeelerConfig: its ``[appearance]`` section, gated as its ``[identifier]`` gates colour."""
+        a = cfg.appearance  # type: ignore[attr-defined]
+        return cls(a, HsvBinning.of(cfg.identifier, hue_bins=a.hue_bins, value_bins=a.value_bins))  # type: ignore[attr-defined]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(regions, bins) of one descriptor."""
+        return len(self.parts), self.binning.n_bins
+
+    def regions(self, boxes: np.ndarray) -> np.ndarray:
+        """Every box's regions in pixels, (N, P, 4)."""
+        b = np.asarray(boxes, dtype=np.float64).reshape(-1, 1, 4)
+        w, h = b[..., 2] - b[..., 0], b[..., 3] - b[..., 1]
+        p = self.parts[None]
+        return np.stack([b[..., 0] + p[..., 0] * w, b[..., 1] + p[..., 1] * h,
+                         b[..., 0] + p[..., 2] * w, b[..., 1] + p[..., 3] * h], axis=-1)
+
+    def describe(self, image_bgr: np.ndarray, boxes: np.ndarray, *, nearness: np.ndarray | None = None,
+                 heights_m: np.ndarray | None = None) -> Descriptors:
+        """Descriptors of ``boxes`` (N, 4) in one image.
+
+        ``nearness`` (N,): larger is nearer the camera (e.g. minus the distance); by default the box
+        height (people being of similar height, a taller box is a nearer person). A sample inside a
+        nearer person's box is hidden. ``heights_m`` (N,) is carried into the descriptors (NaN unknown).
+        """
+        b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+        n = len(b)
+        parts, bins = self.shape
+        if n == 0:
+            return Descriptors.empty(parts, bins)
+        H, W = image_bgr.shape[:2]
+        u, v = grid_points(self.regions(b).reshape(-1, 4), self.cfg.grid)   # (N*P, S)
+        u, v = u.reshape(n, -1), v.reshape(n, -1)                           # (N, P*S)
+        iu, iv = np.floor(u).astype(np.intp), np.floor(v).astype(np.intp)
+        usable = (iu >= 0) & (iu < W) & (iv >= 0) & (iv < H)
+        if n > 1:
+            near = (b[:, 3] - b[:, 1]) if nearness is None else np.asarray(nearness, dtype=np.float64)
+            nearer = near[None, :] > near[:, None]                          # nearer[i, j]: j is nearer than i
+            inside = (u[:, :, None] >= b[None, None, :, 0]) & (u[:, :, None] < b[None, None, :, 2]) \
+                & (v[:, :, None] >= b[None, None, :, 1]) & (v[:, :, None] < b[None, None, :, 3])
+            usable &= ~np.any(inside & nearer[:, None, :], axis=2)
+        pixels = image_bgr[np.clip(iv, 0, H - 1), np.clip(iu, 0, W - 1)]      # (N, P*S, 3)
+        hsv = cv2.cvtColor(np.ascontiguousarray(pixels.reshape(1, -1, 3)), cv2.COLOR_BGR2HSV)
+        bin_of = self.binning.of_hsv(hsv).reshape(n, parts, self.samples)
+        usable = usable.reshape(n, parts, self.samples)
+        slot = (np.arange(n * parts).reshape(n, parts, 1) * bins + bin_of)[usable]
+        hist = np.bincount(slot, minlength=n * parts * bins).reshape(n, parts, bins).astype(np.float64)
+        seen = usable.sum(axis=2)
+        hist /= np.maximum(seen, 1)[:, :, None]
+        coverage = seen / self.samples
+        height = np.full(n, np.nan) if heights_m is None else np.asarray(heights_m, dtype=np.float64).reshape(n)
+        return Descriptors(hist, coverage >= self.cfg.min_coverage, height, coverage)

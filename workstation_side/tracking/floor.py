@@ -1,0 +1,317 @@
+"""People tracked on the floor: a constant-velocity filter in metres per person, in the odometry frame.
+
+Per frame (one entry point, :meth:`FloorTracker.update`, with the frame's :class:`FrameContext`):
+
+1. every track predicts its floor position to the frame's stamp (time, not frames: the frame rate varies)
+   and its box one frame on;
+2. every detection becomes a floor position with a covariance (:mod:`common.floor`: depth, else foot point
+   and head top) put into the odometry frame with the base's pose at the stamp, and an appearance
+   descriptor (:mod:`workstation_side.appearance`, all boxes in one pass, hidden regions masked);
+3. the association cost of a track and a detection is the weighted mean of what is known of the pair:
+   the squared Mahalanobis floor distance over its gate, 1 − IoU with the track's predicted box while that
+   prediction means something (seen within ``max_misses`` frames), and the appearance distance. A pair
+   outside the floor gate never matches; without floor positions a recent track needs the image tracker's
+   overlap; a track unseen for longer is given only to someone who looks like it (``reid_distance``);
+4. confident detections are assigned first, weaker ones to the tracks left (ByteTrack's two passes),
+   optimally (:func:`~workstation_side.tracking.association.assign`); confident leftovers start tracks.
+
+A confirmed track that is hidden or leaves the view coasts on the floor for ``coast_s``: its gate grows
+with the time unseen (the filter's white-acceleration noise), so when the person reappears where they
+could have walked to, and looks like them, they get the same track back. The robot's own turns do not
+move anyone: positions are in the odometry frame.
+"""
+
+from __future__ import annotations
+
+import collections
+from typing import Any
+
+import numpy as np
+
+from common.camera import CameraModel, box_depth_m
+from common.config.appearance import AppearanceSection
+from common.config.perception import TrackerSection
+from common.floor import HEAD, FloorGeometry, FloorMeasurements, FloorNoise, Pose2D
+from workstation_side.appearance import AppearanceDistance, AppearanceExtractor, Descriptor, Descriptors
+from workstation_side.detection.boxes import iou_matrix
+from workstation_side.detection.types import Detections
+from workstation_side.tracking.association import assign
+from workstation_side.tracking.context import FrameContext
+from workstation_side.tracking.floor_kalman import FloorKalman
+from workstation_side.tracking.kalman import BoxKalman, KalmanNoise
+from workstation_side.tracking.tracker import Track
+
+_NO_POSE = Pose2D()
+
+
+def floor_noise(cfg: TrackerSection) -> FloorNoise:
+    """The floor cues' noise from the ``[tracker]`` section."""
+    return FloorNoise(depth_k=cfg.depth_noise_k, body_m=cfg.body_sigma_m, body_radius_m=cfg.body_radius_m,
+                      edge_px=cfg.edge_sigma, centre_px=cfg.centre_sigma, nominal_height_m=cfg.nominal_height_m,
+                      nominal_height_sigma_m=cfg.nominal_height_sigma_m,
+                      learnt_height_sigma_m=cfg.learnt_height_sigma_m, cut_margin_px=cfg.cut_margin_px)
+
+
+class _FrameDetections:
+    """What the tracker knows of each detection of the frame: box, score, floor position, descriptor."""
+
+    def __init__(self, detections: Detections, floor: FloorMeasurements, pose: Pose2D,
+                 descriptors: Descriptors | None, depth_m: np.ndarray) -> None:
+        self.detections, self.floor, self.pose = detections, floor, pose
+        self.xy, self.cov = pose.to_world(floor.xy, floor.cov)      # odometry frame
+        self.descriptors, self.depth_m = descriptors, depth_m
+
+
+class _FloorTrack:
+    """The tracker's mutable state of one person."""
+
+    def __init__(self, track_id: int, frame: _FrameDetections, row: int, stamp_ns: int, cfg: TrackerSection,
+                 box_noise: KalmanNoise, rate: float) -> None:
+        d = frame.detections
+        self.track_id, self.cfg, self.rate = track_id, cfg, rate
+        self.box = d.boxes[row].copy()
+        self.box_kalman = BoxKalman(self.box, box_noise)
+        self.box_noise = box_noise
+        self.kalman: FloorKalman | None = None
+        self.score = float(d.scores[row])
+        self.truth_id = _truth(d.truth_ids, row)
+        self.hits, self.misses, self.age = 1, 0, 1
+        self.confirmed = cfg.min_hits <= 1
+        self.detection_index = row
+        self.last_seen_ns = stamp_ns
+        self.descriptor: Descriptor | None = None
+        self.heights: collections.deque[float] = collections.deque(maxlen=cfg.height_samples)
+        self._observe(frame, row)
+
+    @property
+    def height_m(self) -> float:
+        return float(np.median(self.heights)) if self.heights else float("nan")
+
+    def predict(self, dt: float) -> None:
+        self.age += 1
+        self.box_kalman.predict()
+        self.box = self.box_kalman.box
+        if self.kalman is not None:
+            self.kalman.predict(dt)
+
+    def take(self, frame: _FrameDetections, row: int, stamp_ns: int, xy: np.ndarray, cov: np.ndarray) -> None:
+        d = frame.detections
+        self.box = d.boxes[row].copy()
+        if self.misses > self.cfg.max_misses:        # its box velocity is stale: start the box afresh
+            self.box_kalman = BoxKalman(self.box, self.box_noise)
+        else:
+            self.box_kalman.update(self.box)
+        self.score = float(d.scores[row])
+        truth_id = _truth(d.truth_ids, row)
+        if truth_id is not None:
+            self.truth_id = truth_id
+        self.hits += 1
+        self.misses = 0
+        self.detection_index = row
+        self.last_seen_ns = stamp_ns
+        self.confirmed = self.confirmed or self.hits >= self.cfg.min_hits
+        self._observe(frame, row, xy, cov)
+
+    def _observe(self, frame: _FrameDetections, row: int, xy: np.ndarray | None = None,
+                 cov: np.ndarray | None = None) -> None:
+        xy = frame.xy[row] if xy is None else xy
+        cov = frame.cov[row] if cov is None else cov
+        if np.isfinite(xy).all():
+            if self.kalman is None:
+                c = self.cfg
+                self.kalman = FloorKalman(xy, cov, accel_sigma=c.accel_sigma, speed_sigma=c.initial_speed_sigma,
+                                          max_speed=c.max_speed)
+            else:
+                self.kalman.update(xy, cov)
+        new = frame.descriptors[row] if frame.descriptors is not None else None
+        head_clear = new is None or bool(new.valid[0])     # the head region not hidden by a nearer person
+        h = float(frame.floor.height_m[row])
+        if np.isfinite(h) and head_clear:
+            self.heights.append(h)
+        if new is not None:
+            self.descriptor = new if self.descriptor is None else self.descriptor.blend(new, self.rate)
+            self.descriptor = self.descriptor.with_height(self.height_m)
+
+    def miss(self) -> None:
+        self.misses += 1
+        self.detection_index = -1
+
+    def snapshot(self) -> Track:
+        k = self.kalman
+        nan2 = np.full(2, np.nan)
+        return Track(self.track_id, self.box.copy(), float(self.score), self.hits, self.misses, self.age,
+                     self.confirmed, self.detection_index, self.box_kalman.velocity, self.truth_id,
+                     floor_xy=k.xy if k is not None else nan2, floor_velocity=k.velocity if k is not None else nan2,
+                     floor_cov=k.cov if k is not None else np.full((2, 2), np.nan), last_seen_ns=self.last_seen_ns,
+                     descriptor=self.descriptor, height_m=self.height_m)
+
+
+class FloorTracker:
+    """Links each frame's detections to persistent people on the floor; one entry point, :meth:`update`."""
+
+    def __init__(self, cfg: TrackerSection, camera: CameraModel, appearance: AppearanceSection,
+                 extractor: AppearanceExtractor, *, mount_xy: tuple[float, float] = (0.0, 0.0),
+                 frame_period_s: float = 1.0 / 30.0) -> None:
+        self.cfg, self.camera = cfg, camera
+        self.geometry = FloorGeometry(camera, mount_xy=mount_xy, noise=floor_noise(cfg))
+        self.extractor = extractor
+        self.distance = AppearanceDistance(appearance)
+        self.rate = appearance.rate
+        self.box_noise = KalmanNoise(cfg.position_noise, cfg.velocity_noise, cfg.measurement_noise)
+        self.frame_period_ns = int(frame_period_s * 1e9)
+        self._tracks: list[_FloorTrack] = []
+        self._next_id = 1
+        self._last_ns: int | None = None
+        self.last_descriptors: Descriptors | None = None  # the last frame's detections' descriptors
+
+    @classmethod
+    def from_config(cls, cfg: Any) -> "FloorTracker":
+        """From a HeelerConfig: ``[tracker]``, ``[camera]`` (model and mount), ``[appearance]``."""
+        cam = cfg.camera
+        return cls(cfg.tracker, CameraModel.from_config(cam), cfg.appearance, AppearanceExtractor.from_config(cfg),
+                   mount_xy=(cam.mount_x_m, cam.mount_y_m), frame_period_s=1.0 / cam.fps)
+
+    # -- the frame ---------------------------------------------------------------------------------
+    def update(self, detections: Detections, context: FrameContext | None = None) -> list[Track]:
+        """Advance to this frame with its detections; every live track, in id order."""
+        stamp = self._stamp(context)
+        dt = 0.0 if self._last_ns is None else max(stamp - self._last_ns, 0) / 1e9
+        self._last_ns = stamp
+        for t in self._tracks:
+            t.predict(dt)
+        frame = self._measure(detections, context)
+        confident = detections.scores >= self.cfg.new_track_score
+        waiting = list(range(len(self._tracks)))
+        waiting, newcomers = self._match(waiting, np.flatnonzero(confident), frame, stamp)
+        waiting, _ = self._match(waiting, np.flatnonzero(~confident), frame, stamp)
+        for i in waiting:
+            self._tracks[i].miss()
+        for d in newcomers:
+            self._tracks.append(_FloorTrack(self._next_id, frame, int(d), stamp, self.cfg, self.box_noise, self.rate))
+            self._next_id += 1
+        self._tracks = [t for t in self._tracks if self._alive(t, stamp)]
+        return [t.snapshot() for t in self._tracks]
+
+    @property
+    def tracks(self) -> list[Track]:
+        """The live tracks as of the last update."""
+        return [t.snapshot() for t in self._tracks]
+
+    def _stamp(self, context: FrameContext | None) -> int:
+        if context is not None:
+            return int(context.stamp_ns)
+        return 0 if self._last_ns is None else self._last_ns + self.frame_period_ns
+
+    def _measure(self, detections: Detections, context: FrameContext | None) -> _FrameDetections:
+        """Floor positions (odometry frame) and descriptors of this frame's detections."""
+        boxes = detections.boxes
+        depth = context.depth_mm if context is not None else None
+        z = box_depth_m(depth, boxes) if depth is not None and len(boxes) else np.zeros(len(boxes))
+        floor = self.geometry.measure(boxes, z)
+        pose = context.pose if context is not None and context.pose is not None else _NO_POSE
+        descriptors = None
+        if context is not None and context.color is not None:
+            near = -self._range(boxes, floor)
+            descriptors = self.extractor.describe(context.color, boxes, nearness=near, heights_m=floor.height_m)
+        self.last_descriptors = descriptors
+        return _FrameDetections(detections, floor, pose, descriptors, z)
+
+    def _range(self, boxes: np.ndarray, floor: FloorMeasurements) -> np.ndarray:
+        """Distance of each box from the camera: its floor position's, else from its box height."""
+        by_height = self.camera.intrinsics.fy * self.cfg.nominal_height_m / np.maximum(boxes[:, 3] - boxes[:, 1], 1.0)
+        on_floor = np.linalg.norm(floor.xy - self.geometry.mount, axis=1)
+        return np.where(np.isfinite(on_floor), on_floor, by_height)
+
+    # -- association ---------------------------------------------------------------------------
+    def cost_matrix(self, track_rows: list[int], det_rows: np.ndarray, frame: _FrameDetections) -> np.ndarray:
+        """(T, D) association costs, inf where a pair is gated out (see the module's docstring)."""
+        c = self.cfg
+        tracks = [self._tracks[i] for i in track_rows]
+        n_t, n_d = len(tracks), len(det_rows)
+        total = np.zeros((n_t, n_d))
+        weight = np.zeros((n_t, n_d))
+        allowed = np.ones((n_t, n_d), dtype=bool)
+        # Floor: squared Mahalanobis distance of the detection from the track's prediction, over the gate.
+        d2 = self._mahalanobis(tracks, frame.xy[det_rows], frame.cov[det_rows])
+        on_floor = np.isfinite(d2)
+        allowed &= ~on_floor | (d2 <= c.gate_chi2)
+        total += np.where(on_floor, c.floor_weight * np.minimum(np.nan_to_num(d2) / c.gate_chi2, 1.0), 0.0)
+        weight += np.where(on_floor, c.floor_weight, 0.0)
+        # Image overlap with the predicted box, while that prediction means something.
+        recent = np.array([t.misses <= c.max_misses for t in tracks])[:, None]
+        iou = iou_matrix(np.stack([t.box for t in tracks]), frame.detections.boxes[det_rows])
+        total += np.where(recent, c.overlap_weight * (1.0 - iou), 0.0)
+        weight += np.where(recent, c.overlap_weight, 0.0)
+        allowed &= on_floor | (recent & (iou >= c.min_iou))          # without the floor: the image tracker's gate
+        # Appearance.
+        app = self._appearance(tracks, det_rows, frame)
+        looks = np.isfinite(app)
+        total += np.where(looks, c.appearance_weight * np.nan_to_num(app), 0.0)
+        weight += np.where(looks, c.appearance_weight, 0.0)
+        allowed &= recent | ~looks | (app < c.reid_distance)          # a stale track only to a look-alike
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cost = total / weight
+        return np.where(allowed & (weight > 0), cost, np.inf)
+
+    def _mahalanobis(self, tracks: list[_FloorTrack], xy: np.ndarray, cov: np.ndarray) -> np.ndarray:
+        """(T, D) squared Mahalanobis distances; NaN where the track or the detection has no floor position."""
+        out = np.full((len(tracks), len(xy)), np.nan)
+        rows = [i for i, t in enumerate(tracks) if t.kalman is not None]
+        if not rows or not len(xy):
+            return out
+        txy = np.stack([tracks[i].kalman.x[:2] for i in rows])        # type: ignore[union-attr]
+        tcov = np.stack([tracks[i].kalman.P[:2, :2] for i in rows])   # type: ignore[union-attr]
+        gap = xy[None, :, :] - txy[:, None, :]                        # (T', D, 2)
+        s = tcov[:, None] + cov[None, :]                              # (T', D, 2, 2)
+        a, b, d = s[..., 0, 0], s[..., 0, 1], s[..., 1, 1]
+        det = a * d - b * b
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d2 = (d * gap[..., 0] ** 2 - 2 * b * gap[..., 0] * gap[..., 1] + a * gap[..., 1] ** 2) / det
+        out[rows] = d2
+        return out
+
+    def _appearance(self, tracks: list[_FloorTrack], det_rows: np.ndarray, frame: _FrameDetections) -> np.ndarray:
+        out = np.full((len(tracks), len(det_rows)), np.nan)
+        rows = [i for i, t in enumerate(tracks) if t.descriptor is not None]
+        if frame.descriptors is None or not rows or not len(det_rows):
+            return out
+        known = Descriptors.stack([tracks[i].descriptor for i in rows])  # type: ignore[misc]
+        d = frame.descriptors
+        dets = Descriptors(d.hist[det_rows], d.valid[det_rows], d.height_m[det_rows], d.coverage[det_rows])
+        out[rows] = self.distance.matrix(known, dets)
+        return out
+
+    def _match(self, track_rows: list[int], det_rows: np.ndarray, frame: _FrameDetections,
+               stamp: int) -> tuple[list[int], np.ndarray]:
+        """Assign ``det_rows`` to the tracks ``track_rows``; returns the tracks and detections left over."""
+        if not track_rows or det_rows.size == 0:
+            return track_rows, det_rows
+        cost = self.cost_matrix(track_rows, det_rows, frame)
+        pairs, lone_tracks, lone_dets = assign(cost, self.cfg.cost_limit)
+        for r, col in pairs:
+            t, row = self._tracks[track_rows[r]], int(det_rows[col])
+            xy, cov = self._position_for(t, frame, row)
+            t.take(frame, row, stamp, xy, cov)
+        return [track_rows[r] for r in lone_tracks], det_rows[lone_dets]
+
+    def _position_for(self, t: _FloorTrack, frame: _FrameDetections, row: int) -> tuple[np.ndarray, np.ndarray]:
+        """A head-top position measured again with the track's own learnt height (the frame used the nominal)."""
+        h = t.height_m
+        if frame.floor.source[row] != HEAD or not np.isfinite(h):
+            return frame.xy[row], frame.cov[row]
+        m = self.geometry.measure(frame.detections.boxes[row:row + 1], frame.depth_m[row:row + 1], np.array([h]))
+        xy, cov = frame.pose.to_world(m.xy, m.cov)
+        return xy[0], cov[0]
+
+    def _alive(self, t: _FloorTrack, stamp: int) -> bool:
+        if t.misses == 0:
+            return True
+        if not t.confirmed:
+            return False
+        if t.kalman is None:                      # never on the floor: an image track's lifetime
+            return t.misses <= self.cfg.max_misses
+        return (stamp - t.last_seen_ns) / 1e9 <= self.cfg.coast_s
+
+
+def _truth(truth_ids: np.ndarray | None, row: int) -> int | None:
+    return None if truth_ids is None else int(truth_ids[row])
