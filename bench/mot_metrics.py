@@ -181,15 +181,17 @@ def degrade(truth: Frames, *, drop: float, jitter: float, seed: int) -> dict[int
 
 
 def track_sequence(tracker: Any, detections: Mapping[int, Detections], frames: range, *,
-                   context: Callable[[int], FrameContext | None] | None = None) -> Frames:
+                   context: Callable[[int], FrameContext | None] | None = None, coasting_frames: int = 0) -> Frames:
     """Run ``tracker`` over ``frames`` and keep, per frame, the confirmed tracks seen in it.
 
     ``context(frame)`` gives each frame's :class:`FrameContext` (stamp, images, pose) when the tracker
-    wants one (the floor tracker)."""
+    wants one (the floor tracker). ``coasting_frames`` > 0 also keeps the predicted boxes of confirmed
+    tracks unseen for at most that many frames (a hidden person the tracker still places)."""
     out = {}
     for f in frames:
         ctx = context(f) if context is not None else None
-        tracks = [t for t in tracker.update(detections.get(f, Detections.empty()), ctx) if t.confirmed and t.visible]
+        tracks = [t for t in tracker.update(detections.get(f, Detections.empty()), ctx)
+                  if t.confirmed and t.misses <= coasting_frames]
         out[f] = (np.array([t.track_id for t in tracks], dtype=int),
                   np.array([t.box for t in tracks], dtype=np.float64).reshape(-1, 4))
     return out

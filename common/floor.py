@@ -8,13 +8,14 @@ with a covariance that says how good it is:
 * **depth** — the box's robust depth through the camera model; structured-light noise grows with z², and a
   person's visible surface lies in front of their axis by about a body radius;
 * **foot point** — without depth, the ray through the bottom-centre of the box meets the floor, when the
-  box's bottom is not cut by the image;
+  box's bottom is neither cut by the image nor inside a nearer person's box (then it is where the view of
+  the person ends, not their feet);
 * **head top** — the ray through the top-centre meets the plane of the person's height (their learnt one,
-  else a nominal one), when the top is not cut. Poorly conditioned when the camera is near head height:
+  else a nominal one), when the top is neither cut nor hidden. Poorly conditioned when the camera is near head height:
   the covariance says so, and the two image cues are fused by their information when both exist.
 
-A depth that disagrees with the image cues beyond their joint uncertainty belongs to someone else (a nearer
-person covering the torso, the wall behind a thin box): the image cues are used instead.
+A depth read where a nearer person's box covers the torso, and that disagrees with the image cues beyond
+their joint uncertainty, is the nearer person's: the image cues are used instead.
 
 The floor is the camera model's :class:`~common.camera.FloorPlane`, so a tilted camera (TUD-Stadtmitte's,
 from its calibration) works like the robot's level one. :class:`OdometryBuffer` gives the base's pose in
@@ -219,13 +220,16 @@ class FloorGeometry:
         side_cut = (b[:, 0] <= nz.cut_margin_px) | (b[:, 2] >= k.width - 1 - nz.cut_margin_px)
         sigma_u = np.where(side_cut, bw, nz.centre_px * bw)  # cut at the side: the centre is anywhere in it
         sigma_v = nz.edge_px * bh
-        top_ok = b[:, 1] > nz.cut_margin_px
-        bottom_ok = b[:, 3] < k.height - 1 - nz.cut_margin_px
+        # An edge cut by the image, or behind a nearer person, is not the person's own. An edge within two of
+        # its own σ of the border may be the border's: the person may go on beyond it.
+        margin = np.maximum(nz.cut_margin_px, 2.0 * sigma_v)
+        top_ok = (b[:, 1] > margin) & ~_behind_nearer(b, uc, b[:, 1])
+        bottom_ok = (b[:, 3] < k.height - 1 - margin) & ~_behind_nearer(b, uc, b[:, 3])
         zero = np.zeros(n)
         foot, foot_cov = self._ray_cue(uc, b[:, 3], zero, sigma_u, sigma_v, zero)
         head, head_cov = self._ray_cue(uc, b[:, 1], hgt, sigma_u, sigma_v, h_sigma)
-        foot_ok = bottom_ok & np.isfinite(foot).all(axis=1)
-        head_ok = top_ok & np.isfinite(head).all(axis=1)
+        foot_ok = bottom_ok & np.isfinite(foot).all(axis=1) & np.isfinite(foot_cov).all(axis=(1, 2))
+        head_ok = top_ok & np.isfinite(head).all(axis=1) & np.isfinite(head_cov).all(axis=(1, 2))
         img_xy, img_cov = _fuse(foot, foot_cov, foot_ok, head, head_cov, head_ok)
         img_ok = foot_ok | head_ok
         source = np.where(foot_ok & head_ok, FOOT_HEAD, np.where(foot_ok, FOOT, np.where(head_ok, HEAD, NONE)))
@@ -237,7 +241,10 @@ class FloorGeometry:
             both = d_cov + img_cov
             with np.errstate(invalid="ignore"):
                 d2 = np.einsum("ni,nij,nj->n", gap, _inv2(both), gap)
-            agree = has_depth & ~(img_ok & (d2 > nz.consistency_chi2))
+            # A depth is someone else's only where a nearer person covers the torso it was read on.
+            torso = b[:, 1] + 0.35 * bh
+            covered = _behind_nearer(b, uc, torso)
+            agree = has_depth & ~(covered & img_ok & (d2 > nz.consistency_chi2))
             xy = np.where(agree[:, None], d_xy, xy)
             cov = np.where(agree[:, None, None], d_cov, cov)
             source = np.where(agree, DEPTH, source)
@@ -295,6 +302,17 @@ class FloorGeometry:
         t = target / np.where(reach > 1e-9, reach, np.nan)
         out[rows] = (d * t[:, None]) @ self.up + self.offset
         return out
+
+
+def _behind_nearer(boxes: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Whether each box's point (u, v) lies inside the box of a nearer person: one whose bottom is lower in
+    the image (on a floor seen from above the feet, nearer feet are lower), by more than a few pixels."""
+    if len(boxes) < 2:
+        return np.zeros(len(boxes), dtype=bool)
+    inside = (u[:, None] > boxes[None, :, 0]) & (u[:, None] < boxes[None, :, 2]) \
+        & (v[:, None] > boxes[None, :, 1]) & (v[:, None] < boxes[None, :, 3])
+    nearer = boxes[None, :, 3] > boxes[:, None, 3] + 0.02 * (boxes[:, None, 3] - boxes[:, None, 1])
+    return np.any(inside & nearer, axis=1)
 
 
 def _inv2(m: np.ndarray) -> np.ndarray:

@@ -23,7 +23,7 @@ class AppearanceSection:
     grid: tuple[int, int] = setting((8, 10), ge=1, le=64, unit="samples",
                                     doc="Each region is sampled on this many columns, rows of pixels")
     hue_bins: int = setting(12, ge=2, le=180, doc="Hue bins of the chromatic pixels")
-    value_bins: int = setting(8, ge=2, le=256, doc="Brightness bins of the achromatic pixels")
+    value_bins: int = setting(16, ge=2, le=256, doc="Brightness bins of the achromatic pixels (dark clothes differ in shade)")
     min_coverage: float = setting(0.5, gt=0.0, le=1.0,
                                   doc="A region counts only if at least this share of its samples is in the image and "
                                       "not covered by a nearer person's box")

@@ -87,9 +87,9 @@ class TrackerSection:
                                     doc="floor: weight of 1 − IoU with the track's predicted box in the association cost")
     appearance_weight: float = setting(1.0, ge=0.0, le=10.0,
                                        doc="floor: weight of the appearance distance in the association cost")
-    cost_limit: float = setting(0.75, gt=0.0, le=10.0,
+    cost_limit: float = setting(0.5, gt=0.0, le=10.0,
                                 doc="floor: a pair whose weighted mean cost is this or more never matches")
-    reid_distance: float = setting(0.35, gt=0.0, le=1.0,
+    reid_distance: float = setting(0.45, gt=0.0, le=1.0,
                                    doc="floor: a track not seen for max_misses frames is given back only to a "
                                        "detection whose appearance distance is below this")
     depth_noise_k: float = setting(0.0015, ge=0.0, le=0.1, unit="1/m",

@@ -181,9 +181,13 @@ class FloorTracker:
             t.predict(dt)
         frame = self._measure(detections, context)
         confident = detections.scores >= self.cfg.new_track_score
-        waiting = list(range(len(self._tracks)))
-        waiting, newcomers = self._match(waiting, np.flatnonzero(confident), frame, stamp)
-        waiting, _ = self._match(waiting, np.flatnonzero(~confident), frame, stamp)
+        recent = [i for i, t in enumerate(self._tracks) if t.misses <= self.cfg.max_misses]
+        coasting = [i for i, t in enumerate(self._tracks) if t.misses > self.cfg.max_misses]
+        left, dets = self._match(recent, np.flatnonzero(confident), frame, stamp, self.continuation_cost)
+        waiting, newcomers = self._match(left + coasting, dets, frame, stamp, self.reidentification_cost)
+        still_recent = [i for i in waiting if self._tracks[i].misses <= self.cfg.max_misses]
+        left, _ = self._match(still_recent, np.flatnonzero(~confident), frame, stamp, self.continuation_cost)
+        waiting = [i for i in waiting if i not in still_recent] + left
         for i in waiting:
             self._tracks[i].miss()
         for d in newcomers:
@@ -223,35 +227,38 @@ class FloorTracker:
         return np.where(np.isfinite(on_floor), on_floor, by_height)
 
     # -- association ---------------------------------------------------------------------------
-    def cost_matrix(self, track_rows: list[int], det_rows: np.ndarray, frame: _FrameDetections) -> np.ndarray:
-        """(T, D) association costs, inf where a pair is gated out (see the module's docstring)."""
+    def continuation_cost(self, track_rows: list[int], det_rows: np.ndarray, frame: _FrameDetections) -> np.ndarray:
+        """(T, D) costs of continuing recently seen tracks: 1 − IoU with the predicted box, averaged with the
+        appearance distance where both are described; inf outside the image gate (``min_iou``) or the
+        floor gate."""
         c = self.cfg
         tracks = [self._tracks[i] for i in track_rows]
-        n_t, n_d = len(tracks), len(det_rows)
-        total = np.zeros((n_t, n_d))
-        weight = np.zeros((n_t, n_d))
-        allowed = np.ones((n_t, n_d), dtype=bool)
-        # Floor: squared Mahalanobis distance of the detection from the track's prediction, over the gate.
-        d2 = self._mahalanobis(tracks, frame.xy[det_rows], frame.cov[det_rows])
-        on_floor = np.isfinite(d2)
-        allowed &= ~on_floor | (d2 <= c.gate_chi2)
-        total += np.where(on_floor, c.floor_weight * np.minimum(np.nan_to_num(d2) / c.gate_chi2, 1.0), 0.0)
-        weight += np.where(on_floor, c.floor_weight, 0.0)
-        # Image overlap with the predicted box, while that prediction means something.
-        recent = np.array([t.misses <= c.max_misses for t in tracks])[:, None]
         iou = iou_matrix(np.stack([t.box for t in tracks]), frame.detections.boxes[det_rows])
-        total += np.where(recent, c.overlap_weight * (1.0 - iou), 0.0)
-        weight += np.where(recent, c.overlap_weight, 0.0)
-        allowed &= on_floor | (recent & (iou >= c.min_iou))          # without the floor: the image tracker's gate
-        # Appearance.
+        d2 = self._mahalanobis(tracks, frame.xy[det_rows], frame.cov[det_rows])
         app = self._appearance(tracks, det_rows, frame)
         looks = np.isfinite(app)
-        total += np.where(looks, c.appearance_weight * np.nan_to_num(app), 0.0)
-        weight += np.where(looks, c.appearance_weight, 0.0)
-        allowed &= recent | ~looks | (app < c.reid_distance)          # a stale track only to a look-alike
-        with np.errstate(invalid="ignore", divide="ignore"):
-            cost = total / weight
-        return np.where(allowed & (weight > 0), cost, np.inf)
+        total = c.overlap_weight * (1.0 - iou) + np.where(looks, c.appearance_weight * np.nan_to_num(app), 0.0)
+        cost = total / (c.overlap_weight + np.where(looks, c.appearance_weight, 0.0))
+        allowed = (iou >= c.min_iou) & ~(d2 > c.gate_chi2)
+        return np.where(allowed, cost, np.inf)
+
+    def reidentification_cost(self, track_rows: list[int], det_rows: np.ndarray,
+                              frame: _FrameDetections) -> np.ndarray:
+        """(T, D) costs of giving a detection to a track by where the person could be and what they look
+        like: the floor distance over its gate, averaged with the appearance distance; inf outside the floor
+        gate, without floor positions, or (for a track unseen for ``max_misses`` frames) for someone who
+        does not look like it (``reid_distance``)."""
+        c = self.cfg
+        tracks = [self._tracks[i] for i in track_rows]
+        d2 = self._mahalanobis(tracks, frame.xy[det_rows], frame.cov[det_rows])
+        app = self._appearance(tracks, det_rows, frame)
+        looks = np.isfinite(app)
+        stale = np.array([t.misses > c.max_misses for t in tracks])[:, None]
+        total = c.floor_weight * np.minimum(np.nan_to_num(d2, nan=np.inf) / c.gate_chi2, 1.0) \
+            + np.where(looks, c.appearance_weight * np.nan_to_num(app), 0.0)
+        cost = total / (c.floor_weight + np.where(looks, c.appearance_weight, 0.0))
+        allowed = (d2 <= c.gate_chi2) & (~stale | ~looks | (app < c.reid_distance))
+        return np.where(allowed, cost, np.inf)
 
     def _mahalanobis(self, tracks: list[_FloorTrack], xy: np.ndarray, cov: np.ndarray) -> np.ndarray:
         """(T, D) squared Mahalanobis distances; NaN where the track or the detection has no floor position."""
@@ -281,12 +288,12 @@ class FloorTracker:
         out[rows] = self.distance.matrix(known, dets)
         return out
 
-    def _match(self, track_rows: list[int], det_rows: np.ndarray, frame: _FrameDetections,
-               stamp: int) -> tuple[list[int], np.ndarray]:
-        """Assign ``det_rows`` to the tracks ``track_rows``; returns the tracks and detections left over."""
+    def _match(self, track_rows: list[int], det_rows: np.ndarray, frame: _FrameDetections, stamp: int,
+               cost_of: Any) -> tuple[list[int], np.ndarray]:
+        """Assign ``det_rows`` to the tracks ``track_rows`` by ``cost_of``; the tracks and detections left over."""
         if not track_rows or det_rows.size == 0:
             return track_rows, det_rows
-        cost = self.cost_matrix(track_rows, det_rows, frame)
+        cost = cost_of(track_rows, det_rows, frame)
         pairs, lone_tracks, lone_dets = assign(cost, self.cfg.cost_limit)
         for r, col in pairs:
             t, row = self._tracks[track_rows[r]], int(det_rows[col])

@@ -1,0 +1,321 @@
+"""Tracker benchmark: the image and the floor tracker side by side, the appearance descriptor's separation,
+and the per-frame cost of descriptor + tracker against the old per-box code.
+
+    python bench/tracker.py [--sections tud,sim,descriptor,cost] [--scenarios a,b] [--seeds 1,2] [--seconds S]
+
+* **tud** — MOT metrics (ID switches, IDF1, MOTA) on TUD-Stadtmitte's 179 real frames with the packaged
+  detector's boxes. A static camera without depth: the floor tracker runs on its fallback cues (foot point,
+  head top) through the camera of ``calib.xml``. Also with the coasting tracks' predicted boxes counted.
+* **sim** — the same metrics on simulator runs in lockstep (oracle detector, truth ids), the robot placed
+  behind the target on its path each frame (``robot_side/sim/rig.py``'s TrailRig) so both trackers see the
+  very same frames, turns included; truth = the people a detector could see.
+* **descriptor** — how well the appearance distance separates same-id from different-id pairs on
+  TUD-Stadtmitte's ground-truth boxes: ROC AUC, among the dark-clad ids too, and rank-1.
+* **cost** — CPU time per frame of box depths + descriptor + tracker at 5 and 10 people, against the old
+  code (per-box depth medians, per-box colour resizing, the image tracker), measured interleaved.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import Any, Callable
+
+import cv2
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from bench.mot_metrics import Frames, read_mot, track_sequence, tracking_score  # noqa: E402
+from common.camera import CameraModel, FloorPlane, Intrinsics  # noqa: E402
+from common.config import HeelerConfig, load_config  # noqa: E402
+from workstation_side.appearance import AppearanceDistance, AppearanceExtractor, Descriptors  # noqa: E402
+from workstation_side.detection.types import Detections  # noqa: E402
+from workstation_side.tracking import FloorTracker, FrameContext, Tracker  # noqa: E402
+
+DATA = Path(os.environ.get("HEELER_DATA", REPO.parent / "shared" / "data"))
+TUD = DATA / "tud_stadtmitte"
+TUD_FRAMES = range(1, 180)
+TUD_PERIOD_NS = 40_000_000  # 25 fps
+
+
+# -- TUD-Stadtmitte ---------------------------------------------------------------------------------------
+def tud_camera(calib: Path = TUD / "calib.xml") -> CameraModel:
+    """The camera of a Tsai calibration file (Willson's convention, millimetres), radial distortion ignored."""
+    root = ET.parse(calib).getroot()
+    g, i, e = (root.find(k).attrib for k in ("Geometry", "Intrinsic", "Extrinsic"))  # type: ignore[union-attr]
+    f, sx = float(i["focal"]), float(i["sx"])
+    rx, ry, rz = (float(e[k]) for k in ("rx", "ry", "rz"))
+    t = np.array([float(e[k]) for k in ("tx", "ty", "tz")]) / 1000.0
+    sa, ca, sb, cb, sg, cg = math.sin(rx), math.cos(rx), math.sin(ry), math.cos(ry), math.sin(rz), math.cos(rz)
+    rot = np.array([[cb * cg, cg * sa * sb - ca * sg, sa * sg + ca * cg * sb],
+                    [cb * sg, sa * sb * sg + ca * cg, ca * sb * sg - cg * sa],
+                    [-sb, cb * sa, ca * cb]])
+    normal = rot[:, 2]                                  # the world's z (up from the ground) in camera coordinates
+    d = -float(normal @ t)
+    intr = Intrinsics(int(g["width"]), int(g["height"]), f / float(g["dpx"]) * sx, f / float(g["dpy"]),
+                      float(i["cx"]), float(i["cy"]))
+    return CameraModel(intr, mount_height_m=abs(d), floor=FloorPlane(*normal, d))
+
+
+def tud_images() -> dict[int, np.ndarray]:
+    return {f: cv2.imread(str(TUD / "frames" / f"{f:06d}.jpg")) for f in TUD_FRAMES}
+
+
+def tud_detections(images: dict[int, np.ndarray]) -> dict[int, Detections]:
+    from common.config.perception import DetectorSection
+    from workstation_side.detection import make_detector
+
+    detector = make_detector(DetectorSection())
+    return {f: detector.detect(img) for f, img in images.items()}
+
+
+def tud_floor_tracker(cfg: HeelerConfig) -> FloorTracker:
+    return FloorTracker(cfg.tracker, tud_camera(), cfg.appearance, AppearanceExtractor.from_config(cfg),
+                        frame_period_s=TUD_PERIOD_NS / 1e9)
+
+
+def tud_context(images: dict[int, np.ndarray]) -> Callable[[int], FrameContext]:
+    return lambda f: FrameContext(f * TUD_PERIOD_NS, color=images[f])
+
+
+def score_row(name: str, truth: Frames, tracks: Frames) -> str:
+    s = tracking_score(truth, tracks)
+    return f"{name:>44} {s.id_switches:6d} {s.idf1:6.3f} {s.idp:6.3f} {s.idr:6.3f} {s.mota:6.3f}"
+
+
+HEADER = f"{'':>44} {'ID sw':>6} {'IDF1':>6} {'IDP':>6} {'IDR':>6} {'MOTA':>6}"
+
+
+def bench_tud(cfg: HeelerConfig) -> None:
+    truth = read_mot(TUD / "gt.txt")
+    images = tud_images()
+    found = tud_detections(images)
+    print(f"\nTUD-Stadtmitte, {len(TUD_FRAMES)} frames, packaged detector's boxes:")
+    print(HEADER)
+    for coast in (0, 5):
+        label = "seen" if coast == 0 else f"+ predicted boxes unseen <= {coast} frames"
+        print(score_row(f"image tracker, {label}", truth,
+                        track_sequence(Tracker(cfg.tracker), found, TUD_FRAMES, coasting_frames=coast)))
+        print(score_row(f"floor tracker, {label}", truth,
+                        track_sequence(tud_floor_tracker(cfg), found, TUD_FRAMES, context=tud_context(images),
+                                       coasting_frames=coast)))
+    print(score_row("floor tracker without colour, seen", truth,
+                    track_sequence(tud_floor_tracker(cfg), found, TUD_FRAMES,
+                                   context=lambda f: FrameContext(f * TUD_PERIOD_NS))))
+
+
+# -- the simulator ----------------------------------------------------------------------------------------
+def sim_sequence(cfg: HeelerConfig, scenario: str, seed: int, kind: str, seconds: float) -> tuple[Frames, Frames]:
+    """Truth and confirmed visible tracks of a TrailRig lockstep run with the oracle detector."""
+    from bench.evaluation import detectable
+    from bench.lockstep import LockstepRunner
+    from common import keys
+    from common.floor import OdometryBuffer
+    from robot_side.sim.rig import TrailRig
+    from workstation_side.detection.oracle import OracleDetector
+
+    run_cfg = load_config(None, overrides=[f'sim.scenario="{scenario}"', f"sim.seed={seed}",
+                                           f'tracker.kind="{kind}"'])
+    runner = LockstepRunner(run_cfg)
+    rig = TrailRig(runner.world)
+    odometry = OdometryBuffer()
+    runner.bus.tap(keys.ODOM, odometry.add_message)
+    cam = run_cfg.camera
+    detector = OracleDetector(run_cfg.oracle, width=cam.width, height=cam.height)
+    tracker: Any = FloorTracker.from_config(run_cfg) if kind == "floor" else Tracker(run_cfg.tracker)
+    truth: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    tracks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    rig.place()
+    limit = min(seconds, runner.world.scenario.spec.duration_s)
+    while runner.sim_s < limit:
+        f = runner.step()
+        people = [p for p in f.truth.people if detectable(p, run_cfg.oracle, width=cam.width)]
+        truth[f.frame] = (np.array([p.id for p in people], dtype=int),
+                          np.array([[p.u_min, p.v_min, p.u_max, p.v_max] for p in people], dtype=np.float64).reshape(-1, 4))
+        ctx = FrameContext(f.stamp_ns, f.color, f.depth_mm, odometry.pose_at(f.stamp_ns))
+        seen = [t for t in tracker.update(detector.detect(f.truth), ctx) if t.confirmed and t.visible]
+        tracks[f.frame] = (np.array([t.track_id for t in seen], dtype=int),
+                           np.array([t.box for t in seen], dtype=np.float64).reshape(-1, 4))
+        rig.place()
+    return truth, tracks
+
+
+def bench_sim(scenarios: list[str], seeds: list[int], seconds: float) -> None:
+    base = load_config(None)
+    print(f"\nsimulator, TrailRig 1.4 m behind the target, oracle detector, first {seconds:.0f} s:")
+    print(HEADER)
+    for scenario in scenarios:
+        for seed in seeds:
+            for kind in ("image", "floor"):
+                truth, tracks = sim_sequence(base, scenario, seed, kind, seconds)
+                print(score_row(f"{scenario} seed {seed}, {kind}", truth, tracks), flush=True)
+
+
+# -- the descriptor -----------------------------------------------------------------------------------------
+def roc_auc(positive: np.ndarray, negative: np.ndarray) -> float:
+    """P(a positive pair's distance < a negative pair's), ties halved (Mann-Whitney U)."""
+    pos, neg = positive[np.isfinite(positive)], negative[np.isfinite(negative)]
+    values = np.concatenate([pos, neg])
+    order = values.argsort(kind="stable")
+    ranks = np.empty(len(values))
+    ranks[order] = np.arange(1, len(values) + 1)
+    for v in np.unique(values):                         # average ranks of ties
+        tie = values == v
+        if tie.sum() > 1:
+            ranks[tie] = ranks[tie].mean()
+    u = ranks[:len(pos)].sum() - len(pos) * (len(pos) + 1) / 2.0
+    return 1.0 - u / (len(pos) * len(neg))
+
+
+def bench_descriptor(cfg: HeelerConfig, *, step: int = 3, min_gap: int = 15) -> None:
+    truth = read_mot(TUD / "gt.txt")
+    extractor, distance = AppearanceExtractor.from_config(cfg), AppearanceDistance(cfg.appearance)
+    ids, frames, items = [], [], []
+    for f in TUD_FRAMES[::step]:
+        tid, boxes = truth[f]
+        d = extractor.describe(cv2.imread(str(TUD / "frames" / f"{f:06d}.jpg")), boxes, nearness=boxes[:, 3])
+        for k in range(len(tid)):
+            ids.append(int(tid[k]))
+            frames.append(f)
+            items.append(d[k])
+    ids_a, fr = np.array(ids), np.array(frames)
+    m = distance.matrix(Descriptors.stack(items), Descriptors.stack(items))
+    same = ids_a[:, None] == ids_a[None, :]
+    apart = np.abs(fr[:, None] - fr[None, :]) >= min_gap
+    upper = np.triu(np.ones_like(same), 1).astype(bool)
+    value_bins = slice(cfg.appearance.hue_bins, cfg.appearance.hue_bins + cfg.appearance.value_bins // 3)
+    dark_ids = [i for i in np.unique(ids_a)
+                if Descriptors.stack([items[k] for k in np.flatnonzero(ids_a == i)]).hist[:, 1, value_bins].sum(1).mean() > 0.5]
+    dark = np.isin(ids_a, dark_ids)
+    both_dark = dark[:, None] & dark[None, :]
+    print(f"\nappearance descriptor on TUD-Stadtmitte ground truth (every {step}rd frame, {len(ids)} boxes; same id "
+          f">= {min_gap} frames apart vs different ids; dark-clad ids {sorted(int(i) for i in dark_ids)}):")
+    print(f"  ROC AUC all ids   {roc_auc(m[upper & same & apart], m[upper & ~same]):.3f}")
+    print(f"  ROC AUC dark ids  {roc_auc(m[upper & same & apart & both_dark], m[upper & ~same & both_dark]):.3f}")
+    hits = queries = 0
+    for q in range(len(ids_a)):
+        gallery = np.flatnonzero(apart[q] & np.isfinite(m[q]))
+        if not (ids_a[gallery] == ids_a[q]).any():
+            continue
+        queries += 1
+        hits += int(ids_a[gallery[np.argmin(m[q, gallery])]] == ids_a[q])
+    print(f"  rank-1            {hits / queries:.3f} ({queries} queries, gallery: every box >= {min_gap} frames away)")
+    q = (0.1, 0.5, 0.9)
+    print(f"  distance quantiles {q}: same {np.round(np.nanquantile(m[upper & same & apart], q), 3)}, "
+          f"different {np.round(np.nanquantile(m[upper & ~same], q), 3)}")
+
+
+# -- cost ---------------------------------------------------------------------------------------------------
+def old_box_depth_m(depth_mm: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """The per-box depth of before issue 18 (np.partition per box), kept here as the baseline."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    h, w = depth_mm.shape[:2]
+    out = np.zeros(len(b))
+    for i, (u0, v0, u1, v1) in enumerate(b.tolist()):
+        bw, bh = u1 - u0, v1 - v0
+        x0, x1 = min(max(math.floor(u0 + 0.35 * bw), 0), w), min(max(math.ceil(u0 + 0.65 * bw), 0), w)
+        y0, y1 = min(max(math.floor(v0 + 0.15 * bh), 0), h), min(max(math.ceil(v0 + 0.55 * bh), 0), h)
+        if x1 <= x0 or y1 <= y0:
+            continue
+        roi = depth_mm[y0:y1, x0:x1]
+        vals = roi[(roi >= 150) & (roi <= 12000)]
+        if vals.size == 0 or vals.size < 0.1 * roi.size:
+            continue
+        first = float(np.median(vals))
+        near = vals[np.abs(vals.astype(np.float64) - first) <= 300.0]
+        if near.size:
+            out[i] = float(np.median(near)) / 1000.0
+    return out
+
+
+def cost_scene(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, list[Detections]]:
+    """A 640x480 frame (the PCL corridor image when there is one) with depth, and 30 frames of n walking boxes."""
+    rng = np.random.default_rng(seed)
+    rgb = DATA / "pcl_five_people" / "rgb.png"
+    color = cv2.imread(str(rgb)) if rgb.is_file() else rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    depth = rng.integers(1500, 5000, (480, 640)).astype(np.uint16)
+    frames = []
+    for k in range(30):
+        cx = 40.0 + (560.0 / max(n - 1, 1)) * np.arange(n) + 2.0 * k
+        top = 120.0 + 10.0 * (np.arange(n) % 3)
+        boxes = np.stack([cx - 40, top, cx + 40, top + 260.0], axis=1) + rng.normal(0, 2, (n, 4))
+        frames.append(Detections(boxes, np.full(n, 0.9)))
+    return color, depth, frames
+
+
+def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
+    from workstation_side.identifier.color import HsvColorModel
+
+    print(f"\nper-frame CPU time, medians of {rounds} interleaved rounds of 30 frames (thread_time):")
+    print(f"{'people':>6} {'old depth+colour+tracker':>26} {'new depth+descriptor+floor tracker':>36} {'ratio':>6}"
+          f" | {'depth old/new':>14} {'colour+descriptor old/new':>26}")
+    stride = cfg.identifier.depth_stride
+    for n in (5, 10):
+        color, depth, frames = cost_scene(n)
+        model = HsvColorModel.from_config(cfg.identifier)
+        extractor = AppearanceExtractor.from_config(cfg)
+        from common.camera import box_depth_m
+
+        def old() -> None:
+            tracker = Tracker(cfg.tracker)
+            for d in frames:
+                old_box_depth_m(depth[::stride, ::stride], d.boxes / stride)
+                model.bins(color, d.boxes)
+                tracker.update(d)
+
+        def new() -> None:
+            tracker = FloorTracker.from_config(cfg)
+            for k, d in enumerate(frames):
+                tracker.update(d, FrameContext(k * 33_000_000, color, depth))
+
+        parts = {
+            "depth_old": lambda: [old_box_depth_m(depth[::stride, ::stride], d.boxes / stride) for d in frames],
+            "depth_new": lambda: [box_depth_m(depth[::stride, ::stride], d.boxes / stride) for d in frames],
+            "colour_old": lambda: [model.bins(color, d.boxes) for d in frames],
+            "descriptor_new": lambda: [extractor.describe(color, d.boxes) for d in frames],
+        }
+        times: dict[str, list[float]] = {k: [] for k in ("old", "new", *parts)}
+        for _ in range(rounds):
+            for name, fn in (("old", old), ("new", new), *parts.items()):
+                t0 = time.thread_time()
+                fn()
+                times[name].append((time.thread_time() - t0) / len(frames) * 1e3)
+        med = {k: float(np.median(v)) for k, v in times.items()}
+        print(f"{n:>6} {med['old']:23.2f} ms {med['new']:33.2f} ms {med['old'] / med['new']:6.2f}"
+              f" | {med['depth_old'] / med['depth_new']:14.2f} {med['colour_old'] / med['descriptor_new']:26.2f}")
+    print("(new = the floor tracker's whole update: depth, floor positions, descriptors and association; "
+          "old = per-box depth medians, the identifier's per-box colour resizing and the image tracker)")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sections", default="tud,sim,descriptor,cost")
+    parser.add_argument("--scenarios", default="corridor_blue,target_hidden_2s,pass_between_two")
+    parser.add_argument("--seeds", default="1")
+    parser.add_argument("--seconds", type=float, default=30.0, help="simulated seconds per sim run")
+    parser.add_argument("--rounds", type=int, default=7, help="cost rounds")
+    parser.add_argument("--set", action="append", default=[], help="config override KEY=VALUE (repeatable)")
+    args = parser.parse_args()
+    cfg = load_config(None, overrides=args.set)
+    sections = args.sections.split(",")
+    have_tud = (TUD / "gt.txt").is_file()
+    if "tud" in sections:
+        bench_tud(cfg) if have_tud else print(f"(no TUD figures: {TUD} not found; set HEELER_DATA)")
+    if "sim" in sections:
+        bench_sim(args.scenarios.split(","), [int(s) for s in args.seeds.split(",")], args.seconds)
+    if "descriptor" in sections:
+        bench_descriptor(cfg) if have_tud else print(f"(no descriptor figures: {TUD} not found)")
+    if "cost" in sections:
+        bench_cost(cfg, args.rounds)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
