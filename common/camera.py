@@ -178,7 +178,7 @@ class CameraModel:
 
 def _patch_bounds(boxes: np.ndarray, patch: tuple[float, float, float, float], w: int, h: int) -> np.ndarray:
     """Integer pixel bounds (x0, y0, x1, y1) of each box's patch: floor of the low and ceil of the high
-    edges, clipped to the image (x0, y0 to its last pixel); (N, 4)."""
+    edges, clipped to the image; (N, 4)."""
     if not np.isfinite(boxes).all():
         boxes = np.nan_to_num(boxes, nan=0.0, posinf=0.0, neginf=0.0)
     fx0, fy0, fx1, fy1 = patch
@@ -186,7 +186,7 @@ def _patch_bounds(boxes: np.ndarray, patch: tuple[float, float, float, float], w
     mix = np.array([[1 - fx0, 0, -(1 - fx1), 0], [0, 1 - fy0, 0, -(1 - fy1)],
                     [fx0, 0, -fx1, 0], [0, fy0, 0, -fy1]], dtype=np.float64)
     edges = np.floor(boxes @ mix) * _CEIL_SIGN
-    return np.minimum(np.maximum(edges, 0.0), np.array([w - 1, h - 1, w, h], dtype=np.float64)).astype(np.intp)
+    return np.minimum(np.maximum(edges, 0.0), np.array([w, h, w, h], dtype=np.float64)).astype(np.intp)
 
 
 _CEIL_SIGN = np.array([1.0, 1.0, -1.0, -1.0])
@@ -241,7 +241,7 @@ def box_depth_m(
     gc, gr = grid
     cols = x0[:, None] + (pw[:, None] * (2 * np.arange(gc) + 1)) // (2 * gc)    # in [x0, x1)
     rows = y0[:, None] + (ph[:, None] * (2 * np.arange(gr) + 1)) // (2 * gr)
-    vals = depth_mm[rows[:, :, None], cols[:, None, :]].reshape(n, -1)
+    vals = depth_mm[np.minimum(rows, h - 1)[:, :, None], np.minimum(cols, w - 1)[:, None, :]].reshape(n, -1)
     # A patch smaller than the grid repeats pixels: each counts once, so its medians are exact.
     repeat_c = np.zeros(cols.shape, dtype=bool)
     repeat_c[:, 1:] = cols[:, 1:] == cols[:, :-1]
@@ -249,6 +249,7 @@ def box_depth_m(
     repeat_r[:, 1:] = rows[:, 1:] == rows[:, :-1]
     repeat = (repeat_r[:, :, None] | repeat_c[:, None, :]).reshape(n, -1)
     distinct = np.minimum(pw, gc) * np.minimum(ph, gr)
+    distinct[~np.isfinite(b).all(axis=1)] = 0                                     # bad input: no depth
     invalid = (vals < min_mm) | (vals > max_mm) | repeat
     invalid[distinct == 0] = True
     vals[invalid] = _TOP_MM

@@ -30,6 +30,9 @@ class AppearanceSection:
     weights: tuple[float, float, float] = setting(
         (0.5, 1.0, 1.0), ge=0.0, le=10.0, doc="Weights of the head, torso and legs distances in the combined distance")
     height_weight: float = setting(0.5, ge=0.0, le=10.0, doc="Weight of the height difference in the combined distance")
+    power: float = setting(2.0, ge=1.0, le=8.0,
+                           doc="The regions' and height's distances are combined by this power mean (1 = mean; "
+                               "2 = root mean square: one wholly different region, another shirt, weighs more)")
     height_scale_m: float = setting(0.15, gt=0.0, le=2.0, unit="m",
                                     doc="A height difference this large counts as fully different (distance 1)")
     rate: float = setting(0.1, gt=0.0, le=1.0,

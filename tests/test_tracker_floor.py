@@ -1,0 +1,120 @@
+"""The floor tracker: people kept on the floor through occlusions and the robot's turns, given back by
+where they could be and what they look like."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from common import keys
+from common import messages as m
+from common.config import load_config
+from common.floor import Pose2D
+from floor_scene import CAMERA, Person, view
+from workstation_side.appearance import AppearanceExtractor
+from workstation_side.detection.types import Detections
+from workstation_side.tracking import FloorTracker, FrameContext, Tracker, make_tracker
+
+PERIOD_NS = 33_333_333
+RED, BLUE, GREEN = (30, 30, 200), (200, 60, 30), (40, 170, 40)
+
+
+def floor_tracker(*overrides: str) -> FloorTracker:
+    cfg = load_config(None, overrides=['tracker.kind="floor"', *overrides])
+    return FloorTracker(cfg.tracker, CAMERA, cfg.appearance, AppearanceExtractor.from_config(cfg))
+
+
+def step(tracker, frame: int, people: list[Person], pose: Pose2D = Pose2D()):
+    dets, color, depth, _ = view(people, pose)
+    return tracker.update(dets, FrameContext(frame * PERIOD_NS, color, depth, pose))
+
+
+def ids_by_person(tracks) -> dict[int, int]:
+    return {t.truth_id: t.track_id for t in tracks if t.visible and t.confirmed}
+
+
+def test_a_walker_is_placed_on_the_floor_with_velocity_covariance_height_and_looks():
+    tracker = floor_tracker()
+    for k in range(45):
+        (t,) = step(tracker, k, [Person(1, 3.0 + 0.04 * k, 0.5 - 0.02 * k, RED, height_m=1.80)])
+    truth = np.array([3.0 + 0.04 * 44, 0.5 - 0.02 * 44])
+    assert t.floor_xy == pytest.approx(truth, abs=0.1)
+    assert t.floor_velocity == pytest.approx([1.2, -0.6], abs=0.25)            # m/s: 0.04 m per 1/30 s
+    assert np.all(np.linalg.eigvalsh(t.floor_cov) > 0) and np.sqrt(np.linalg.eigvalsh(t.floor_cov)).max() < 0.15
+    assert t.height_m == pytest.approx(1.80, abs=0.04)
+    assert t.last_seen_ns == 44 * PERIOD_NS and t.unseen_s(46 * PERIOD_NS) == pytest.approx(2 * PERIOD_NS / 1e9)
+    assert t.descriptor is not None and t.descriptor.valid.all()
+
+
+def test_the_image_tracker_leaves_the_floor_fields_unknown():
+    (t,) = Tracker(load_config(None).tracker).update(Detections(np.array([[10.0, 10.0, 60.0, 150.0]]), np.ones(1)))
+    assert np.isnan(t.floor_xy).all() and np.isnan(t.floor_cov).all() and np.isnan(t.height_m)
+    assert t.descriptor is None and t.last_seen_ns is None
+    assert isinstance(make_tracker(load_config(None)), Tracker)
+    assert isinstance(make_tracker(load_config(None, overrides=['tracker.kind="floor"'])), FloorTracker)
+
+
+def hidden_walk(tracker, *, hidden: range, turn_rad: float = 0.0, newcomer: Person | None = None) -> list[dict]:
+    """A (red) walks across 5 m ahead at 1 m/s while B (blue) stands; A is unseen for the ``hidden`` frames
+    while the robot turns by ``turn_rad``; ``newcomer`` steps in where A would be when A is due back."""
+    out = []
+    for k in range(hidden.stop + 25):
+        a = Person(1, 5.0, 1.5 - k / 30.0, RED)
+        b = Person(2, 4.0, -1.6, BLUE)
+        pose = Pose2D(0.0, 0.0, turn_rad * min(max(k - hidden.start, 0) / len(hidden), 1.0))
+        people = [b] + ([] if k in hidden else [newcomer if (newcomer is not None and k >= hidden.stop) else a])
+        out.append(ids_by_person(step(tracker, k, people, pose)))
+    return out
+
+
+def test_a_person_hidden_while_the_robot_turns_gets_their_track_back():
+    frames = hidden_walk(floor_tracker(), hidden=range(30, 66), turn_rad=-0.35)      # 1.2 s unseen, 20° turn
+    assert {f[1] for f in frames if 1 in f} == {frames[29][1]}
+    assert {f[2] for f in frames if 2 in f} == {frames[29][2]}
+    # The image tracker, which tracks boxes, cannot: A comes back as someone new.
+    image = hidden_walk(Tracker(load_config(None).tracker), hidden=range(30, 66), turn_rad=-0.35)
+    assert len({f[1] for f in image if 1 in f}) == 2
+
+
+def test_someone_who_looks_different_where_the_hidden_track_could_be_is_not_given_it():
+    green = Person(3, 5.0, 1.5 - 66 / 30.0, GREEN)
+    frames = hidden_walk(floor_tracker(), hidden=range(30, 66), newcomer=green)
+    assert frames[-1][3] != frames[29][1]
+    # Without the appearance gate, the floor alone would have given A's track away.
+    frames = hidden_walk(floor_tracker("tracker.reid_distance=1.0", "tracker.appearance_weight=0.0"),
+                         hidden=range(30, 66), newcomer=green)
+    assert frames[-1][3] == frames[29][1]
+
+
+def test_a_track_coasts_for_coast_s_and_then_ends():
+    tracker = floor_tracker("tracker.coast_s=1.0")
+    for k in range(20):
+        step(tracker, k, [Person(1, 4.0, 0.0, RED)])
+    alive = [len(step(tracker, k, [])) for k in range(20, 70)]
+    unseen_s = (np.arange(20, 70) - 19) * PERIOD_NS / 1e9
+    assert all(n == 1 for n, s in zip(alive, unseen_s) if s <= 1.0 - 1e-6)
+    assert all(n == 0 for n, s in zip(alive, unseen_s) if s > 1.0 + 1e-6)
+
+
+def test_perception_feeds_the_floor_tracker_the_odometry_at_each_frame():
+    from common.frames import FRAME, CameraFrame
+    from workstation_side.perception.stage import PerceptionStage
+
+    seen = view([Person(1, 1.0, 4.0, RED)], Pose2D(1.0, 0.0, math.pi / 2))   # 4 m ahead of the turned base
+
+    class Boxes:
+        def detect(self, image):
+            return seen[0]
+
+    stage = PerceptionStage(load_config(None, overrides=['tracker.kind="floor"']), detector=Boxes())
+    assert keys.ODOM in stage.inputs and keys.ODOM not in PerceptionStage(load_config(None), detector=Boxes()).inputs
+    odom = keys.ODOM
+    for stamp in (0, 100_000_000):
+        stage.handle(odom, m.odometry(stamp, "odom", "base_link", 1.0, 0.0, math.pi / 2, 0.0, 0.0), stamp)
+    for k in range(3):
+        stage.handle(FRAME, CameraFrame(50_000_000 + k * PERIOD_NS, k, seen[1], seen[2]), 0)
+    (t,) = stage.tracker.tracks
+    # Seen 4 m ahead of the camera with the base at (1, 0) facing +y: at (1, 4) in odometry.
+    assert t.floor_xy == pytest.approx([1.0, 4.0], abs=0.1)
