@@ -153,7 +153,7 @@ def load(folder: Path = DATA) -> tuple[dict[int, np.ndarray], Frames]:
     """The frames (BGR) and the ground truth of TUD-Stadtmitte."""
     import cv2
 
-    from workstation_side.tracking.evaluation import read_mot
+    from bench.mot_metrics import read_mot
 
     truth = read_mot(folder / "gt.txt")
     images = {}
