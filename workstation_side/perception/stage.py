@@ -20,9 +20,9 @@ from common import keys
 from common import messages as m
 from common.camera import CameraModel
 from common.config import HeelerConfig
+from common.floor import OdometryBuffer, Pose2D
 from common.frames import FRAME, CameraFrame
 from common.stage import Output
-from workstation_side.control.trail import Pose, PoseHistory
 from workstation_side.detection import make_detector
 from workstation_side.detection.messages import detections_message
 from workstation_side.detection.oracle import OracleDetector
@@ -32,12 +32,28 @@ from workstation_side.perception.messages import target_state
 from workstation_side.perception.report import FrameResult, PerceptionTiming, perception_status
 from workstation_side.perception.selection import CLEAR, NEAREST, PIXEL, TRACK, Selection
 from workstation_side.perception.truth import TruthPairing
-from workstation_side.tracking import Tracker
+from workstation_side.tracking import FrameContext, make_tracker
 from workstation_side.tracking.tracker import Track
 
 log = logging.getLogger(__name__)
 
 __all__ = ["PerceptionStage", "PIXEL", "TRACK", "NEAREST", "CLEAR"]
+
+
+def observation(frame: CameraFrame, people: list[Track], pose: Pose2D | None) -> Observation:
+    """What the identifier is given of a frame: the images, the tracks' ids and boxes, and what the tracker
+    knows of each on the floor (NaN with the image tracker)."""
+    ids = np.array([t.track_id for t in people], dtype=np.int64)
+    boxes = np.array([t.box for t in people], dtype=np.float64).reshape(-1, 4)
+    n = len(people)
+    return Observation(
+        frame.color, frame.depth, ids, boxes, stamp_ns=frame.stamp_ns,
+        floor_xy=np.array([t.floor_xy for t in people], dtype=np.float64).reshape(n, 2),
+        floor_cov=np.array([t.floor_cov for t in people], dtype=np.float64).reshape(n, 2, 2),
+        floor_velocity=np.array([t.floor_velocity for t in people], dtype=np.float64).reshape(n, 2),
+        visible=np.array([t.visible for t in people], dtype=bool).reshape(n),
+        height_m=np.array([t.height_m for t in people], dtype=np.float64).reshape(n),
+        pose=None if pose is None else (pose.x, pose.y, pose.yaw))
 
 
 class PerceptionStage:
@@ -55,8 +71,8 @@ class PerceptionStage:
             cfg.detector, oracle=lambda _c: OracleDetector(cfg.oracle, width=cam.width, height=cam.height))
         self.inputs = (FRAME, keys.SELECT, keys.ODOM) + ((keys.SIM_TRUTH,) if self.uses_truth else ())
         self.truth = TruthPairing()
-        self.poses = PoseHistory()  # where the robot was when each frame was taken (people on the floor)
-        self.tracker = Tracker(cfg.tracker)
+        self.odometry = OdometryBuffer()  # the base's pose at each frame's stamp (people on the floor)
+        self.tracker = make_tracker(cfg)
         self.camera = CameraModel.from_config(cam)
         self.identifier = TargetIdentifier(cfg.identifier, self.camera)
         self.selection = Selection(self.pcfg, self.camera, depth_stride=cfg.identifier.depth_stride)
@@ -73,9 +89,7 @@ class PerceptionStage:
             waiting = self.truth.add_truth(msg)
             return self._timed(waiting) if waiting is not None else ()
         if topic.name == keys.ODOM.name:
-            p = msg.pose.pose
-            self.poses.add(m.stamp_ns(msg.header.stamp), Pose(float(p.position.x), float(p.position.y),
-                                                              m.yaw_of(p.orientation)))
+            self.odometry.add_message(msg)
             return ()
         if topic.name == keys.SELECT.name:
             self.selection.request(msg, self.identifier)
@@ -102,12 +116,11 @@ class PerceptionStage:
         found = self._detect(frame)
         if found is None:
             return []
-        tracks = self.tracker.update(found)
+        pose = self.odometry.pose_at(frame.stamp_ns)
+        tracks = self.tracker.update(found, FrameContext(frame.stamp_ns, frame.color, frame.depth, pose))
         people = [t for t in tracks if t.visible and (t.confirmed or not self.pcfg.confirmed_only)]
-        boxes = np.array([t.box for t in people], dtype=np.float64).reshape(-1, 4)
-        pose = self.poses.at(frame.stamp_ns)
-        obs = Observation(frame.color, frame.depth, np.array([t.track_id for t in people], dtype=np.int64), boxes,
-                          stamp_ns=frame.stamp_ns, pose=None if pose is None else (pose.x, pose.y, pose.yaw))
+        obs = observation(frame, people, pose)
+        boxes = obs.boxes
         out: list[Output] = []
         verdict, resume = self.selection.apply(obs, self.identifier, frame.stamp_ns)
         if resume is not None:
