@@ -83,25 +83,28 @@ def test_someone_seen_beside_the_target_is_never_taken_for_it(monkeypatch):
     """A twin — the same looks, to the pixel — comes up beside the target (a companion); the target vanishes,
     the twin stays, where the target could be. The twin was tracked as someone else while the target was in
     view: never the target, though looks cannot tell. The target comes back under a new id: looking as much
-    like the target as the target itself did (the model is no surer of either), and the twin accounted for,
-    it is the target."""
-    scene = Scene(CAMERA, [Person(TARGET, -0.4, 3.0, 1.75), Person(TWIN, 0.4, 3.0, 1.75, visible=False)])
+    like the target as the target itself did (the model, followed for 4 s, is no surer of either), and the twin
+    accounted for, it is the target."""
+    COMES, HIDES, BACK = 110, 125, 165
+
+    def people() -> list[Person]:
+        return [Person(TARGET, -0.4, 3.0, 1.75), Person(TWIN, 0.4, 3.0, 1.75, visible=False)]
 
     def step(t: int, people: list[Person]) -> None:
-        people[1].visible = t >= 25
-        people[0].visible = not 40 <= t < 80
-        if t == 80:
+        people[1].visible = t >= COMES
+        people[0].visible = not HIDES <= t < BACK
+        if t == BACK:
             people[0].track_id = 7
 
-    ident, records = run(scene, 110, step)
+    scene = Scene(CAMERA, people())
+    ident, records = run(scene, BACK + 30, step)
     assert TWIN in ident.memory.companions
-    assert named(records, 40, 80) == set() and wrong(records) == []
-    assert named(records, 95) == {7}
+    assert named(records, HIDES, BACK) == set() and wrong(records) == []
+    assert named(records, BACK + 15) == {7}
     # Without companions (nobody proven someone else) the twin is taken for the target once it is hidden.
     monkeypatch.setattr(IdentityRules, "others", lambda self, frame, i: np.zeros(frame.n, dtype=bool))
-    scene.people[:] = [Person(TARGET, -0.4, 3.0, 1.75), Person(TWIN, 0.4, 3.0, 1.75, visible=False)]
-    _ident, records = run(scene, 80, step)
-    assert TWIN in named(records, 40, 80)
+    _ident, records = run(Scene(CAMERA, people()), BACK, step)
+    assert TWIN in named(records, HIDES, BACK)
 
 
 def test_two_alike_candidates_leave_nobody_named():
@@ -143,21 +146,21 @@ def test_its_track_handed_to_someone_in_another_shirt_is_given_up_for_the_target
     beside, a new track: place and height say the red one. Its looks refute it within a window; the target is
     named again under its new id (not refused as seen beside it: it did not look like the target then)."""
     scene = Scene(CAMERA, [Person(TARGET, -0.3, 3.0, 1.75), Person(5, 1.4, 3.0, 1.74, shirt=RED)])
-    NEW = 9
+    NEW, AT = 9, 4 * int(FPS)  # followed clearly for 4 s: the model knows what the target usually looks like
 
     def swap(t: int, people: list[Person]) -> None:
-        if t == 60:
+        if t == AT:
             people[0].track_id, people[0].x = NEW, 0.9
             people[1].track_id, people[1].x = TARGET, -0.3
 
-    ident, records = run(scene, 120, swap)
+    ident, records = run(scene, AT + 60, swap)
     followed_red = wrong(records)
     window_frames = CFG.identifier.identity.window_s * FPS
-    # The windowed score (an exponential average over window_s) falls below reject_score within two windows.
-    assert followed_red and followed_red[0] == 60 and max(followed_red) <= 60 + 2 * window_frames
+    # The windowed score (the mean over window_s) is the red one's alone after a window.
+    assert followed_red and followed_red[0] == AT and max(followed_red) <= AT + window_frames + 2
     assert NEW not in ident.memory.companions
-    assert [v.target_track_id for t, v, _ in records if t >= 60 + 3 * window_frames] == \
-        [NEW] * len([t for t, _, _ in records if t >= 60 + 3 * window_frames])
+    later = [v.target_track_id for t, v, _ in records if t >= AT + 3 * window_frames]
+    assert later == [NEW] * len(later)
 
 
 def test_a_hidden_target_is_reported_moving_on_where_it_was_walking():

@@ -18,7 +18,9 @@ from __future__ import annotations
 import numpy as np
 
 from common.camera import CameraModel
+from common.config.appearance import AppearanceSection
 from common.config.identifier import IdentifierSection
+from common.floor import FloorGeometry
 from common.errors import SelectionError
 from workstation_side.identifier.features import N_FEATURES, look_at
 from workstation_side.identifier.frame import Frame, Observation, Verdict
@@ -27,24 +29,28 @@ from workstation_side.identifier.states import State, Training, Waiting
 from workstation_side.identifier.timing import NOMINAL_FPS, FrameClock
 
 
-def make_mode(cfg: IdentifierSection, camera: CameraModel):
+def make_mode(cfg: IdentifierSection, camera: CameraModel, appearance: AppearanceSection | None,
+              floor: FloorGeometry | None):
     """The configured mode (``identifier.mode``)."""
     if cfg.mode == "paper":
         from workstation_side.identifier.paper import PaperMode
         return PaperMode(cfg, camera)
     from workstation_side.identifier.identity import IdentityMode
-    return IdentityMode(cfg, camera)
+    return IdentityMode(cfg, camera, appearance=appearance, floor=floor)
 
 
 class TargetIdentifier:
     """Decides, frame by frame, which tracked person is the operator's target."""
 
-    def __init__(self, cfg: IdentifierSection, camera: CameraModel) -> None:
+    def __init__(self, cfg: IdentifierSection, camera: CameraModel, *, appearance: AppearanceSection | None = None,
+                 floor: FloorGeometry | None = None) -> None:
+        """``appearance`` (the descriptor the tracker shares; default: its defaults) and ``floor`` (the camera on
+        the base; default: at the base's origin) serve the identity mode."""
         self._cfg = cfg
         self.camera = camera
         self._memory = TargetMemory(cfg.height_memory, cfg.height_bound_m / 2.0)
         self.clock = FrameClock()
-        self.mode = make_mode(cfg, camera)
+        self.mode = make_mode(cfg, camera, appearance, floor)
         self.state: State = Waiting()
         self.frame_no = 0
         self._missed_frame = -1

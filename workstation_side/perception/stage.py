@@ -20,7 +20,7 @@ from common import keys
 from common import messages as m
 from common.camera import CameraModel
 from common.config import HeelerConfig
-from common.floor import OdometryBuffer, Pose2D
+from common.floor import FloorGeometry, OdometryBuffer, Pose2D
 from common.frames import FRAME, CameraFrame
 from common.stage import Output
 from workstation_side.detection import make_detector
@@ -33,6 +33,7 @@ from workstation_side.perception.report import FrameResult, PerceptionTiming, pe
 from workstation_side.perception.selection import CLEAR, NEAREST, PIXEL, TRACK, Selection
 from workstation_side.perception.truth import TruthPairing
 from workstation_side.tracking import FrameContext, make_tracker
+from workstation_side.tracking.floor import floor_noise
 from workstation_side.tracking.tracker import Track
 
 log = logging.getLogger(__name__)
@@ -74,7 +75,8 @@ class PerceptionStage:
         self.odometry = OdometryBuffer()  # the base's pose at each frame's stamp (people on the floor)
         self.tracker = make_tracker(cfg)
         self.camera = CameraModel.from_config(cam)
-        self.identifier = TargetIdentifier(cfg.identifier, self.camera)
+        self.identifier = TargetIdentifier(cfg.identifier, self.camera, appearance=cfg.appearance, floor=FloorGeometry(
+            self.camera, mount_xy=(cam.mount_x_m, cam.mount_y_m), noise=floor_noise(cfg.tracker)))
         self.selection = Selection(self.pcfg, self.camera, depth_stride=cfg.identifier.depth_stride)
         self.timing = PerceptionTiming()
         self.reconfirmations = 0

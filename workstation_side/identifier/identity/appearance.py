@@ -1,86 +1,73 @@
-"""What a person looks like, as the identity mode's classifier sees it: how well each body part's colours match
-the target's (head/hair, torso, legs), how close their height is to the target's, and the worst of these.
+"""What a person looks like, as the identity mode's classifier sees it: how alike their head/hair, torso and
+legs colours are to the target's, how close their height is, and how alike they are as a whole.
 
-Each part has an HSV colour model (:class:`~workstation_side.identifier.color.HsvColorModel`, gated on
-saturation and value so black, white and grey clothes have colours too), learnt from the target at selection
-and blended online from its confirmed clear views; a part's similarity is the share of its ROI in the target's
-colours of that part. Same-shirt look-alikes differ in trousers, hair or height: those features separate them.
-A part that is not in view (cut by the image's bottom, a box too small) is NaN, and its learners abstain.
-The worst match is what tells a look-alike: the target matches in every part, a look-alike in the same shirt
-fails in one (trousers, hair or height) — a vote over the parts alone lets three good matches outvote it.
+The descriptor and its distance are the ones the floor tracker associates with (:mod:`workstation_side.
+appearance`: per-region HSV histograms, gated on saturation and value, hidden regions masked; the
+Bhattacharyya distance per region, combined with the height by a power mean). The target's descriptor is
+learnt at selection and blended online from its confirmed clear views. Each feature is a similarity in
+[0, 1] (1 − distance), NaN where a region was not seen. The whole-person similarity (the shared distance) is
+what tells a look-alike: the target matches in every region, a look-alike in the same shirt fails in one —
+trousers, hair or height — and the power mean lets that one count; a vote over the regions alone lets two
+good matches outvote it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from common.config.appearance import AppearanceSection
 from common.config.identifier import IdentifierSection
-from workstation_side.identifier.color import HsvColorModel
+from workstation_side.appearance import AppearanceDistance, AppearanceExtractor, Descriptor, Descriptors, HsvBinning
 from workstation_side.identifier.features import closeness
 
-HEAD, TORSO, LEGS, HEIGHT, WORST = range(5)
+HEAD, TORSO, LEGS, HEIGHT, WHOLE = range(5)
 N_APPEARANCE = 5
-HEAD_ROI = (0.3, 0.0, 0.7, 0.1)     # the top of the box: hair from behind, face from the front
-LEGS_ROI = (0.3, 0.62, 0.7, 0.9)   # thighs to shins, clear of the feet and the floor between them
-BOTTOM_CUT_PX = 2.0                 # a box this close to the image's bottom shows no legs
 
 
-@dataclass(frozen=True)
-class Looks:
-    """One frame's appearance: features (N, 4) and each part's pixel bins (to learn the target's colours)."""
+def similarities(looks: Descriptors, target: Descriptor | None, distance: AppearanceDistance,
+                 height_bound_m: float) -> np.ndarray:
+    """(N, 5) head, torso, legs, height and whole-person similarity of each person to the target."""
+    X = np.full((len(looks), N_APPEARANCE), np.nan)
+    if target is None or not len(looks):
+        return X
+    ref = Descriptors.stack([target])
+    region = distance.regions(looks, ref)[:, 0, :]                   # (N, 3)
+    seen = looks.valid & target.valid[None, :]
+    X[:, :3] = np.where(seen, 1.0 - region, np.nan)
+    X[:, HEIGHT] = closeness(looks.height_m - target.height_m, height_bound_m)
+    X[:, WHOLE] = 1.0 - distance.matrix(looks, ref)[:, 0]
+    return X
 
-    X: np.ndarray
-    bins: tuple[np.ndarray, np.ndarray, np.ndarray]
-    ok: np.ndarray  # (N, 3) the part was in view
 
+class Appearance:
+    """The target's descriptor, and every person's similarity to it."""
 
-def with_worst(X: np.ndarray) -> np.ndarray:
-    """The part and height similarities (N, 4) with the worst known one appended (N, 5); NaN if none is known."""
-    known = np.isfinite(X)
-    worst = np.where(known, X, np.inf).min(axis=1)
-    return np.concatenate([X, np.where(known.any(axis=1), worst, np.nan)[:, None]], axis=1)
+    def __init__(self, cfg: IdentifierSection, appearance: AppearanceSection) -> None:
+        self.cfg, self.acfg = cfg, appearance
+        self.extractor = AppearanceExtractor(appearance, HsvBinning.of(cfg, hue_bins=appearance.hue_bins,
+                                                                       value_bins=appearance.value_bins))
+        self.distance = AppearanceDistance(appearance)
+        self.target: Descriptor | None = None
 
+    def describe(self, image: np.ndarray, boxes: np.ndarray, distance_m: np.ndarray,
+                 heights_m: np.ndarray) -> Descriptors:
+        """This frame's descriptors of every box (the nearer person's box hides the farther)."""
+        near = np.where(np.isfinite(distance_m), -distance_m, np.nan)
+        nearness = None if not np.isfinite(near).all() else near
+        return self.extractor.describe(image, boxes, nearness=nearness, heights_m=heights_m)
 
-class PartColors:
-    """The target's colours of head, torso and legs, and every person's similarity to them."""
+    def features(self, looks: Descriptors, target_height_m: float) -> np.ndarray:
+        target = None if self.target is None else self.target.with_height(target_height_m)
+        return similarities(looks, target, self.distance, self.cfg.identity.height_bound_m)
 
-    def __init__(self, cfg: IdentifierSection) -> None:
-        self.cfg = cfg
-        self.parts = [HsvColorModel.from_config(cfg) for _ in range(3)]
-        self.parts[HEAD].roi, self.parts[LEGS].roi = HEAD_ROI, LEGS_ROI
-
-    @property
-    def learnt(self) -> bool:
-        return self.parts[TORSO].learnt
-
-    def look(self, image: np.ndarray, boxes: np.ndarray, height_m: np.ndarray, target_height_m: float) -> Looks:
-        """Features of every box against the target's colours and height."""
-        n = len(boxes)
-        X = np.full((n, N_APPEARANCE), np.nan)
-        bins, ok = [], np.zeros((n, 3), dtype=bool)
-        legs_in_view = boxes[:, 3] < image.shape[0] - BOTTOM_CUT_PX
-        for p, model in enumerate(self.parts):
-            b, usable = model.bins(image, boxes)
-            if p == LEGS:
-                usable = usable & legs_in_view
-            bins.append(b)
-            ok[:, p] = usable
-            if model.learnt:
-                X[:, p] = model.area_ratio(b, usable)
-        X[:, HEIGHT] = closeness(height_m - target_height_m, self.cfg.identity.height_bound_m)
-        return Looks(with_worst(X[:, :WORST]), (bins[0], bins[1], bins[2]), ok)
-
-    def learn(self, looks: Looks, i: int) -> bool:
-        """Blend person ``i``'s parts into the target's colours (the first time: learn them); False when the torso,
-        which the colours are named by, was not in view."""
-        if not looks.ok[i, TORSO]:
+    def learn(self, looks: Descriptors, i: int) -> bool:
+        """Blend person ``i``'s descriptor into the target's (the first time: take it); False when none of its
+        regions was seen."""
+        new = looks[i]
+        if not new.valid.any():
             return False
-        for p, model in enumerate(self.parts):
-            if looks.ok[i, p]:
-                model.learn_bins(looks.bins[p][i])
+        self.target = new if self.target is None else self.target.blend(new, self.acfg.rate)
         return True
 
     def reset(self) -> None:
-        self.__init__(self.cfg)
+        self.target = None

@@ -1,16 +1,18 @@
 """Each track's appearance evidence over a window of time, so a decision rests on more than one frame.
 
-Per track: the classifier's score averaged with a time constant of ``window_s`` (an exponential window over
-time, so it means the same at 7 fps as at 30), counted only on frames where the person was seen clearly (in
-view, no other box over them: an overlapped ROI shows someone else's clothes), with how long and over how
-many frames it has been gathered. All tracks of a frame are updated together, in arrays.
+Per track: the classifier's scores of the frames in which the person was seen clearly (in view, no other
+box over them: an overlapped ROI shows someone else's clothes) within the last ``window_s`` — a window of
+time, so it means the same at 7 fps as at 30 — their mean, and how long the person has been seen clearly
+without a break of more than a window. All tracks of a frame are updated together, in arrays (a ring of
+the latest ``SLOTS`` scores per track).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-_FORGET_S = 30.0  # a track not seen for this long is forgotten
+SLOTS = 64        # the latest scores kept per track (a window at 30 fps is ~10 of them)
+_FORGET_S = 30.0  # a track not seen clearly for this long is forgotten
 
 
 class Evidence:
@@ -22,21 +24,21 @@ class Evidence:
 
     def clear(self) -> None:
         self.ids = np.zeros(0, dtype=np.int64)
-        self.score = np.zeros(0)        # windowed mean score
-        self.since_s = np.zeros(0)      # first clear view
-        self.last_s = np.zeros(0)       # latest clear view
-        self.frames = np.zeros(0, dtype=np.int64)
+        self.times = np.zeros((0, SLOTS))   # stamps of the scores (NaN: empty slot)
+        self.scores = np.zeros((0, SLOTS))
+        self.next = np.zeros(0, dtype=np.int64)  # the slot the next score goes to
+        self.since_s = np.zeros(0)          # start of the current unbroken run of clear views
 
     def _rows(self, track_ids: np.ndarray) -> np.ndarray:
         """Rows of these tracks, new rows added for tracks not known yet."""
-        known = np.isin(track_ids, self.ids)
-        new = track_ids[~known]
+        new = track_ids[~np.isin(track_ids, self.ids)]
         if len(new):
+            k = len(new)
             self.ids = np.concatenate([self.ids, new])
-            self.score = np.concatenate([self.score, np.full(len(new), np.nan)])
-            self.since_s = np.concatenate([self.since_s, np.full(len(new), np.nan)])
-            self.last_s = np.concatenate([self.last_s, np.full(len(new), np.nan)])
-            self.frames = np.concatenate([self.frames, np.zeros(len(new), dtype=np.int64)])
+            self.times = np.concatenate([self.times, np.full((k, SLOTS), np.nan)])
+            self.scores = np.concatenate([self.scores, np.full((k, SLOTS), np.nan)])
+            self.next = np.concatenate([self.next, np.zeros(k, dtype=np.int64)])
+            self.since_s = np.concatenate([self.since_s, np.full(k, np.nan)])
         order = np.argsort(self.ids)
         return order[np.searchsorted(self.ids, track_ids, sorter=order)]
 
@@ -45,34 +47,36 @@ class Evidence:
         use = clear & np.isfinite(scores)
         if use.any():
             r = self._rows(track_ids[use])
-            s = scores[use]
-            dt = np.where(np.isfinite(self.last_s[r]), now_s - self.last_s[r], 0.0)
-            alpha = 1.0 - np.exp(-np.maximum(dt, 1e-3) / self.window_s)
-            fresh = np.isnan(self.score[r])
-            self.score[r] = np.where(fresh, s, self.score[r] + alpha * (s - self.score[r]))
-            self.since_s[r] = np.where(fresh, now_s, self.since_s[r])
-            self.last_s[r] = now_s
-            self.frames[r] += 1
+            latest = np.where(np.isnan(self.times[r]), -np.inf, self.times[r]).max(axis=1)
+            broken = ~(now_s - latest <= self.window_s)  # no clear view for a window: a new run starts
+            self.since_s[r] = np.where(broken, now_s, self.since_s[r])
+            self.times[r, self.next[r]] = now_s
+            self.scores[r, self.next[r]] = scores[use]
+            self.next[r] = (self.next[r] + 1) % SLOTS
         if len(self.ids) > 64:
-            keep = ~(now_s - self.last_s > _FORGET_S)
-            self.ids, self.score, self.since_s = self.ids[keep], self.score[keep], self.since_s[keep]
-            self.last_s, self.frames = self.last_s[keep], self.frames[keep]
+            latest = np.where(np.isnan(self.times), -np.inf, self.times).max(axis=1)
+            keep = now_s - latest <= _FORGET_S
+            self.ids, self.times, self.scores = self.ids[keep], self.times[keep], self.scores[keep]
+            self.next, self.since_s = self.next[keep], self.since_s[keep]
 
     def restart(self, track_id: int) -> None:
         """Forget a track's evidence (it is somebody else from now on)."""
         gone = self.ids == track_id
-        self.score[gone], self.since_s[gone], self.last_s[gone], self.frames[gone] = np.nan, np.nan, np.nan, 0
+        self.times[gone], self.scores[gone], self.since_s[gone] = np.nan, np.nan, np.nan
 
     def of(self, track_ids: np.ndarray, now_s: float, min_frames: int) -> tuple[np.ndarray, np.ndarray]:
-        """(windowed score, whether it has been gathered for a whole window and ``min_frames``, the latest within
-        the last window: it says what the person looks like now) of each track; NaN/False without evidence."""
+        """(mean score of the last window, whether the person has been seen clearly for a whole window without a
+        break, in ``min_frames`` frames of it) of each track; NaN/False without evidence in the window."""
+        n = len(track_ids)
         if not len(self.ids):
-            return np.full(len(track_ids), np.nan), np.zeros(len(track_ids), dtype=bool)
+            return np.full(n, np.nan), np.zeros(n, dtype=bool)
         order = np.argsort(self.ids)
-        pos = np.clip(np.searchsorted(self.ids, track_ids, sorter=order), 0, len(self.ids) - 1)
-        r = order[pos]
+        r = order[np.clip(np.searchsorted(self.ids, track_ids, sorter=order), 0, len(self.ids) - 1)]
         found = self.ids[r] == track_ids
-        score = np.where(found, self.score[r], np.nan)
-        enough = found & (self.frames[r] >= min_frames) & (now_s - self.since_s[r] >= self.window_s * (1 - 1e-6)) \
-            & (now_s - self.last_s[r] <= self.window_s)
-        return score, enough
+        recent = now_s - self.times[r] <= self.window_s * (1 + 1e-6)  # NaN slots are not recent
+        count = recent.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(recent, self.scores[r], 0.0).sum(axis=1) / count
+        mean = np.where(found & (count > 0), mean, np.nan)
+        enough = found & (count >= min_frames) & (now_s - self.since_s[r] >= self.window_s * (1 - 1e-6))
+        return mean, enough

@@ -1,10 +1,10 @@
 """The identity mode: people on the floor, scored by their looks; what is learnt from a confirmed frame.
 
-Per frame every person gets a floor position with its covariance (the floor tracker's, else measured here:
-:mod:`.floor`), appearance features against the target's (:mod:`.appearance`: head/hair, torso and legs
-colours, height) and OzaBoost's score on them; clear views feed each track's windowed evidence. Learning is
-discriminative: on each frame the target is confirmed in and seen clearly, it is the positive and everyone
-else seen clearly is a negative — the people seen alongside it are who it is not.
+Per frame every person gets a floor position with its covariance (the floor tracker's, else measured here
+with :class:`common.floor.FloorGeometry` and the robot's pose at the frame), appearance features against the
+target's (:mod:`.appearance`) and OzaBoost's score on them; clear views feed each track's windowed evidence.
+Learning is discriminative: on each frame the target is confirmed in and seen clearly, it is the positive and
+everyone else seen clearly is a negative — the people seen alongside it are who it is not.
 """
 
 from __future__ import annotations
@@ -12,13 +12,14 @@ from __future__ import annotations
 import numpy as np
 
 from common.camera import CameraModel
+from common.config.appearance import AppearanceSection
 from common.config.identifier import IdentifierSection
 from common.errors import SelectionError
-from workstation_side.identifier.features import N_FEATURES, in_view, look_at
+from common.floor import FloorGeometry, Pose2D
+from workstation_side.identifier.features import N_FEATURES, Measurements, in_view, look_at
 from workstation_side.identifier.frame import Frame, Observation
-from workstation_side.identifier.identity.appearance import HEIGHT, N_APPEARANCE, TORSO, PartColors, with_worst
+from workstation_side.identifier.identity.appearance import HEIGHT, N_APPEARANCE, TORSO, Appearance
 from workstation_side.identifier.identity.evidence import Evidence
-from workstation_side.identifier.identity.floor import place
 from workstation_side.identifier.identity.reach import seen
 from workstation_side.identifier.identity.rules import IdentityRules
 from workstation_side.identifier.memory import TargetMemory
@@ -27,6 +28,14 @@ from workstation_side.identifier.states import Lost, State
 from workstation_side.identifier.timing import FrameClock
 
 PREDICT_S = 1.0  # a hidden target is reported moving on its last velocity for at most this long
+PRIOR_WEIGHTS = np.array([0.5, 1.0, 1.0, 0.5])  # head, torso, legs, height: as the shared distance weighs them
+
+
+def with_whole(X: np.ndarray) -> np.ndarray:
+    """Initial samples of the four similarities (N, 4) with the whole-person similarity their root mean square
+    distance gives (N, 5): the prior's target is alike in every part, and so as a whole."""
+    whole = 1.0 - np.sqrt(((1.0 - X) ** 2 * PRIOR_WEIGHTS).sum(axis=1) / PRIOR_WEIGHTS.sum())
+    return np.concatenate([X, whole[:, None]], axis=1)
 
 
 class IdentityMode:
@@ -34,14 +43,16 @@ class IdentityMode:
 
     name = "identity"
 
-    def __init__(self, cfg: IdentifierSection, camera: CameraModel) -> None:
+    def __init__(self, cfg: IdentifierSection, camera: CameraModel, *, appearance: AppearanceSection | None = None,
+                 floor: FloorGeometry | None = None) -> None:
         self.cfg, self.camera = cfg, camera
-        # Four features (head, torso, legs, height) and the worst of them; two (the paper's comparison with
-        # Koide et al.): torso colour and height.
+        self.floor = floor if floor is not None else FloorGeometry(camera)
+        # Four features: head, torso, legs, height, with the whole-person similarity; two (the paper's
+        # comparison with Koide et al.): torso colour and height.
         self.used = [TORSO, HEIGHT] if cfg.two_features else list(range(N_APPEARANCE))
         self.evidence = Evidence(cfg.identity.window_s)
         self.rules = IdentityRules(cfg, self.evidence, self.usual_score)
-        self.parts = PartColors(cfg)
+        self.appearance = Appearance(cfg, appearance if appearance is not None else AppearanceSection())
         self.reset()
 
     def reset(self) -> None:
@@ -49,8 +60,8 @@ class IdentityMode:
         if self.cfg.two_features:
             self.classifier = pretrained(2, thresholds[[TORSO, HEIGHT]], self.cfg)
         else:
-            self.classifier = pretrained(4, thresholds, self.cfg, derive=with_worst)
-        self.parts.reset()
+            self.classifier = pretrained(4, thresholds, self.cfg, derive=with_whole)
+        self.appearance.reset()
         self.evidence.clear()
 
     def tracking(self) -> State:
@@ -61,10 +72,12 @@ class IdentityMode:
         return Lost()
 
     def usual_score(self, memory: TargetMemory, until_s: float) -> float:
-        """The median score the model gives now to the target's own looks of ``usual_s`` before ``until_s``
-        (NaN: none)."""
-        looks = [x for t, x in memory.looks if t <= until_s]
-        if not looks:
+        """The median score the model gives now to the target's own looks of ``usual_s`` before ``until_s``; NaN
+        until it has seen the target clearly over that long (it does not know yet what the target usually looks
+        like)."""
+        icfg = self.cfg.identity
+        looks = [x for t, x in memory.looks if until_s - icfg.usual_s <= t <= until_s]
+        if not looks or until_s - memory.looks[0][0] < icfg.usual_s:
             return float("nan")
         return float(np.median(self.classifier.predict_proba_many(np.stack(looks))[:, 1]))
 
@@ -75,32 +88,44 @@ class IdentityMode:
         look = look_at(self.camera, obs, self.cfg)
         height = look.meas.height_m if obs.height_m is None else np.where(np.isfinite(obs.height_m), obs.height_m,
                                                                             look.meas.height_m)
-        looks = self.parts.look(obs.color, obs.boxes, height, memory.height_m)
-        X = np.ascontiguousarray(looks.X[:, self.used])
+        looks = self.appearance.describe(obs.color, obs.boxes, look.meas.distance_m, height)
+        features = self.appearance.features(looks, memory.height_m)
+        X = np.ascontiguousarray(features[:, self.used])
         scores = self.classifier.predict_proba_many(X)[:, 1] if len(X) else np.zeros(0)
-        xy, cov = place(self.camera, obs.boxes, look.meas, obs.pose, memory.height_m, self.cfg.identity)
-        if obs.floor_xy is not None:  # a floor tracker's filtered positions where it has them
+        xy, cov = self._on_floor(obs, look.meas, height)
+        clear = look.visible & (look.overlap <= self.cfg.overlap_ambiguous) \
+            & in_view(self.camera, obs.boxes, look.meas.distance_m)
+        shown = np.full((len(X), N_FEATURES), np.nan)  # the Verdict's: color = torso, height
+        shown[:, 0], shown[:, 1] = features[:, TORSO], features[:, HEIGHT]
+        self.evidence.update(time_s, obs.track_ids, scores, clear)
+        return Frame(frame_no, time_s, obs, look.meas, shown, X, scores, look.overlap, look.visible, looks,
+                     clear, xy, cov)
+
+    def _on_floor(self, obs: Observation, meas: Measurements, heights_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Everyone's floor position and covariance in the odometry frame: the floor tracker's where it has one,
+        else measured from the box and its depth (without depth, their height — else a nominal one — ranges it)."""
+        m = self.floor.measure(obs.boxes, meas.distance_m, heights_m)
+        pose = Pose2D(*obs.pose) if obs.pose is not None else Pose2D()
+        xy, cov = pose.to_world(m.xy, m.cov)
+        if obs.floor_xy is not None:
             known = np.isfinite(obs.floor_xy).all(axis=1)
             xy = np.where(known[:, None], obs.floor_xy, xy)
             if obs.floor_cov is not None:
                 cov = np.where(known[:, None, None], obs.floor_cov, cov)
-        clear = look.visible & (look.overlap <= self.cfg.overlap_ambiguous) \
-            & in_view(self.camera, obs.boxes, look.meas.distance_m)
-        features = np.full((len(X), N_FEATURES), np.nan)  # the Verdict's: color = torso, height
-        features[:, 0], features[:, 1] = looks.X[:, TORSO], looks.X[:, HEIGHT]
-        self.evidence.update(time_s, obs.track_ids, scores, clear)
-        return Frame(frame_no, time_s, obs, look.meas, features, X, scores, look.overlap, look.visible, looks,
-                     clear, xy, cov)
+        return xy, cov
 
     # -- what the target's frames teach -------------------------------------------------------------
     def begin(self, obs: Observation, i: int, memory: TargetMemory) -> None:
-        """The operator picked person ``i``: learn their looks."""
-        looks = self.parts.look(obs.color, obs.boxes, np.full(len(obs.boxes), np.nan), np.nan)
-        if not self.parts.learn(looks, i):
-            raise SelectionError(f"track {int(obs.track_ids[i])}'s box {obs.boxes[i].tolist()} is too small to "
-                                 "learn its looks from")
-        m = look_at(self.camera, obs, self.cfg).meas
-        memory.observe(int(obs.track_ids[i]), obs.boxes[i], float(m.angle_h_deg[i]), continuous=False)
+        """The operator picked person ``i``: learn their looks (when they are seen: half hidden behind someone,
+        from their first clear view in training)."""
+        b = obs.boxes[i]
+        if min(b[2] - b[0], b[3] - b[1]) < self.cfg.min_box_px:
+            raise SelectionError(f"track {int(obs.track_ids[i])}'s box {b.tolist()} is too small to learn their "
+                                 "looks from")
+        look = look_at(self.camera, obs, self.cfg)
+        self.appearance.learn(self.appearance.describe(obs.color, obs.boxes, look.meas.distance_m,
+                                                       look.meas.height_m), i)
+        memory.observe(int(obs.track_ids[i]), obs.boxes[i], float(look.meas.angle_h_deg[i]), continuous=False)
 
     def confirm(self, frame: Frame, i: int, memory: TargetMemory, *, trusted: bool) -> None:
         """Person i is the target: where it is, who is somebody else, and — seen clearly — what it looks like
@@ -121,16 +146,16 @@ class IdentityMode:
         if not frame.clear[i]:
             return  # partly hidden: where it is and what it looks like are not its own
         memory.looks.append((frame.time_s, frame.X[i].copy()))  # what the target's track looks like, whatever it is
-        while frame.time_s - memory.looks[0][0] > self.cfg.identity.usual_s + self.cfg.identity.window_s:
+        while frame.time_s - memory.looks[0][0] > self.cfg.identity.usual_s + 2 * self.cfg.identity.window_s:
             memory.looks.popleft()
         if unlike:
             return  # unlike the target (a track handed to someone else until refuted): nothing of it is the target's
         velocity = obs.floor_velocity[i] if obs.floor_velocity is not None else None
         seen(memory.where, frame.time_s, frame.floor_xy[i], frame.floor_cov[i], velocity, self.cfg.identity)
-        use = frame.clear.copy()
+        use = frame.clear
         Y = (np.arange(frame.n) == i).astype(int)
         self.classifier.learn_many(frame.X if use.all() else frame.X[use], Y[use])
-        self.parts.learn(frame.colors, i)
+        self.appearance.learn(frame.colors, i)
         height = obs.height_m[i] if obs.height_m is not None and np.isfinite(obs.height_m[i]) \
             else frame.meas.height_m[i]
         memory.confirm_height(float(height))

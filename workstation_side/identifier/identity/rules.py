@@ -36,10 +36,10 @@ class IdentityRules:
     def unlike(self, memory: TargetMemory, now_s: float) -> float:
         """A score below this is unlike the target: ``reject_score``, or less where the model gives the target's
         own looks (before the last window: not what a track just handed over looks like) less than that plus the
-        margin — a model that cannot tell the target from the people around it refutes nobody."""
+        margin — a model that cannot tell the target from the people around it refutes nobody, nor one that has
+        not yet seen what the target usually looks like (−inf)."""
         usual = self.usual_score(memory, now_s - self.icfg.window_s)
-        return self.icfg.reject_score if not np.isfinite(usual) else min(self.icfg.reject_score,
-                                                                          usual - self.icfg.margin)
+        return -np.inf if not np.isfinite(usual) else min(self.icfg.reject_score, usual - self.icfg.margin)
 
     def accept(self, memory: TargetMemory, now_s: float) -> float:
         """A candidate must reach this: ``accept_score``, or less where the model gives the target's own looks less
