@@ -1,5 +1,6 @@
-"""The identifier on synthetic RGB-D sequences: three people in the same shirt, 175, 185 and 173 cm
-(paper §4.2), through a crossing, a 2 s disappearance, a wrong pick, and frames without depth."""
+"""The paper mode (``identifier.mode = "paper"``) on synthetic RGB-D sequences: three people in the same shirt,
+175, 185 and 173 cm (paper §4.2), through a crossing, a 2 s disappearance, a wrong pick, and frames without
+depth; and its rules added one incident at a time (the identity mode's tests: test_identifier_identity.py)."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ from workstation_side.identifier.memory import TargetMemory
 from workstation_side.identifier.timing import FrameClock
 from bench.synthetic_people import RED, Corridor, Person, Scene
 
-CFG = load_config(None)
+CFG = load_config(None, overrides=['identifier.mode="paper"'])
 CAMERA = CameraModel.from_config(CFG.camera)
 TARGET, TALL, TWIN = 1, 2, 3
 

@@ -1,14 +1,15 @@
 """Real street data (TUD-Stadtmitte): ground-truth boxes as detections, their ids as track ids, no depth.
 
 For every person visible in at least 30 frames: select them at their first frame, then measure the
-share of the frames they are visible in for which the identifier's target is them. Measured with
-the default config: 1.000 for each of the 9 such ids (docs/identifier.md); the floor leaves room for
-a different but reasonable decision on a frame or two.
+share of the frames they are visible in for which the identifier's target is them, in both modes.
+Measured with the default config: 1.000 for each of the 9 such ids in either (docs/identifier.md); the
+floor leaves room for a different but reasonable decision on a frame or two.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from conftest import data_path
 
 from common.camera import CameraModel
@@ -52,7 +53,8 @@ def follow(frames, person: int, cfg) -> tuple[float, int]:
     return hits / visible, others
 
 
-def test_identifier_follows_each_person_of_tud_stadtmitte():
+@pytest.mark.parametrize("mode", ["identity", "paper"])
+def test_identifier_follows_each_person_of_tud_stadtmitte(mode: str):
     frames = load_sequence()
     counts: dict[int, int] = {}
     for _, ids, _ in frames.values():
@@ -60,7 +62,7 @@ def test_identifier_follows_each_person_of_tud_stadtmitte():
             counts[i] = counts.get(i, 0) + 1
     people = sorted(i for i, n in counts.items() if n >= 30)
     assert len(people) == 9
-    cfg = load_config(None)
+    cfg = load_config(None, overrides=[f'identifier.mode="{mode}"'])
     shares = {p: follow(frames, p, cfg)[0] for p in people}
     assert min(shares.values()) >= FLOOR_PER_ID, shares
     assert np.mean(list(shares.values())) >= FLOOR_MEAN, shares

@@ -104,14 +104,18 @@ class IdentityMode:
     def _on_floor(self, obs: Observation, meas: Measurements, heights_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Everyone's floor position and covariance in the odometry frame: the floor tracker's where it has one,
         else measured from the box and its depth (without depth, their height — else a nominal one — ranges it)."""
+        if obs.floor_xy is not None and obs.floor_cov is not None:
+            known = np.isfinite(obs.floor_xy).all(axis=1) & np.isfinite(obs.floor_cov).all(axis=(1, 2))
+            if known.all():
+                return obs.floor_xy, obs.floor_cov
+        else:
+            known = np.zeros(len(obs.boxes), dtype=bool)
         m = self.floor.measure(obs.boxes, meas.distance_m, heights_m)
         pose = Pose2D(*obs.pose) if obs.pose is not None else Pose2D()
         xy, cov = pose.to_world(m.xy, m.cov)
-        if obs.floor_xy is not None:
-            known = np.isfinite(obs.floor_xy).all(axis=1)
+        if known.any():
             xy = np.where(known[:, None], obs.floor_xy, xy)
-            if obs.floor_cov is not None:
-                cov = np.where(known[:, None, None], obs.floor_cov, cov)
+            cov = np.where(known[:, None, None], obs.floor_cov, cov)
         return xy, cov
 
     # -- what the target's frames teach -------------------------------------------------------------
