@@ -73,7 +73,7 @@ def test_a_look_alike_out_of_reach_is_not_taken_while_the_target_is_hidden():
     assert named(records, 75) == {7}
     # Without the walking limits the twin is taken for the target.
     loose = replace(CFG.identifier, identity=replace(CFG.identifier.identity, walk_speed_max=100.0,
-                                                      walk_accel_max=1000.0))
+                                                      walk_accel_max=1000.0, velocity_change_max=100.0))
     scene.people[:] = [Person(TARGET, 0.0, 3.0, 1.75), Person(TWIN, 1.0, 8.0, 1.75, visible=False)]
     _ident, records = run(scene, 60, step, cfg=loose)
     assert TWIN in named(records, 30, 60)

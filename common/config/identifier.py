@@ -16,9 +16,12 @@ class IdentitySection:
                                     doc="A hidden target walks at most this fast: after a loss, only people within "
                                         "this speed times the time elapsed (plus noise) of where it was can be it")
     walk_accel_max: float = setting(1.5, gt=0.0, le=20.0, unit="m/s²",
-                                    doc="A walker changes velocity at most this fast: after a loss, only people within "
-                                        "half this times the time elapsed squared (plus noise) of where its last "
-                                        "velocity would have taken it can be it")
+                                    doc="A walker changes velocity at most this fast (see velocity_change_max)")
+    velocity_change_max: float = setting(1.0, gt=0.0, le=10.0, unit="m/s",
+                                         doc="A walker's velocity differs from its last measured one by at most this "
+                                             "(stopping, turning a corner, speeding up): after a loss, only people "
+                                             "within this times the time elapsed (early on: half walk_accel_max "
+                                             "times its square) of where its course would have taken it can be it")
     velocity_noise: float = setting(0.3, ge=0.0, le=5.0, unit="m/s",
                                     doc="Uncertainty of the target's last measured velocity (its share of the "
                                         "reachable region grows with the time elapsed)")

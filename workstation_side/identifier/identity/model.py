@@ -92,6 +92,7 @@ class IdentityMode:
         features = self.appearance.features(looks, memory.height_m)
         X = np.ascontiguousarray(features[:, self.used])
         scores = self.classifier.predict_proba_many(X)[:, 1] if len(X) else np.zeros(0)
+        scores = np.where(np.isfinite(X).any(axis=1), scores, np.nan)  # nothing seen of them: no evidence either way
         xy, cov = self._on_floor(obs, look.meas, height)
         clear = look.visible & (look.overlap <= self.cfg.overlap_ambiguous) \
             & in_view(self.camera, obs.boxes, look.meas.distance_m)

@@ -1,9 +1,11 @@
 """Where the target can be: who is physically reachable from where it was last seen, in the time elapsed.
 
-A walker goes no faster than ``walk_speed_max`` and changes velocity no faster than ``walk_accel_max``. So
-``dt`` seconds after the target was last seen at p0 walking at v0, it is within ``walk_speed_max · dt`` of
-p0, and within ``walk_accel_max · dt² / 2`` of p0 + v0·dt (the two discs hold every path within both
-limits: stopping, turning back, speeding up). What lies beyond a disc is measured against the noise: the
+A walker goes no faster than ``walk_speed_max``, changes velocity no faster than ``walk_accel_max``, and by no
+more than ``velocity_change_max`` (stopping, turning a corner, speeding up). So ``dt`` seconds after the
+target was last seen at p0 walking at v0, it is within ``walk_speed_max · dt`` of p0, and within
+D(dt) of where its course would have taken it, p0 + v0·dt: D = ``walk_accel_max`` · dt² / 2 while the velocity
+can still be changing (dt ≤ Δv/a), then Δv · dt − Δv² / (2a) (both discs hold every path within the limits).
+What lies beyond a disc is measured against the noise: the
 covariances of the last sighting and of the candidate's position, plus the velocity's uncertainty growing
 with ``dt`` — within ``reach_sigmas`` (Mahalanobis) it could still be the target. At ``dt = 0`` this is
 "could be the same person": two people that fail it are two people.
@@ -69,5 +71,11 @@ def reachable(where: Whereabouts, now_s: float, xy: np.ndarray, cov: np.ndarray,
     p = np.where(known[:, None], xy, where.xy)
     gate = cfg.reach_sigmas ** 2
     ok = (_beyond(p, where.xy, cfg.walk_speed_max * dt, inv) <= gate) \
-        & (_beyond(p, where.xy + where.velocity * dt, 0.5 * cfg.walk_accel_max * dt ** 2, inv) <= gate)
+        & (_beyond(p, where.xy + where.velocity * dt, off_course_m(dt, cfg), inv) <= gate)
     return ok | ~known
+
+
+def off_course_m(dt: float, cfg: IdentitySection) -> float:
+    """How far from its course a walker can be ``dt`` seconds on (bounded acceleration, bounded change of velocity)."""
+    a, dv = cfg.walk_accel_max, cfg.velocity_change_max
+    return 0.5 * a * dt ** 2 if dt <= dv / a else dv * dt - dv ** 2 / (2.0 * a)
