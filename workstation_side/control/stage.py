@@ -124,18 +124,21 @@ class FollowController:
             if held:
                 distance = last_seen_m
         speed = self.motion.speed(now) if held else 0.0
+        to = self._walking_to()
+        to_rad, to_m = (pose.bearing(*to), pose.distance(*to)) if pose is not None and to is not None \
+            else (math.nan, math.nan)
         return Sight(now, fresh, self._selected, fresh and self._seen_now, now - self._seen_s, distance, aim,
-                     last_seen, last_seen_m, speed, self._angle, self._walking_to(pose))
+                     last_seen, last_seen_m, speed, self._angle, to_rad, to_m)
 
-    def _walking_to(self, pose: Pose | None) -> float:
-        """Bearing from ``pose`` of the point the target was walking toward when last seen (NaN if it stood)."""
+    def _walking_to(self) -> tuple[float, float] | None:
+        """The point (odometry frame) the target was walking toward when last seen (None if it stood)."""
         walked = self.motion.walked()
-        if pose is None or walked is None:
-            return math.nan
+        if walked is None:
+            return None
         (x, y), (vx, vy) = walked
         if math.hypot(vx, vy) < WALKING_MIN_SPEED:
-            return math.nan
-        return pose.bearing(x + vx * WALKING_ON_S, y + vy * WALKING_ON_S)
+            return None
+        return x + vx * WALKING_ON_S, y + vy * WALKING_ON_S
 
     def _step(self, now: float) -> Any:
         s = self.sight(now)

@@ -34,6 +34,7 @@ class Sight:
     target_speed: float = 0.0      # the target's walking speed over the floor (m/s; 0 when unknown)
     left_view_rad: float = math.nan  # its angle in the camera when last seen: the side it left the view on
     walking_to_rad: float = math.nan  # bearing of where it was walking to when last seen (NaN: standing, unknown)
+    walking_to_m: float = math.nan    # distance to that point (NaN: standing, unknown)
 
 
 def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float, speed: float = 0.0) -> tuple[float, float]:
@@ -94,14 +95,17 @@ class Following(State):
 
 class Searching(State):
     """The target is lost: stop and wait a moment (at once if it was lost farther than the following
-    distance: it walked on), drive along its trail to where it was last seen and turn toward where it was
-    walking (or the way it left the view); without a trail turn toward where it was last seen."""
+    distance: it walked on), drive along its trail to where it was last seen, on toward where it was walking
+    (out of a door and round a corner it is hidden by the wall: from the door the robot sees only the wall),
+    and turn toward where it was walking (or the way it left the view); without a trail turn toward where it
+    was last seen."""
 
     name = "searching"
 
     def __init__(self, lost_at_s: float) -> None:
         self.lost_at_s = lost_at_s
         self.turn = 0.0  # the way it turns at the last sighting, chosen once there (+1 left, -1 right)
+        self.walked_on_until = math.nan  # walking on toward where the target was walking, until then (s)
 
     def update(self, cfg: "ControlSection", s: Sight) -> State:
         if not (s.fresh and s.selected):
@@ -122,6 +126,8 @@ class Searching(State):
             return 0.0, 0.0  # close by, most likely hidden behind someone passing: wait a moment
         if trail and s.last_seen_m > SEARCH_REACH_M:
             return _creep(cfg, s.aim_rad)  # along the trail to where it was last seen, slowly
+        if trail and not self.turn and self._walking_on(cfg, s):
+            return _creep(cfg, s.walking_to_rad)  # on where it was walking: round the door frame, into the corridor
         if trail:
             # There and nothing in view: turn toward where it was walking (through a door and round into a
             # corridor it is often lost mid-image, hidden by the wall, not at the side of the view), else the
@@ -137,6 +143,17 @@ class Searching(State):
         if math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
             return 0.0, 0.0  # no trail, facing where it was: nothing to turn to
         return 0.0, (-1.0 if math.isfinite(a) and a < 0 else 1.0) * cfg.search_rate
+
+
+    def _walking_on(self, cfg: "ControlSection", s: Sight) -> bool:
+        """Whether to go on toward where the target was walking: it was walking, that point is not reached, and
+        the time it takes at the search speed (and a second more: the safety layer may slow the robot by a
+        wall) has not run out."""
+        if not (math.isfinite(s.walking_to_m) and s.walking_to_m > SEARCH_REACH_M):
+            return False
+        if math.isnan(self.walked_on_until):
+            self.walked_on_until = s.now_s + s.walking_to_m / max(cfg.search_speed, 1e-3) + 1.0
+        return s.now_s < self.walked_on_until
 
 
 def _creep(cfg: "ControlSection", aim_rad: float) -> tuple[float, float]:
