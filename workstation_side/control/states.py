@@ -105,6 +105,7 @@ class Searching(State):
     def __init__(self, lost_at_s: float) -> None:
         self.lost_at_s = lost_at_s
         self.turn = 0.0  # the way it turns at the last sighting, chosen once there (+1 left, -1 right)
+        self.reached = False  # it has been where the target was last seen
         self.walked_on_until = math.nan  # walking on toward where the target was walking, until then (s)
 
     def update(self, cfg: "ControlSection", s: Sight) -> State:
@@ -124,26 +125,27 @@ class Searching(State):
         walked_on = trail and s.last_seen_m > cfg.follow_distance_m + WALKED_ON_M
         if s.now_s - self.lost_at_s < cfg.search_delay_s and not walked_on:
             return 0.0, 0.0  # close by, most likely hidden behind someone passing: wait a moment
-        if trail and s.last_seen_m > SEARCH_REACH_M:
+        if trail and not self.reached and s.last_seen_m > SEARCH_REACH_M:
             return _creep(cfg, s.aim_rad)  # along the trail to where it was last seen, slowly
-        if trail and not self.turn and self._walking_on(cfg, s):
-            return _creep(cfg, s.walking_to_rad)  # on where it was walking: round the door frame, into the corridor
         if trail:
-            # There and nothing in view: turn toward where it was walking (through a door and round into a
-            # corridor it is often lost mid-image, hidden by the wall, not at the side of the view), else the
-            # way it left the camera's view, and keep turning that way until it is found or the search times
-            # out; never stand.
+            # There and nothing in view: go on a little toward where it was walking (out of a door and round a
+            # corner the wall hides it: from the door the robot sees only the wall), then turn the way it was
+            # walking (through a door and round into a corridor it is often lost mid-image, hidden by the wall,
+            # not at the side of the view), else the way it left the camera's view, and keep turning that way
+            # until it is found or the search times out; never stand. The way is chosen once, on arriving.
+            self.reached = True
             if not self.turn:
                 dead = math.radians(cfg.angle_deadband_deg)
                 walking = s.walking_to_rad if math.isfinite(s.walking_to_rad) and abs(s.walking_to_rad) > dead \
                     else math.nan
                 a = walking if math.isfinite(walking) else s.left_view_rad if math.isfinite(s.left_view_rad) else a
                 self.turn = -1.0 if math.isfinite(a) and a < 0 else 1.0
+            if self._walking_on(cfg, s):
+                return _creep(cfg, s.walking_to_rad)
             return 0.0, self.turn * cfg.search_rate
         if math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
             return 0.0, 0.0  # no trail, facing where it was: nothing to turn to
         return 0.0, (-1.0 if math.isfinite(a) and a < 0 else 1.0) * cfg.search_rate
-
 
     def _walking_on(self, cfg: "ControlSection", s: Sight) -> bool:
         """Whether to go on toward where the target was walking: it was walking, that point is not reached, and
