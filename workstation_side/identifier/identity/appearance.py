@@ -24,13 +24,35 @@ HEAD, TORSO, LEGS, HEIGHT, WHOLE = range(5)
 N_APPEARANCE = 5
 
 
+def tolerance(hue_bins: int, value_bins: int, hue_spread: int, value_spread: int) -> np.ndarray:
+    """(B, B) matrix spreading each bin over its neighbours (hue wraps round, brightness does not): the same
+    cloth under other light moves a bin or two — more in brightness than in hue — and should still match."""
+    n = hue_bins + value_bins
+    m = np.zeros((n, n))
+    for i in range(hue_bins):
+        for d in range(-hue_spread, hue_spread + 1):
+            m[i, (i + d) % hue_bins] = hue_spread + 1 - abs(d)
+    for i in range(value_bins):
+        for d in range(-value_spread, value_spread + 1):
+            if 0 <= i + d < value_bins:
+                m[hue_bins + i, hue_bins + i + d] = value_spread + 1 - abs(d)
+    return m / m.sum(axis=1, keepdims=True)
+
+
+def tolerant(d: Descriptors, spread: np.ndarray) -> Descriptors:
+    """The descriptors with each region's histogram spread over neighbouring bins."""
+    return Descriptors(d.hist @ spread, d.valid, d.height_m, d.coverage)
+
+
 def similarities(looks: Descriptors, target: Descriptor | None, distance: AppearanceDistance,
-                 height_bound_m: float) -> np.ndarray:
+                 height_bound_m: float, spread: np.ndarray | None = None) -> np.ndarray:
     """(N, 5) head, torso, legs, height and whole-person similarity of each person to the target."""
     X = np.full((len(looks), N_APPEARANCE), np.nan)
     if target is None or not len(looks):
         return X
     ref = Descriptors.stack([target])
+    if spread is not None:
+        looks, ref = tolerant(looks, spread), tolerant(ref, spread)
     region = distance.regions(looks, ref)[:, 0, :]                   # (N, 3)
     seen = looks.valid & target.valid[None, :]
     X[:, :3] = np.where(seen, 1.0 - region, np.nan)
@@ -47,6 +69,7 @@ class Appearance:
         self.extractor = AppearanceExtractor(appearance, HsvBinning.of(cfg, hue_bins=appearance.hue_bins,
                                                                        value_bins=appearance.value_bins))
         self.distance = AppearanceDistance(appearance)
+        self.spread = tolerance(appearance.hue_bins, appearance.value_bins, 1, 2)
         self.target: Descriptor | None = None
 
     def describe(self, image: np.ndarray, boxes: np.ndarray, distance_m: np.ndarray,
@@ -58,7 +81,7 @@ class Appearance:
 
     def features(self, looks: Descriptors, target_height_m: float) -> np.ndarray:
         target = None if self.target is None else self.target.with_height(target_height_m)
-        return similarities(looks, target, self.distance, self.cfg.identity.height_bound_m)
+        return similarities(looks, target, self.distance, self.cfg.identity.height_bound_m, self.spread)
 
     def learn(self, looks: Descriptors, i: int) -> bool:
         """Blend person ``i``'s descriptor into the target's (the first time: take it); False when none of its
