@@ -45,7 +45,7 @@ def tolerant(d: Descriptors, spread: np.ndarray) -> Descriptors:
 
 
 def similarities(looks: Descriptors, target: Descriptor | None, distance: AppearanceDistance,
-                 height_bound_m: float, spread: np.ndarray | None = None) -> np.ndarray:
+                 height_bound_m: float, spread: np.ndarray | None = None, min_mass: float | None = None) -> np.ndarray:
     """(N, 5) head, torso, legs, height and whole-person similarity of each person to the target."""
     X = np.full((len(looks), N_APPEARANCE), np.nan)
     if target is None or not len(looks):
@@ -53,9 +53,12 @@ def similarities(looks: Descriptors, target: Descriptor | None, distance: Appear
     ref = Descriptors.stack([target])
     if spread is not None:
         looks, ref = tolerant(looks, spread), tolerant(ref, spread)
-    region = distance.regions(looks, ref)[:, 0, :]                   # (N, 3)
     seen = looks.valid & target.valid[None, :]
-    X[:, :3] = np.where(seen, 1.0 - region, np.nan)
+    if min_mass is not None:  # the share of each region's colours that are the target's (paper eq. 1, per region)
+        member = ref.hist[0] >= min_mass                             # (3, B)
+        X[:, :3] = np.where(seen, (looks.hist * member[None]).sum(axis=2), np.nan)
+    else:
+        X[:, :3] = np.where(seen, 1.0 - distance.regions(looks, ref)[:, 0, :], np.nan)
     X[:, HEIGHT] = closeness(looks.height_m - target.height_m, height_bound_m)
     X[:, WHOLE] = 1.0 - distance.matrix(looks, ref)[:, 0]
     return X
@@ -81,7 +84,8 @@ class Appearance:
 
     def features(self, looks: Descriptors, target_height_m: float) -> np.ndarray:
         target = None if self.target is None else self.target.with_height(target_height_m)
-        return similarities(looks, target, self.distance, self.cfg.identity.height_bound_m, self.spread)
+        return similarities(looks, target, self.distance, self.cfg.identity.height_bound_m, self.spread,
+                            self.cfg.color_min_mass)
 
     def learn(self, looks: Descriptors, i: int) -> bool:
         """Blend person ``i``'s descriptor into the target's (the first time: take it); False when none of its
