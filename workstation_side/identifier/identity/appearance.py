@@ -24,41 +24,35 @@ HEAD, TORSO, LEGS, HEIGHT, WHOLE = range(5)
 N_APPEARANCE = 5
 
 
-def tolerance(hue_bins: int, value_bins: int, hue_spread: int, value_spread: int) -> np.ndarray:
-    """(B, B) matrix spreading each bin over its neighbours (hue wraps round, brightness does not): the same
-    cloth under other light moves a bin or two — more in brightness than in hue — and should still match."""
+def tolerance(hue_bins: int, value_bins: int) -> np.ndarray:
+    """(B, B) matrix adding to each bin half of each neighbour's mass (hue wraps round; brightness, binned
+    twice as finely as the identifier's own colour model, a quarter of the next but one too): the same cloth
+    under other light moves a bin or two, more in brightness than in hue, and is still the target's colour."""
     n = hue_bins + value_bins
-    m = np.zeros((n, n))
+    m = np.eye(n)
     for i in range(hue_bins):
-        for d in range(-hue_spread, hue_spread + 1):
-            m[i, (i + d) % hue_bins] = hue_spread + 1 - abs(d)
+        m[i, (i - 1) % hue_bins] = m[i, (i + 1) % hue_bins] = 0.5
     for i in range(value_bins):
-        for d in range(-value_spread, value_spread + 1):
-            if 0 <= i + d < value_bins:
-                m[hue_bins + i, hue_bins + i + d] = value_spread + 1 - abs(d)
-    return m / m.sum(axis=1, keepdims=True)
-
-
-def tolerant(d: Descriptors, spread: np.ndarray) -> Descriptors:
-    """The descriptors with each region's histogram spread over neighbouring bins."""
-    return Descriptors(d.hist @ spread, d.valid, d.height_m, d.coverage)
+        for d, w in ((1, 0.5), (2, 0.25)):
+            for j in (i - d, i + d):
+                if 0 <= j < value_bins:
+                    m[hue_bins + i, hue_bins + j] = w
+    return m
 
 
 def similarities(looks: Descriptors, target: Descriptor | None, distance: AppearanceDistance,
-                 height_bound_m: float, spread: np.ndarray | None = None, min_mass: float | None = None) -> np.ndarray:
-    """(N, 5) head, torso, legs, height and whole-person similarity of each person to the target."""
+                 height_bound_m: float, spread: np.ndarray, min_mass: float) -> np.ndarray:
+    """(N, 5) head, torso, legs, height and whole-person similarity of each person to the target: per region the
+    share of its colours that are the target's in that region (paper eq. 1's area ratio, per region: a bin is
+    the target's if, with half its neighbours, it holds ``min_mass`` of the target's region), the height's
+    closeness, and one minus the shared appearance distance."""
     X = np.full((len(looks), N_APPEARANCE), np.nan)
     if target is None or not len(looks):
         return X
     ref = Descriptors.stack([target])
-    if spread is not None:
-        looks, ref = tolerant(looks, spread), tolerant(ref, spread)
     seen = looks.valid & target.valid[None, :]
-    if min_mass is not None:  # the share of each region's colours that are the target's (paper eq. 1, per region)
-        member = ref.hist[0] >= min_mass                             # (3, B)
-        X[:, :3] = np.where(seen, (looks.hist * member[None]).sum(axis=2), np.nan)
-    else:
-        X[:, :3] = np.where(seen, 1.0 - distance.regions(looks, ref)[:, 0, :], np.nan)
+    member = target.hist @ spread.T >= min_mass                      # (3, B): the target's colours, per region
+    X[:, :3] = np.where(seen, (looks.hist * member[None]).sum(axis=2), np.nan)
     X[:, HEIGHT] = closeness(looks.height_m - target.height_m, height_bound_m)
     X[:, WHOLE] = 1.0 - distance.matrix(looks, ref)[:, 0]
     return X
@@ -72,7 +66,7 @@ class Appearance:
         self.extractor = AppearanceExtractor(appearance, HsvBinning.of(cfg, hue_bins=appearance.hue_bins,
                                                                        value_bins=appearance.value_bins))
         self.distance = AppearanceDistance(appearance)
-        self.spread = tolerance(appearance.hue_bins, appearance.value_bins, 1, 2)
+        self.spread = tolerance(appearance.hue_bins, appearance.value_bins)
         self.target: Descriptor | None = None
 
     def describe(self, image: np.ndarray, boxes: np.ndarray, distance_m: np.ndarray,
