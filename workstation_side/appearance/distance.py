@@ -25,17 +25,12 @@ class AppearanceDistance:
         self.height_scale_m = float(cfg.height_scale_m)
         self.power = float(cfg.power)
 
-    @staticmethod
-    def regions(a: Descriptors, b: Descriptors) -> np.ndarray:
-        """(len(a), len(b), P) Bhattacharyya distance of each region, whether or not both saw it."""
-        coef = np.einsum("apk,bpk->abp", np.sqrt(a.hist), np.sqrt(b.hist))
-        return np.sqrt(np.clip(1.0 - coef, 0.0, 1.0))
-
     def matrix(self, a: Descriptors, b: Descriptors) -> np.ndarray:
         """(len(a), len(b)) distances in [0, 1]; NaN where a pair has nothing in common."""
         if len(a) == 0 or len(b) == 0:
             return np.zeros((len(a), len(b)))
-        region = self.regions(a, b)                                         # (A, B, P)
+        coef = np.einsum("apk,bpk->abp", np.sqrt(a.hist), np.sqrt(b.hist))
+        region = np.sqrt(np.clip(1.0 - coef, 0.0, 1.0))                    # (A, B, P)
         both = a.valid[:, None, :] & b.valid[None, :, :]
         w = np.where(both, self.weights, 0.0)
         p = self.power

@@ -1,14 +1,17 @@
-"""What a person looks like, as the identity mode's classifier sees it: how alike their head/hair, torso and
-legs colours are to the target's, how close their height is, and how alike they are as a whole.
+"""What a person looks like, as the identity mode's classifier sees it: how much of their head/hair, torso and
+legs colours are the target's, how close their height is, and the worst of these.
 
-The descriptor and its distance are the ones the floor tracker associates with (:mod:`workstation_side.
-appearance`: per-region HSV histograms, gated on saturation and value, hidden regions masked; the
-Bhattacharyya distance per region, combined with the height by a power mean). The target's descriptor is
-learnt at selection and blended online from its confirmed clear views. Each feature is a similarity in
-[0, 1] (1 − distance), NaN where a region was not seen. The whole-person similarity (the shared distance) is
-what tells a look-alike: the target matches in every region, a look-alike in the same shirt fails in one —
-trousers, hair or height — and the power mean lets that one count; a vote over the regions alone lets two
-good matches outvote it.
+The descriptor is the one the floor tracker associates with (:mod:`workstation_side.appearance`: per-region
+HSV histograms, gated on saturation and value, hidden regions masked). The target's descriptor is learnt at
+selection and blended online from its confirmed clear views. Per region the feature is the paper's area
+ratio (eq. 1): the share of the region's pixels in the target's colours of that region, a colour being a bin
+that holds, with half its neighbours (a quarter of the next but one in brightness), ``color_min_mass`` of
+the target's region — so the same cloth under the corridor's or the sun's light still matches. (The shared
+Bhattacharyya distance, which the tracker uses from frame to frame, fell from 0.85 to 0.4–0.5 for the
+target walking from the lab into the corridor, where these ratios stay at 0.5–0.95; docs/identifier.md.)
+The worst match is what tells a look-alike: the target matches in every part, a look-alike in the same
+shirt fails in one — trousers, hair or height — and a vote over the parts alone lets three good matches
+outvote it. A region not seen (hidden, cut) is NaN and its learners abstain.
 """
 
 from __future__ import annotations
@@ -17,10 +20,10 @@ import numpy as np
 
 from common.config.appearance import AppearanceSection
 from common.config.identifier import IdentifierSection
-from workstation_side.appearance import AppearanceDistance, AppearanceExtractor, Descriptor, Descriptors, HsvBinning
+from workstation_side.appearance import AppearanceExtractor, Descriptor, Descriptors, HsvBinning
 from workstation_side.identifier.features import closeness
 
-HEAD, TORSO, LEGS, HEIGHT, WHOLE = range(5)
+HEAD, TORSO, LEGS, HEIGHT, WORST = range(5)
 N_APPEARANCE = 5
 
 
@@ -40,22 +43,27 @@ def tolerance(hue_bins: int, value_bins: int) -> np.ndarray:
     return m
 
 
-def similarities(looks: Descriptors, target: Descriptor | None, distance: AppearanceDistance,
-                 height_bound_m: float, spread: np.ndarray, min_mass: float) -> np.ndarray:
-    """(N, 5) head, torso, legs, height and whole-person similarity of each person to the target: per region the
-    share of its colours that are the target's in that region (paper eq. 1's area ratio, per region: a bin is
-    the target's if, with half its neighbours, it holds ``min_mass`` of the target's region), the height's
-    closeness, and one minus the shared appearance distance."""
+def similarities(looks: Descriptors, target: Descriptor | None, height_bound_m: float, spread: np.ndarray,
+                 min_mass: float) -> np.ndarray:
+    """(N, 5) head, torso, legs, height and worst similarity of each person to the target: per region the share
+    of its colours that are the target's in that region (paper eq. 1's area ratio, per region: a bin is the
+    target's if, with half its neighbours, it holds ``min_mass`` of the target's region), the height's
+    closeness, and the worst of these four."""
     X = np.full((len(looks), N_APPEARANCE), np.nan)
     if target is None or not len(looks):
         return X
-    ref = Descriptors.stack([target])
     seen = looks.valid & target.valid[None, :]
     member = target.hist @ spread.T >= min_mass                      # (3, B): the target's colours, per region
     X[:, :3] = np.where(seen, (looks.hist * member[None]).sum(axis=2), np.nan)
     X[:, HEIGHT] = closeness(looks.height_m - target.height_m, height_bound_m)
-    X[:, WHOLE] = 1.0 - distance.matrix(looks, ref)[:, 0]
-    return X
+    return with_worst(X[:, :WORST])
+
+
+def with_worst(X: np.ndarray) -> np.ndarray:
+    """The four similarities (N, 4) with the worst known one appended (N, 5); NaN where none is known."""
+    known = np.isfinite(X)
+    worst = np.where(known, X, np.inf).min(axis=1)
+    return np.concatenate([X, np.where(known.any(axis=1), worst, np.nan)[:, None]], axis=1)
 
 
 class Appearance:
@@ -65,7 +73,6 @@ class Appearance:
         self.cfg, self.acfg = cfg, appearance
         self.extractor = AppearanceExtractor(appearance, HsvBinning.of(cfg, hue_bins=appearance.hue_bins,
                                                                        value_bins=appearance.value_bins))
-        self.distance = AppearanceDistance(appearance)
         self.spread = tolerance(appearance.hue_bins, appearance.value_bins)
         self.target: Descriptor | None = None
 
@@ -78,8 +85,7 @@ class Appearance:
 
     def features(self, looks: Descriptors, target_height_m: float) -> np.ndarray:
         target = None if self.target is None else self.target.with_height(target_height_m)
-        return similarities(looks, target, self.distance, self.cfg.identity.height_bound_m, self.spread,
-                            self.cfg.color_min_mass)
+        return similarities(looks, target, self.cfg.identity.height_bound_m, self.spread, self.cfg.color_min_mass)
 
     def learn(self, looks: Descriptors, i: int) -> bool:
         """Blend person ``i``'s descriptor into the target's (the first time: take it); False when none of its

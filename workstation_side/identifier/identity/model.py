@@ -18,7 +18,7 @@ from common.errors import SelectionError
 from common.floor import FloorGeometry, Pose2D
 from workstation_side.identifier.features import N_FEATURES, Measurements, in_view, look_at
 from workstation_side.identifier.frame import Frame, Observation
-from workstation_side.identifier.identity.appearance import HEIGHT, N_APPEARANCE, TORSO, Appearance
+from workstation_side.identifier.identity.appearance import HEIGHT, N_APPEARANCE, TORSO, Appearance, with_worst
 from workstation_side.identifier.identity.evidence import Evidence
 from workstation_side.identifier.identity.reach import seen
 from workstation_side.identifier.identity.rules import IdentityRules
@@ -28,16 +28,6 @@ from workstation_side.identifier.states import Lost, State
 from workstation_side.identifier.timing import FrameClock
 
 PREDICT_S = 1.0  # a hidden target is reported moving on its last velocity for at most this long
-PRIOR_WEIGHTS = np.array([0.5, 1.0, 1.0, 0.5])  # head, torso, legs, height: as the shared distance weighs them
-
-
-def with_whole(X: np.ndarray) -> np.ndarray:
-    """Initial samples of the four similarities (N, 4) with the whole-person similarity their root mean square
-    distance gives (N, 5): the prior's target is alike in every part, and so as a whole."""
-    whole = 1.0 - np.sqrt(((1.0 - X) ** 2 * PRIOR_WEIGHTS).sum(axis=1) / PRIOR_WEIGHTS.sum())
-    return np.concatenate([X, whole[:, None]], axis=1)
-
-
 class IdentityMode:
     """Continuity, reachability and re-identification by appearance (DESIGN §3b)."""
 
@@ -47,8 +37,8 @@ class IdentityMode:
                  floor: FloorGeometry | None = None) -> None:
         self.cfg, self.camera = cfg, camera
         self.floor = floor if floor is not None else FloorGeometry(camera)
-        # Four features: head, torso, legs, height, with the whole-person similarity; two (the paper's
-        # comparison with Koide et al.): torso colour and height.
+        # Four features: head, torso, legs, height, with the worst of them; two (the paper's comparison with
+        # Koide et al.): torso colour and height.
         self.used = [TORSO, HEIGHT] if cfg.two_features else list(range(N_APPEARANCE))
         self.evidence = Evidence(cfg.identity.window_s)
         self.rules = IdentityRules(cfg, self.evidence, self.usual_score)
@@ -60,7 +50,7 @@ class IdentityMode:
         if self.cfg.two_features:
             self.classifier = pretrained(2, thresholds[[TORSO, HEIGHT]], self.cfg)
         else:
-            self.classifier = pretrained(4, thresholds, self.cfg, derive=with_whole)
+            self.classifier = pretrained(4, thresholds, self.cfg, derive=with_worst)
         self.appearance.reset()
         self.evidence.clear()
 
