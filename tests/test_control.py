@@ -183,7 +183,7 @@ def test_a_perception_stall_mid_search_resumes_the_search_not_idle() -> None:
     assert c.ctl.state.name == "searching" and w == pytest.approx(-C.search_rate)
 
 
-def test_at_the_last_sighting_it_turns_the_way_the_target_left_the_view_never_stands_there() -> None:
+def test_at_the_last_sighting_it_goes_on_where_the_target_walked_then_turns_the_way_it_left_the_view() -> None:
     c = Clock()
     c.feed(odom(), topic=keys.ODOM)
     for k in range(19):  # the target walks right across the robot's front, 2 m ahead, at 1 m/s
@@ -191,12 +191,31 @@ def test_at_the_last_sighting_it_turns_the_way_the_target_left_the_view_never_st
         c.feed(target(2.0, math.degrees(math.atan2(y, 2.0))))
     c.hold(target(math.nan, state="lost"), C.lost_coast_s + C.search_delay_s + 0.1)
     assert c.ctl.state.name == "searching"
-    # The robot has reached where the target was last seen, facing the way it walked; nobody there.
+    # The robot has reached where the target was last seen, facing the way it walked; nobody there: on the way
+    # it was walking (out of a door, round a corner, the wall hides it), 2 m on.
     c.feed(odom(2.0, -0.5, -math.pi / 2), topic=keys.ODOM, dt=0.1)
+    _, v, w = c.hold(target(math.nan, state="lost"), 0.5)
+    assert v == pytest.approx(C.search_speed, rel=0.05) and abs(w) < 0.05
+    c.feed(odom(2.0, -2.6, -math.pi / 2), topic=keys.ODOM, dt=0.1)  # there, and nobody either
     _, v, w = c.hold(target(math.nan, state="lost"), 0.5)
     assert v == 0.0 and w == pytest.approx(-C.search_rate)  # it left the view on the right: turn right
     _, v, w = c.hold(target(math.nan, state="lost"), 3.0)
     assert w == pytest.approx(-C.search_rate)  # and on, until found or the search times out
+
+
+def test_where_the_target_walked_is_given_up_when_the_robot_cannot_get_there() -> None:
+    """A wall or the safety layer may keep the robot from the point the target walked toward: it goes on for
+    as long as that takes at the search speed (and a second), then turns."""
+    c = Clock()
+    c.feed(odom(), topic=keys.ODOM)
+    for k in range(19):
+        c.feed(target(2.0, math.degrees(math.atan2(-k / 30.0, 2.0))))
+    c.hold(target(math.nan, state="lost"), C.lost_coast_s + C.search_delay_s + 0.1)
+    c.feed(odom(2.0, -0.5, -math.pi / 2), topic=keys.ODOM, dt=0.1)
+    _, v, _w = c.hold(target(math.nan, state="lost"), 1.0)
+    assert v > 0.0  # on its way, but it never gets there (odometry says it stands)
+    _, v, w = c.hold(target(math.nan, state="lost"), 2.1 / C.search_speed + 1.0)
+    assert v == 0.0 and w == pytest.approx(-C.search_rate)
 
 
 def test_lost_mid_image_it_turns_toward_where_the_target_was_walking_not_the_side_it_was_seen_on() -> None:
@@ -211,8 +230,8 @@ def test_lost_mid_image_it_turns_toward_where_the_target_was_walking_not_the_sid
     c.hold(target(math.nan, state="lost"), C.lost_coast_s + C.search_delay_s + 0.1)
     c.feed(odom(2.0, 0.2, 0.0), topic=keys.ODOM, dt=0.1)  # where it was last seen, facing as before
     _, v, w = c.hold(target(math.nan, state="lost"), 0.5)
-    assert v == 0.0 and w == pytest.approx(-C.search_rate)  # it was walking to the right: turn right
-    c.feed(odom(2.0, 0.2, -math.radians(120.0)), topic=keys.ODOM, dt=0.1)  # turned past where it walked to
+    assert v == 0.0 and w == pytest.approx(-C.search_rate)  # it was walking to the right: turn right toward it
+    c.feed(odom(2.0, -1.8, -math.radians(120.0)), topic=keys.ODOM, dt=0.1)  # where it walked to, turned past
     _, v, w = c.hold(target(math.nan, state="lost"), 1.0)
     assert w == pytest.approx(-C.search_rate)  # the turn chosen once: on the same way, not back and forth
 
