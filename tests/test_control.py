@@ -23,16 +23,16 @@ CAM = CameraModel.from_config(CFG.camera)
 
 
 def target(distance: float = 3.0, angle_deg: float = 0.0, *, state: str = "tracking", track: int = 1,
-           box=(280.0, 190.0, 360.0, 480.0), height_m: float = 1.75, epoch: int = 7):
+           box=(280.0, 190.0, 360.0, 480.0), height_m: float = 1.75, epoch: int = 7, stamp_s: float = 0.0):
     return m.msg_class(m.TARGET_STATE)(
-        header=m.header(0), frame=1, state=STATES[state], track_id=track if state in ("training", "tracking") else -1,
+        header=m.header(int(stamp_s * 1e9)), frame=1, state=STATES[state], track_id=track if state in ("training", "tracking") else -1,
         u_min=box[0], v_min=box[1], u_max=box[2], v_max=box[3], distance_m=distance,
         angle_rad=math.radians(angle_deg), confidence=0.9, people=[], target_height_m=height_m, frames_lost=0,
         selection_epoch=epoch, predicted=False)
 
 
-def odom(x: float = 0.0, y: float = 0.0, yaw: float = 0.0):
-    return m.odometry(0, "odom", "base_link", x, y, yaw, 0.0, 0.0)
+def odom(x: float = 0.0, y: float = 0.0, yaw: float = 0.0, stamp_s: float = 0.0):
+    return m.odometry(int(stamp_s * 1e9), "odom", "base_link", x, y, yaw, 0.0, 0.0)
 
 
 class Clock:
@@ -189,7 +189,7 @@ def test_at_the_last_sighting_it_goes_on_where_the_target_walked_then_turns_the_
     for k in range(19):  # the target walks right across the robot's front, 2 m ahead, at 1 m/s
         y = -k / 30.0
         c.feed(target(2.0, math.degrees(math.atan2(y, 2.0))))
-    c.hold(target(math.nan, state="lost"), C.lost_coast_s + C.search_delay_s + 0.1)
+    c.hold(target(math.nan, state="lost"), C.coast_walking_s + C.search_delay_s + 0.1)  # past following its walk
     assert c.ctl.state.name == "searching"
     # The robot has reached where the target was last seen, facing the way it walked; nobody there: on the way
     # it was walking (out of a door, round a corner, the wall hides it), 2 m on.
@@ -210,7 +210,7 @@ def test_where_the_target_walked_is_given_up_when_the_robot_cannot_get_there() -
     c.feed(odom(), topic=keys.ODOM)
     for k in range(19):
         c.feed(target(2.0, math.degrees(math.atan2(-k / 30.0, 2.0))))
-    c.hold(target(math.nan, state="lost"), C.lost_coast_s + C.search_delay_s + 0.1)
+    c.hold(target(math.nan, state="lost"), C.coast_walking_s + C.search_delay_s + 0.1)
     c.feed(odom(2.0, -0.5, -math.pi / 2), topic=keys.ODOM, dt=0.1)
     _, v, _w = c.hold(target(math.nan, state="lost"), 1.0)
     assert v > 0.0  # on its way, but it never gets there (odometry says it stands)
@@ -227,13 +227,37 @@ def test_lost_mid_image_it_turns_toward_where_the_target_was_walking_not_the_sid
         left = 0.8 - k / 30.0
         c.feed(target(2.0, math.degrees(math.atan2(left, 2.0))))
     assert math.degrees(c.ctl.sight(c.t).left_view_rad) > 5.0  # last seen left of centre
-    c.hold(target(math.nan, state="lost"), C.lost_coast_s + C.search_delay_s + 0.1)
+    c.hold(target(math.nan, state="lost"), C.coast_walking_s + C.search_delay_s + 0.1)
     c.feed(odom(2.0, 0.2, 0.0), topic=keys.ODOM, dt=0.1)  # where it was last seen, facing as before
     _, v, w = c.hold(target(math.nan, state="lost"), 0.5)
     assert v == 0.0 and w == pytest.approx(-C.search_rate)  # it was walking to the right: turn right toward it
     c.feed(odom(2.0, -1.8, -math.radians(120.0)), topic=keys.ODOM, dt=0.1)  # where it walked to, turned past
     _, v, w = c.hold(target(math.nan, state="lost"), 1.0)
     assert w == pytest.approx(-C.search_rate)  # the turn chosen once: on the same way, not back and forth
+
+
+def test_a_target_hidden_while_walking_is_followed_on_where_its_walk_leads_for_a_while() -> None:
+    """Someone passing in front hides the walking target: the robot keeps its distance on the target's walk (it
+    would stop and fall behind, and a crosser planned round a robot at its distance walks into it), then, after
+    coast_walking_s, searches."""
+
+    def walk(c: Clock, hidden_s: float) -> list[tuple[str, float, float]]:
+        out, x = [], 0.0
+        for k in range(int((2.0 + hidden_s) * 30)):  # the robot at the target's pace 1 m/s, the target 2.5 m ahead
+            x += 1.0 / 30
+            c.feed(odom(x, 0.0, 0.0, stamp_s=c.t), topic=keys.ODOM, dt=0.0)
+            msg = target(2.5, 0.0, stamp_s=c.t) if k < 60 else target(math.nan, state="lost", stamp_s=c.t)
+            _, v, w = c.feed(msg, dt=1 / 30)
+            out.append((c.ctl.state.name, v, w))
+        return out[60:]
+
+    hidden = walk(Clock(), C.coast_walking_s + 1.0)
+    coasting = hidden[:int(C.coast_walking_s * 30) - 3]
+    assert all(state == "following" and v > 0.8 and abs(w) < 0.05 for state, v, w in coasting)
+    assert hidden[-1][0] == "searching"
+    # Without it the robot searches at once: at the search speed along the trail, half the target's pace.
+    stops = walk(Clock(FollowController(load_config(None, overrides=["control.coast_walking_s=0"]))), 1.0)
+    assert stops[-1][0] == "searching" and stops[-1][1] <= C.search_speed + 1e-6
 
 
 def test_a_target_that_stood_still_when_lost_gives_no_walking_direction() -> None:

@@ -75,6 +75,10 @@ class ControlSection:
     lost_coast_s: float = setting(0.25, ge=0.0, le=5.0, unit="s",
                                   doc="A target lost for less than this is still steered at (one-frame misses); "
                                       "forward speed drops to zero at once after it")
+    coast_walking_s: float = setting(2.0, ge=0.0, le=30.0, unit="s",
+                                     doc="A target lost while walking (hidden behind someone passing) is followed on "
+                                         "where its walk leads, at its pace, for up to this long, so the robot keeps "
+                                         "its distance instead of stopping and falling behind (0: stop at once)")
     search: bool = setting(True, doc="After losing the target, turn slowly toward where it was last seen")
     search_delay_s: float = setting(0.5, ge=0.0, le=60.0, unit="s", doc="Stand still this long before searching")
     search_rate: float = setting(0.35, gt=0.0, le=3.0, unit="rad/s", doc="Turn rate while searching")

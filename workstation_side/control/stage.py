@@ -127,8 +127,30 @@ class FollowController:
         to = self._walking_to()
         to_rad, to_m = (pose.bearing(*to), pose.distance(*to)) if pose is not None and to is not None \
             else (math.nan, math.nan)
-        return Sight(now, fresh, self._selected, fresh and self._seen_now, now - self._seen_s, distance, aim,
-                     last_seen, last_seen_m, speed, self._angle, to_rad, to_m)
+        seen = fresh and self._seen_now
+        coasting = not seen and pose is not None and self._walking_on(now) is not None
+        if coasting:
+            # Hidden while walking (someone passing in front): follow where its walk leads, at its pace, so the
+            # robot keeps its distance instead of stopping and falling behind.
+            (px, py), speed = self._walking_on(now)
+            distance = last_seen_m + math.dist((px, py), trail.last)  # along the trail, then on
+            if last_seen_m <= self.cfg.lookahead_m:
+                aim = pose.bearing(px, py)
+        return Sight(now, fresh, self._selected, seen, now - self._seen_s, distance, aim,
+                     last_seen, last_seen_m, speed, self._angle, to_rad, to_m, coasting)
+
+    def _walking_on(self, now: float) -> tuple[tuple[float, float], float] | None:
+        """Where the target's walk has led it by ``now`` and its speed, while it has been out of sight for at most
+        ``coast_walking_s`` (None: it stood, is not known, or longer)."""
+        walked, last_s = self.motion.walked(), self.motion.last_s
+        if walked is None or self.trail.last is None or not 0.0 < now - last_s <= self.cfg.coast_walking_s:
+            return None
+        (x, y), (vx, vy) = walked
+        v = math.hypot(vx, vy)
+        if v < WALKING_MIN_SPEED:
+            return None
+        dt = now - last_s
+        return (x + vx * dt, y + vy * dt), v
 
     def _walking_to(self) -> tuple[float, float] | None:
         """The point (odometry frame) the target was walking toward when last seen (None if it stood)."""

@@ -35,6 +35,7 @@ class Sight:
     left_view_rad: float = math.nan  # its angle in the camera when last seen: the side it left the view on
     walking_to_rad: float = math.nan  # bearing of where it was walking to when last seen (NaN: standing, unknown)
     walking_to_m: float = math.nan    # distance to that point (NaN: standing, unknown)
+    coasting: bool = False            # not seen, but followed on where its walk leads (distance and aim are there)
 
 
 def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float, speed: float = 0.0) -> tuple[float, float]:
@@ -85,7 +86,7 @@ class Following(State):
     def update(self, cfg: "ControlSection", s: Sight) -> State:
         if not (s.fresh and s.selected):
             return Idle()
-        if s.seen or s.since_seen_s < cfg.lost_coast_s:
+        if s.seen or s.since_seen_s < cfg.lost_coast_s or s.coasting:
             return self
         return Searching(s.now_s - s.since_seen_s)
 

@@ -91,6 +91,11 @@ class TargetMotion:
         old = next((s for s in reversed(self._seen) if newest[0] - s[0] >= self.window_s), self._seen[0])
         return (old, newest) if newest[0] > old[0] else None
 
+    @property
+    def last_s(self) -> float:
+        """When it was last seen (-inf: never)."""
+        return self._seen[-1][0] if self._seen else -math.inf
+
     def walked(self) -> tuple[tuple[float, float], tuple[float, float]] | None:
         """Where it was last seen and its velocity (m/s) over the ``window_s`` before, however long ago that
         was — the way it was walking when it went out of sight; None without two sightings."""
