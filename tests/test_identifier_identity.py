@@ -163,6 +163,30 @@ def test_its_track_handed_to_someone_in_another_shirt_is_given_up_for_the_target
     assert later == [NEW] * len(later)
 
 
+def test_a_companion_swapped_with_the_target_by_the_tracker_is_taken_back(monkeypatch):
+    """A look-alike in other trousers walks beside the target (a companion, learnt as someone else); the tracker
+    swaps their ids. Continuity follows the look-alike; the companion met a moment ago looks more like the
+    target, by the margin over a window: it is the target again, the look-alike a companion."""
+    SWAP = 4 * int(FPS)
+
+    def people() -> list[Person]:
+        return [Person(TARGET, -0.35, 3.0, 1.75), Person(TWIN, 0.35, 3.0, 1.75, trousers=(20, 20, 20))]
+
+    def swap(t: int, people: list[Person]) -> None:
+        if t == SWAP:
+            people[0].track_id, people[1].track_id = TWIN, TARGET
+
+    ident, records = run(Scene(CAMERA, people()), SWAP + 60, swap)
+    followed_twin = wrong(records)
+    assert followed_twin and followed_twin[0] == SWAP and max(followed_twin) <= SWAP + 2 * CFG.identifier.identity.window_s * FPS
+    assert records[-1][1].target_track_id == TWIN and TARGET in ident.memory.companions
+    # Without the rule the target, now under a companion's id, is never named again (the look-alike is followed,
+    # or refuted by its trousers and then nobody).
+    monkeypatch.setattr(IdentityRules, "swapped", lambda self, frame, memory, i: None)
+    _ident, records = run(Scene(CAMERA, people()), SWAP + 60, swap)
+    assert TWIN not in named(records, SWAP)
+
+
 def test_a_hidden_target_is_reported_moving_on_where_it_was_walking():
     """While hidden, the Verdict says where the target is on the floor: its last sighting moved on by its
     walking velocity (for a short while), so a controller can keep going its way."""
