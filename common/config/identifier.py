@@ -51,9 +51,12 @@ class IdentitySection:
                                       "below this is someone else (the tracker gave them the target's track)")
     height_bound_m: float = setting(0.1, gt=0.0, le=2.0, unit="m",
                                     doc="Height difference at which the height similarity reaches 0")
+    height_span_s: float = setting(1.0, gt=0.0, le=60.0, unit="s",
+                                   doc="A person's height is the median of their measured heights over this long "
+                                       "(one frame's is a few cm off; a look-alike may differ by 3)")
     init_thresholds: tuple[float, float, float, float] = setting(
-        (0.5, 0.5, 0.5, 0.5), ge=0.0, le=1.0,
-        doc="Initial samples: similarities >= these (head, torso, legs, height) are the target")
+        (0.5, 0.5, 0.5, 0.8), ge=0.0, le=1.0,
+        doc="Initial samples: similarities >= these (head, torso, legs, height: within 2 cm) are the target")
     floor_sigma_m: float = setting(0.1, gt=0.0, le=5.0, unit="m",
                                    doc="Without a floor tracker: standard deviation of a position measured from depth")
     range_sigma: float = setting(0.15, gt=0.0, le=1.0,

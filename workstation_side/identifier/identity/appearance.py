@@ -3,7 +3,7 @@ legs colours are the target's, how close their height is, and the worst of these
 
 The descriptor is the one the floor tracker associates with (:mod:`workstation_side.appearance`: per-region
 HSV histograms, gated on saturation and value, hidden regions masked). The target's descriptor is learnt at
-selection and blended online from its confirmed clear views. Per region the feature is the paper's area
+selection and blended online (``identifier.color_rate`` per frame) from its confirmed clear views. Per region the feature is the paper's area
 ratio (eq. 1): the share of the region's pixels in the target's colours of that region, a colour being a bin
 that holds, with half its neighbours (a quarter of the next but one in brightness), ``color_min_mass`` of
 the target's region — so the same cloth under the corridor's or the sun's light still matches. (The shared
@@ -93,7 +93,7 @@ class Appearance:
         new = looks[i]
         if not new.valid.any():
             return False
-        self.target = new if self.target is None else self.target.blend(new, self.acfg.rate)
+        self.target = new if self.target is None else self.target.blend(new, self.cfg.color_rate)
         return True
 
     def reset(self) -> None:

@@ -1,10 +1,12 @@
-"""Each track's appearance evidence over a window of time, so a decision rests on more than one frame.
+"""Each track's evidence over a window of time, so a decision rests on more than one frame.
 
 Per track: the classifier's scores of the frames in which the person was seen clearly (in view, no other
 box over them: an overlapped ROI shows someone else's clothes) within the last ``window_s`` — a window of
 time, so it means the same at 7 fps as at 30 — their mean, and how long the person has been seen clearly
-without a break of more than a window. All tracks of a frame are updated together, in arrays (a ring of
-the latest ``SLOTS`` scores per track).
+without a break of more than a window; and the median of their measured heights over the last
+``height_span_s`` (one frame's height is a few centimetres off — the box's top, the depth — which is what
+a look-alike differs by). All tracks of a frame are updated together, in arrays (a ring of the latest
+``SLOTS`` values per track).
 """
 
 from __future__ import annotations
@@ -18,8 +20,8 @@ _FORGET_S = 30.0  # a track not seen clearly for this long is forgotten
 class Evidence:
     """Windowed appearance scores per track id."""
 
-    def __init__(self, window_s: float) -> None:
-        self.window_s = window_s
+    def __init__(self, window_s: float, height_span_s: float) -> None:
+        self.window_s, self.height_span_s = window_s, height_span_s
         self.clear()
 
     def clear(self) -> None:
@@ -28,6 +30,9 @@ class Evidence:
         self.scores = np.zeros((0, SLOTS))
         self.next = np.zeros(0, dtype=np.int64)  # the slot the next score goes to
         self.since_s = np.zeros(0)          # start of the current unbroken run of clear views
+        self.height_times = np.zeros((0, SLOTS))
+        self.heights = np.zeros((0, SLOTS))
+        self.height_next = np.zeros(0, dtype=np.int64)
 
     def _rows(self, track_ids: np.ndarray) -> np.ndarray:
         """Rows of these tracks, new rows added for tracks not known yet."""
@@ -39,6 +44,9 @@ class Evidence:
             self.scores = np.concatenate([self.scores, np.full((k, SLOTS), np.nan)])
             self.next = np.concatenate([self.next, np.zeros(k, dtype=np.int64)])
             self.since_s = np.concatenate([self.since_s, np.full(k, np.nan)])
+            self.height_times = np.concatenate([self.height_times, np.full((k, SLOTS), np.nan)])
+            self.heights = np.concatenate([self.heights, np.full((k, SLOTS), np.nan)])
+            self.height_next = np.concatenate([self.height_next, np.zeros(k, dtype=np.int64)])
         order = np.argsort(self.ids)
         return order[np.searchsorted(self.ids, track_ids, sorter=order)]
 
@@ -58,11 +66,33 @@ class Evidence:
             keep = now_s - latest <= _FORGET_S
             self.ids, self.times, self.scores = self.ids[keep], self.times[keep], self.scores[keep]
             self.next, self.since_s = self.next[keep], self.since_s[keep]
+            self.height_times, self.heights = self.height_times[keep], self.heights[keep]
+            self.height_next = self.height_next[keep]
+
+    def height(self, now_s: float, track_ids: np.ndarray, heights_m: np.ndarray) -> np.ndarray:
+        """Add this frame's measured heights (NaN: none) and return each track's median of the last
+        ``height_span_s`` (NaN: none measured)."""
+        if not len(track_ids):
+            return np.zeros(0)
+        r = self._rows(track_ids)
+        use = np.isfinite(heights_m)
+        ru = r[use]
+        self.height_times[ru, self.height_next[ru]] = now_s
+        self.heights[ru, self.height_next[ru]] = heights_m[use]
+        self.height_next[ru] = (self.height_next[ru] + 1) % SLOTS
+        recent = now_s - self.height_times[r] <= self.height_span_s
+        values = np.where(recent, self.heights[r], np.nan)
+        out = np.full(len(r), np.nan)
+        some = recent.any(axis=1)
+        if some.any():
+            out[some] = np.nanmedian(values[some], axis=1)
+        return out
 
     def restart(self, track_id: int) -> None:
         """Forget a track's evidence (it is somebody else from now on)."""
         gone = self.ids == track_id
         self.times[gone], self.scores[gone], self.since_s[gone] = np.nan, np.nan, np.nan
+        self.height_times[gone], self.heights[gone] = np.nan, np.nan
 
     def of(self, track_ids: np.ndarray, now_s: float, min_frames: int) -> tuple[np.ndarray, np.ndarray]:
         """(mean score of the last window, whether the person has been seen clearly for a whole window without a

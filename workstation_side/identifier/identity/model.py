@@ -40,7 +40,7 @@ class IdentityMode:
         # Four features: head, torso, legs, height, with the worst of them; two (the paper's comparison with
         # Koide et al.): torso colour and height.
         self.used = [TORSO, HEIGHT] if cfg.two_features else list(range(N_APPEARANCE))
-        self.evidence = Evidence(cfg.identity.window_s)
+        self.evidence = Evidence(cfg.identity.window_s, cfg.identity.height_span_s)
         self.rules = IdentityRules(cfg, self.evidence, self.usual_score)
         self.appearance = Appearance(cfg, appearance if appearance is not None else AppearanceSection())
         self.reset()
@@ -53,6 +53,7 @@ class IdentityMode:
             self.classifier = pretrained(4, thresholds, self.cfg, derive=with_worst)
         self.appearance.reset()
         self.evidence.clear()
+        self.rng = np.random.default_rng(self.cfg.seed)
 
     def tracking(self) -> State:
         from workstation_side.identifier.identity.states import Tracking
@@ -76,8 +77,9 @@ class IdentityMode:
                clock: FrameClock) -> Frame:
         """Floor positions, appearance features and scores of everyone; clear views feed the evidence."""
         look = look_at(self.camera, obs, self.cfg)
-        height = look.meas.height_m if obs.height_m is None else np.where(np.isfinite(obs.height_m), obs.height_m,
-                                                                            look.meas.height_m)
+        height = self.evidence.height(time_s, obs.track_ids, look.meas.height_m)  # each track's, over a second
+        if obs.height_m is not None:  # the floor tracker's, where it has one
+            height = np.where(np.isfinite(obs.height_m), obs.height_m, height)
         looks = self.appearance.describe(obs.color, obs.boxes, look.meas.distance_m, height)
         features = self.appearance.features(looks, memory.height_m)
         X = np.ascontiguousarray(features[:, self.used])
@@ -124,18 +126,16 @@ class IdentityMode:
 
     def confirm(self, frame: Frame, i: int, memory: TargetMemory, *, trusted: bool) -> None:
         """Person i is the target: where it is, who is somebody else, and — seen clearly — what it looks like
-        against everyone else seen clearly. Only while it does not look unlike the target (``rules.unlike``; always
-        when ``trusted``, just after the selection) are the people beside it proven someone else, and is it learnt
-        from: a track the tracker gave to someone else is followed until its looks refute it, and neither its
-        looks nor its neighbours are the target's."""
+        against everyone else seen clearly. Only while it looks like the target as usual (``rules.as_usual``;
+        always when ``trusted``, just after the selection) are the people beside it proven someone else, and is
+        it learnt from: a track the tracker gave to someone else is followed until its looks refute it, and
+        neither its looks nor its neighbours are the target's."""
         obs = frame.obs
         tid = int(obs.track_ids[i])
         memory.observe(tid, obs.boxes[i], float(frame.meas.angle_h_deg[i]), continuous=tid == memory.track_id,
                        distance_m=float(frame.meas.distance_m[i]))
-        score = float(frame.scores[i])
-        unlike = not trusted and score < self.cfg.identity.reject_score and score < self.rules.unlike(memory,
-                                                                                                     frame.time_s)
-        if not unlike:
+        as_usual = trusted or not frame.scores[i] < self.rules.as_usual(memory, frame.time_s)
+        if as_usual:
             memory.companions.update(obs.track_ids[self.rules.others(frame, i)].tolist())  # somebody else
         memory.companions.discard(tid)
         if not frame.clear[i]:
@@ -143,17 +143,28 @@ class IdentityMode:
         memory.looks.append((frame.time_s, frame.X[i].copy()))  # what the target's track looks like, whatever it is
         while frame.time_s - memory.looks[0][0] > self.cfg.identity.usual_s + 2 * self.cfg.identity.window_s:
             memory.looks.popleft()
-        if unlike:
-            return  # unlike the target (a track handed to someone else until refuted): nothing of it is the target's
+        if not as_usual:
+            return  # not the target's usual looks (a track handed to someone else until refuted): nothing learnt
         velocity = obs.floor_velocity[i] if obs.floor_velocity is not None else None
         seen(memory.where, frame.time_s, frame.floor_xy[i], frame.floor_cov[i], velocity, self.cfg.identity)
         use = frame.clear
         Y = (np.arange(frame.n) == i).astype(int)
         self.classifier.learn_many(frame.X if use.all() else frame.X[use], Y[use])
+        if not self.cfg.two_features:
+            self.classifier.learn_one(self._look_alike(frame.X[i]), 0)
         self.appearance.learn(frame.colors, i)
-        height = obs.height_m[i] if obs.height_m is not None and np.isfinite(obs.height_m[i]) \
-            else frame.meas.height_m[i]
-        memory.confirm_height(float(height))
+        memory.confirm_height(float(frame.meas.height_m[i]))  # this frame's: the target's is their median
+
+    def _look_alike(self, x: np.ndarray) -> np.ndarray:
+        """A look-alike of the target as seen now: alike in every part but one — head, torso, legs or height —
+        which is below the prior's threshold (another hair colour, other trousers, 3 cm taller). The people seen
+        beside the target teach who it is not among them; these teach the same of look-alikes not met yet, so
+        a height that every passer-by shares does not stop counting."""
+        thresholds = np.asarray(self.cfg.identity.init_thresholds)
+        f = int(self.rng.integers(4))
+        y = x[:4].copy()
+        y[f] = self.rng.uniform(0.0, thresholds[f])
+        return with_worst(y[None, :])[0]
 
     def switch_to(self, frame: Frame, i: int, memory: TargetMemory) -> None:
         """The target is now person i (its own track back, or re-identified)."""

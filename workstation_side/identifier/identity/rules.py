@@ -43,6 +43,14 @@ class IdentityRules:
         usual = self.usual_score(memory, now_s - self.icfg.window_s)
         return -np.inf if not np.isfinite(usual) else min(self.icfg.reject_score, usual - self.icfg.margin)
 
+    def as_usual(self, memory: TargetMemory, now_s: float) -> float:
+        """A score of at least this looks like the target as usual: ``accept_score``, or less where the model gives
+        the target's own looks (before the last window) less than that plus the margin; −inf while it has not
+        seen what the target usually looks like. The followed track is learnt from only then: a track handed to
+        someone else teaches nothing of them, even before its looks refute it."""
+        usual = self.usual_score(memory, now_s - self.icfg.window_s)
+        return -np.inf if not np.isfinite(usual) else min(self.icfg.accept_score, usual - self.icfg.margin)
+
     def accept(self, memory: TargetMemory, now_s: float) -> float:
         """A candidate must reach this: ``accept_score``, or less where the model gives the target's own looks less
         than that plus the margin (beside a look-alike it is less sure of the target too), never below
