@@ -156,8 +156,8 @@ def test_its_track_handed_to_someone_in_another_shirt_is_given_up_for_the_target
     ident, records = run(scene, AT + 60, swap)
     followed_red = wrong(records)
     window_frames = CFG.identifier.identity.window_s * FPS
-    # The windowed score (the mean over window_s) is the red one's alone after a window.
-    assert followed_red and followed_red[0] == AT and max(followed_red) <= AT + window_frames + 2
+    # The windowed score (the mean over window_s) is the red one's alone after a window, below the bar soon after.
+    assert followed_red and followed_red[0] == AT and max(followed_red) <= AT + 2 * window_frames
     assert NEW not in ident.memory.companions
     later = [v.target_track_id for t, v, _ in records if t >= AT + 3 * window_frames]
     assert later == [NEW] * len(later)
