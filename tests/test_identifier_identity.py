@@ -102,7 +102,7 @@ def test_someone_seen_beside_the_target_is_never_taken_for_it(monkeypatch):
     assert named(records, HIDES, BACK) == set() and wrong(records) == []
     assert named(records, BACK + 15) == {7}
     # Without companions (nobody proven someone else) the twin is taken for the target once it is hidden.
-    monkeypatch.setattr(IdentityRules, "others", lambda self, frame, i: np.zeros(frame.n, dtype=bool))
+    monkeypatch.setattr(IdentityRules, "others", lambda self, frame, i: (np.zeros(frame.n, dtype=bool),) * 2)
     _ident, records = run(Scene(CAMERA, people()), BACK, step)
     assert TWIN in named(records, HIDES, BACK)
 

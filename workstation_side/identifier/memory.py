@@ -56,6 +56,7 @@ class TargetMemory:
         self.handed_over: int | None = None  # the target's id, seen on someone else since it was lost
         self.where = Whereabouts()  # where it was last seen on the floor (the identity mode)
         self.looks: deque[tuple[float, np.ndarray]] = deque(maxlen=256)  # (t, features) of its clear views
+        self.met: dict[int, float] = {}  # when each track was last near enough to be swapped with it (identity)
         self._height = float("nan")
 
     @property

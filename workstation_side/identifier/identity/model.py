@@ -136,7 +136,11 @@ class IdentityMode:
                        distance_m=float(frame.meas.distance_m[i]))
         as_usual = trusted or not frame.scores[i] < self.rules.as_usual(memory, frame.time_s)
         if as_usual:
-            memory.companions.update(obs.track_ids[self.rules.others(frame, i)].tolist())  # somebody else
+            apart, near = self.rules.others(frame, i)
+            memory.companions.update(obs.track_ids[apart].tolist())  # somebody else
+            memory.met.update((int(t), frame.time_s) for t in obs.track_ids[near])
+            if len(memory.met) > 64:
+                memory.met = {t: s for t, s in memory.met.items() if frame.time_s - s <= self.cfg.identity.usual_s}
         memory.companions.discard(tid)
         if not frame.clear[i]:
             return  # partly hidden: where it is and what it looks like are not its own

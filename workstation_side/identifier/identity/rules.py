@@ -106,12 +106,23 @@ class IdentityRules:
         """(N,) the target could be there by now."""
         return reachable(memory.where, frame.time_s, frame.floor_xy, frame.floor_cov, self.icfg)
 
-    def others(self, frame: Frame, i: int) -> np.ndarray:
-        """(N,) people in the frame who cannot be person ``i`` (the target): somewhere else on the floor."""
+    def others(self, frame: Frame, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) people in the frame who cannot be person ``i`` (the target): somewhere else on the floor; and (N,)
+        those near enough that a tracker could swap them with it (within reach of its place within a window)."""
         here = Whereabouts(frame.time_s, frame.floor_xy[i], np.zeros(2), frame.floor_cov[i])
         apart = ~reachable(here, frame.time_s, frame.floor_xy, frame.floor_cov, self.icfg)
-        apart[i] = False
-        return apart
+        near = reachable(here, frame.time_s + self.icfg.window_s, frame.floor_xy, frame.floor_cov, self.icfg)
+        apart[i] = near[i] = False
+        return apart, near & frame.visible
+
+    def refute(self, frame: Frame, memory: TargetMemory, i: int) -> None:
+        """The followed track ``i`` is refuted by its looks: the tracker gave it to someone else, most likely
+        where the target met someone — so the companions it met in the last ``usual_s`` may carry the target's
+        track now: they are no longer proven somebody else."""
+        self.disown(frame, memory, i)
+        since = frame.time_s - self.icfg.usual_s
+        for tid in [t for t, met_s in memory.met.items() if met_s >= since]:
+            memory.companions.discard(tid)
 
     def find(self, frame: Frame, memory: TargetMemory) -> int | None:
         """While lost: the target's own track back where it could be (continuity), else the candidate the

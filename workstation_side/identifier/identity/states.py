@@ -20,7 +20,7 @@ class Tracking(State):
         rules, memory = ctx.rules, ctx.memory
         i = rules.followed(frame, memory)
         if i is not None and rules.refuted(frame, memory, i):
-            rules.disown(frame, memory, i)
+            rules.refute(frame, memory, i)
             i = None
         if i is None:
             return ctx.lost().update(ctx, frame)
