@@ -260,6 +260,19 @@ def test_a_target_hidden_while_walking_is_followed_on_where_its_walk_leads_for_a
     assert stops[-1][0] == "searching" and stops[-1][1] <= C.search_speed + 1e-6
 
 
+def test_blocked_on_its_way_to_the_last_sighting_it_turns_to_look_instead() -> None:
+    """Someone standing where the target was last seen (or a wall): the safety layer holds the robot, which comes
+    no nearer; after a while it turns to look instead of pushing on until the search times out."""
+    c = Clock()
+    c.feed(odom(), topic=keys.ODOM)
+    c.hold(target(3.0, 20.0), 1.0)  # standing 3 m ahead, to the left
+    c.hold(target(math.nan, state="lost"), C.search_delay_s + 0.2)
+    _, v, _w = c.hold(target(math.nan, state="lost"), 0.5)
+    assert v > 0.0  # on its way along the trail; odometry says it does not move
+    _, v, w = c.hold(target(math.nan, state="lost"), 2.5)
+    assert v == 0.0 and w == pytest.approx(C.search_rate)  # turns (toward the side it was seen on)
+
+
 def test_a_target_that_stood_still_when_lost_gives_no_walking_direction() -> None:
     c = Clock()
     c.feed(odom(), topic=keys.ODOM)

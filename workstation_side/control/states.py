@@ -16,6 +16,8 @@ if TYPE_CHECKING:
 WALKED_ON_M = 0.3  # lost farther than the following distance plus this along the trail: it walked on out of
                    # sight (through a door): follow its trail at once instead of waiting
 SEARCH_REACH_M = 0.5  # searching, the robot drives along the trail until this close to where the target was last seen
+PROGRESS_M = 0.1      # ... coming at least this much nearer
+BLOCKED_S = 2.0       # ... within this long, or the way is blocked
 
 
 @dataclass(frozen=True)
@@ -107,6 +109,7 @@ class Searching(State):
         self.lost_at_s = lost_at_s
         self.turn = 0.0  # the way it turns at the last sighting, chosen once there (+1 left, -1 right)
         self.reached = False  # it has been where the target was last seen
+        self.nearest_m, self.progress_s = math.inf, math.nan  # how near it got along the trail, and when
         self.walked_on_until = math.nan  # walking on toward where the target was walking, until then (s)
 
     def update(self, cfg: "ControlSection", s: Sight) -> State:
@@ -126,7 +129,7 @@ class Searching(State):
         walked_on = trail and s.last_seen_m > cfg.follow_distance_m + WALKED_ON_M
         if s.now_s - self.lost_at_s < cfg.search_delay_s and not walked_on:
             return 0.0, 0.0  # close by, most likely hidden behind someone passing: wait a moment
-        if trail and not self.reached and s.last_seen_m > SEARCH_REACH_M:
+        if trail and not self.reached and s.last_seen_m > SEARCH_REACH_M and not self._blocked(s):
             return _creep(cfg, s.aim_rad)  # along the trail to where it was last seen, slowly
         if trail:
             # There and nothing in view: go on a little toward where it was walking (out of a door and round a
@@ -147,6 +150,15 @@ class Searching(State):
         if math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
             return 0.0, 0.0  # no trail, facing where it was: nothing to turn to
         return 0.0, (-1.0 if math.isfinite(a) and a < 0 else 1.0) * cfg.search_rate
+
+    def _blocked(self, s: Sight) -> bool:
+        """No way on along the trail: it has come no nearer where the target was last seen for ``BLOCKED_S`` (a
+        wall, or someone standing there, and the safety layer holding the robot: turn and look instead)."""
+        if s.last_seen_m < self.nearest_m - PROGRESS_M:
+            self.nearest_m, self.progress_s = s.last_seen_m, s.now_s
+        elif math.isnan(self.progress_s):
+            self.progress_s = s.now_s
+        return s.now_s - self.progress_s > BLOCKED_S
 
     def _walking_on(self, cfg: "ControlSection", s: Sight) -> bool:
         """Whether to go on toward where the target was walking: it was walking, that point is not reached, and
