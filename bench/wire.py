@@ -1,18 +1,25 @@
-"""Wire benchmark: what the camera streams cost in bytes and time, and their loopback latency.
+"""Wire benchmark: what the camera streams cost in bytes and time, and a pair's loopback latency.
 
-    python bench/wire.py [--frames 300] [--fps 30]
+    python bench/wire.py [--frames 2000] [--fps 30] [--rounds 15] [--json OUT]
 
-For color (JPEG) and depth (compressedDepth PNG): bytes per frame and MB/s at the camera
-rate against raw, as a ratio; encode and decode ms per frame. Then the latency of a frame
-from publish to decoded in a second process over Zenoh on loopback (p50, p99), with shared
-memory off and on, measured side by side in one run.
+1. Depth codecs, side by side (interleaved round by round, medians): bytes, raw ÷ sent, encode
+   and decode ms of every depth format and level, on the real PCL Kinect frame and on a
+   simulator frame; the previous codec (OpenCV's PNG, level 1) is the reference row.
+2. The real PCL pair (rgb.png + depth_mm.png) with the default codecs: raw ÷ sent over both
+   messages as they go on the wire (CDR).
+3. Publish → decoded latency of a colour + depth pair over Zenoh on loopback TCP (shared memory
+   off), through the workstation's own path (latest-only subscriptions, the bus, the FramePairer),
+   at the camera rate: the default (each image decoded on arrival, on its own subscription's thread)
+   and the previous path (OpenCV PNG, both decoded one after the other once the pair is complete)
+   alternate in blocks of 100 frames so both see the same machine load.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing as mp
+import os
+import struct
 import sys
 import time
 from pathlib import Path
@@ -23,131 +30,279 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
+from bench._report import write_json  # noqa: E402
 from common import keys  # noqa: E402
 from common import messages as m  # noqa: E402
 from common.codecs import ImageCodec  # noqa: E402
 from common.config import load_config  # noqa: E402
+from common.frames import FRAME, FramePairer  # noqa: E402
+from common.stage import Bus  # noqa: E402
 from common.transport import Wire  # noqa: E402
 
-DATA = REPO.parent / "shared" / "data"
+DATA = Path(os.environ.get("HEELER_DATA", REPO.parent / "shared" / "data"))
+PCL = DATA / "pcl_five_people"
+BLOCK = 100  # latency frames per block before the two paths swap
+
+#: Figures this bench reports (bench/all.py checks them; README figures name these keys).
+FIGURES = {
+    "wire.depth.pcl.default.ratio": "{:.1f}×",
+    "wire.depth.pcl.default.encode_ms": "{:.2f} ms",
+    "wire.depth.pcl.default.decode_ms": "{:.2f} ms",
+    "wire.depth.pcl.opencv_png.ratio": "{:.1f}×",
+    "wire.depth.pcl.opencv_png.encode_ms": "{:.2f} ms",
+    "wire.depth.pcl.opencv_png.decode_ms": "{:.2f} ms",
+    "wire.depth.pcl.default_cost_vs_opencv_png": "{:.2f}×",
+    "wire.depth.sim.default.ratio": "{:.1f}×",
+    "wire.depth.sim.default_cost_vs_opencv_png": "{:.2f}×",
+    "wire.pair.pcl.color_ratio": "{:.1f}×",
+    "wire.pair.pcl.ratio_raw_over_sent": "{:.1f}×",
+    "wire.latency.default.p50_ms": "{:.1f} ms",
+    "wire.latency.default.p99_ms": "{:.1f} ms",
+    "wire.latency.previous.p50_ms": "{:.1f} ms",
+    "wire.latency.previous.p99_ms": "{:.1f} ms",
+    "wire.latency.default.pairs_per_sent": "{:.3f}",
+    "wire.load_avg": "{:.1f}",
+}
 
 
-def sample_frames() -> tuple[np.ndarray, np.ndarray, str]:
-    """A real color frame and a real depth frame when the shared data is there, else generated ones."""
-    color_file = DATA / "tud_stadtmitte" / "frames" / "000050.jpg"
-    depth_file = DATA / "pcl_five_people" / "depth_mm.png"
-    if color_file.exists() and depth_file.exists():
-        return cv2.imread(str(color_file)), cv2.imread(str(depth_file), cv2.IMREAD_UNCHANGED), "real frames"
+class OpenCvPngCodec(ImageCodec):
+    """The previous depth codec, for comparison only: OpenCV's PNG (libpng's adaptive row filters, zlib)."""
+
+    def encode_depth(self, depth_mm: np.ndarray) -> bytes:
+        ok, buf = cv2.imencode(".png", depth_mm, [cv2.IMWRITE_PNG_COMPRESSION, self.png_level])
+        assert ok
+        return struct.pack("<iff", 0, 0.0, 0.0) + buf.tobytes()
+
+
+def variants() -> dict[str, ImageCodec]:
+    """Every depth codec measured: name → codec. "default" is the configuration's own."""
+    default = ImageCodec.from_config(load_config(None).codecs)
+    out: dict[str, ImageCodec] = {"default": default, "opencv_png": OpenCvPngCodec(png_level=1)}
+    for level in (1, 2, 4, 6):
+        out[f"png{level}"] = ImageCodec(depth_format="png", png_level=level)
+    out["rvl"] = ImageCodec(depth_format="rvl")
+    for level in (-1, 1, 3):
+        out[f"zstd{level}"] = ImageCodec(depth_format="zstd", zstd_level=level)
+    return out
+
+
+def pcl_pair() -> tuple[np.ndarray, np.ndarray, str]:
+    """The real PCL RGB-D pair, or a generated one when ../shared/data is absent."""
+    if (PCL / "rgb.png").is_file() and (PCL / "depth_mm.png").is_file():
+        return (cv2.imread(str(PCL / "rgb.png")), cv2.imread(str(PCL / "depth_mm.png"), cv2.IMREAD_UNCHANGED),
+                "the real PCL Kinect pair")
     from robot_side.camera.sources import GeneratedSource
 
     color, depth = GeneratedSource(640, 480).frame(10)
-    return color, depth, "generated frames (../shared/data absent)"
+    return color, depth, "a generated pair (../shared/data absent)"
 
 
-def time_ms(fn, n: int) -> tuple[float, object]:
-    out = fn()
+def sim_depth() -> np.ndarray:
+    """A simulator depth frame with people in view (the corridor scenario, 2 s in)."""
+    from robot_side.sim.world import SimWorld
+
+    cfg = load_config(None)
+    world = SimWorld.from_config(cfg, scenario="corridor_blue")
+    for _ in range(60):
+        world.advance(1.0 / cfg.camera.fps)
+    return world.render(60).depth_mm
+
+
+def _ms(fn) -> tuple[float, object]:
     t0 = time.perf_counter()
-    for _ in range(n):
-        out = fn()
-    return 1000.0 * (time.perf_counter() - t0) / n, out
+    out = fn()
+    return 1e3 * (time.perf_counter() - t0), out
 
 
-def codec_table(color: np.ndarray, depth: np.ndarray, fps: float, n: int) -> dict:
-    codec = ImageCodec()
-    enc_c, jpeg = time_ms(lambda: codec.encode_color(color), n)
-    dec_c, _ = time_ms(lambda: ImageCodec.decode_color(jpeg), n)
-    enc_d, png = time_ms(lambda: codec.encode_depth(depth), n)
-    dec_d, _ = time_ms(lambda: ImageCodec.decode_depth(png), n)
+def depth_table(depth: np.ndarray, codecs: dict[str, ImageCodec], rounds: int) -> dict[str, dict]:
+    """Per codec: bytes, ratio, median encode and decode ms, interleaved round by round."""
+    enc: dict[str, list[float]] = {k: [] for k in codecs}
+    dec: dict[str, list[float]] = {k: [] for k in codecs}
+    size: dict[str, int] = {}
+    for _ in range(rounds + 1):  # the first round warms up
+        for name, codec in codecs.items():
+            t_enc, data = _ms(lambda: codec.encode_depth(depth))
+            msg = m.compressed_image(1, "cam", codec.depth_format_string(), data)
+            t_dec, back = _ms(lambda: ImageCodec.depth_from_message(msg))
+            assert np.array_equal(back, depth), f"{name} is not lossless"
+            enc[name].append(t_enc)
+            dec[name].append(t_dec)
+            size[name] = len(data)
     rows = {}
-    for name, raw, data, enc, dec in (("color", color.nbytes, jpeg, enc_c, dec_c), ("depth", depth.nbytes, png, enc_d, dec_d)):
-        rows[name] = {"bytes_per_frame": len(data), "raw_bytes_per_frame": raw, "ratio_raw_over_sent": raw / len(data),
-                      "mb_per_s": len(data) * fps / 1e6, "raw_mb_per_s": raw * fps / 1e6,
-                      "encode_ms": enc, "decode_ms": dec}
+    for name in codecs:
+        e, d = float(np.median(enc[name][1:])), float(np.median(dec[name][1:]))
+        rows[name] = {"bytes": size[name], "ratio": depth.nbytes / size[name], "encode_ms": e, "decode_ms": d,
+                      "format": codecs[name].depth_format_string()}
+    ref = rows["opencv_png"]["encode_ms"] + rows["opencv_png"]["decode_ms"]
+    for row in rows.values():
+        row["cost_vs_opencv_png"] = (row["encode_ms"] + row["decode_ms"]) / ref
     return rows
 
 
-def _subscriber(port: int, shm: bool, n: int, out: mp.Queue) -> None:
+def pair_figures(color: np.ndarray, depth: np.ndarray) -> dict:
+    """The default codecs on one pair: raw ÷ sent, over both messages as CDR goes on the wire."""
+    codec = ImageCodec.from_config(load_config(None).codecs)
+    jpeg, depth_bytes = codec.encode_color(color), codec.encode_depth(depth)
+    sent = len(m.encode(m.compressed_image(1, "cam", "jpeg", jpeg))) + \
+        len(m.encode(m.compressed_image(1, "cam", codec.depth_format_string(), depth_bytes)))
+    return {"color_ratio": color.nbytes / len(jpeg), "depth_ratio": depth.nbytes / len(depth_bytes),
+            "ratio_raw_over_sent": (color.nbytes + depth.nbytes) / sent, "sent_bytes": sent}
+
+
+class PreviousPairer(FramePairer):
+    """The pairer as it was, for comparison only: both images kept compressed and decoded one after
+    the other, on the thread of whichever arrives second, under the bus's lock."""
+
+    concurrent = False
+
+    def handle(self, topic, msg, now_ns):
+        st = m.stamp_ns(msg.header.stamp)
+        mine, other = (self._depth, self._color) if topic.name == keys.DEPTH.name else (self._color, self._depth)
+        partner = self._take(other, st)
+        if partner is None:
+            self._keep(mine, st, msg)
+            return ()
+        color_msg, depth_msg = (partner, msg) if topic.name == keys.DEPTH.name else (msg, partner)
+        color = ImageCodec.color_from_message(color_msg, shape=self._shape)
+        return self._emit((color_msg, color), ImageCodec.depth_from_message(depth_msg, shape=self._shape))
+
+
+# -- latency ---------------------------------------------------------------------------------------
+
+class _LatencySink:
+    """Stage: the time from each pair's stamp (taken just before it was published) to its decoded frame."""
+
+    name = "latency"
+    inputs = (FRAME,)
+    outputs = ()
+
+    def __init__(self) -> None:
+        self.ms: list[float] = []
+
+    def handle(self, topic, frame, now_ns):
+        self.ms.append((time.time_ns() - frame.stamp_ns) / 1e6)
+        return ()
+
+
+def _subscriber(port: int, q: mp.Queue) -> None:
     cfg = load_config(None, overrides=[f'zenoh.workstation.connect=["tcp/127.0.0.1:{port}"]',
-                                       f"zenoh.shared_memory={str(shm).lower()}"])
-    wire = Wire.open(cfg, "bench")
-    lat: list[float] = []
-
-    def on_depth(msg, info) -> None:
-        ImageCodec.depth_from_message(msg)
-        lat.append((time.time_ns() - info.sent_ns) / 1e6)
-
-    def on_color(msg, info) -> None:
-        ImageCodec.color_from_message(msg)
-        lat_c.append((time.time_ns() - info.sent_ns) / 1e6)
-
-    lat_c: list[float] = []
-    wire.subscribe(keys.DEPTH, on_depth, latest_only=False)
-    wire.subscribe(keys.COLOR, on_color, latest_only=False)
-    out.put("ready")
-    deadline = time.monotonic() + 60
-    while (len(lat) < n or len(lat_c) < n) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    out.put({"depth": lat, "color": lat_c})
+                                       "zenoh.shared_memory=false"])
+    wire = Wire.open(cfg, "bench", namespace="default")
+    sinks = {}
+    for path, pairer in (("default", FramePairer), ("previous", PreviousPairer)):
+        bus = Bus(wire if path == "default" else wire.sharing("previous"))
+        bus.add(pairer(tolerance_s=cfg.streams.pair_tolerance_s, window=cfg.streams.pair_window,
+                       shape=(cfg.camera.height, cfg.camera.width)))
+        sinks[path] = bus.add(_LatencySink())
+        bus.connect()
+    q.put("ready")
+    q.get()  # the publisher is done
+    time.sleep(0.5)
+    q.put({k: s.ms for k, s in sinks.items()})
     wire.close()
 
 
-def latency(color: np.ndarray, depth: np.ndarray, *, shm: bool, n: int, fps: float, port: int) -> dict:
-    cfg = load_config(None, overrides=[f'zenoh.robot.listen=["tcp/127.0.0.1:{port}"]',
-                                       f"zenoh.shared_memory={str(shm).lower()}"])
-    wire = Wire.open(cfg, "robot")
+def latency(color: np.ndarray, depth: np.ndarray, *, frames: int, fps: float, port: int) -> dict:
+    """Publish → decoded pair latency of both paths, alternating in blocks (see the module docstring)."""
+    cfg = load_config(None, overrides=[f'zenoh.robot.listen=["tcp/127.0.0.1:{port}"]', "zenoh.shared_memory=false"])
+    wire = Wire.open(cfg, "robot", namespace="default")
+    wires = {"default": wire, "previous": wire.sharing("previous")}
     ctx = mp.get_context("spawn")
     q: mp.Queue = ctx.Queue()
-    proc = ctx.Process(target=_subscriber, args=(port, shm, n, q))
+    proc = ctx.Process(target=_subscriber, args=(port, q))
     proc.start()
-    assert q.get(timeout=60) == "ready"
-    time.sleep(0.5)
-    codec = ImageCodec()
-    for i in range(n + 10):
-        t = m.now_ns()
-        wire.publish(keys.COLOR, codec.color_message(color, t, "cam"), frame=i + 1)
-        wire.publish(keys.DEPTH, codec.depth_message(depth, t, "cam"), frame=i + 1)
-        time.sleep(1.0 / fps)
+    assert q.get(timeout=120) == "ready"
+    time.sleep(1.0)
+    payloads = {"default": ImageCodec.from_config(cfg.codecs), "previous": OpenCvPngCodec(png_level=1)}
+    data = {k: (c.encode_color(color), c.encode_depth(depth), c.depth_format_string()) for k, c in payloads.items()}
+    sent = {k: 0 for k in wires}
+    period = 1.0 / fps
+    start = time.monotonic()
+    for i in range(frames):
+        path = ("default", "previous")[(i // BLOCK) % 2]
+        delay = start + i * period - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        jpeg, depth_bytes, fmt = data[path]
+        stamp = m.now_ns()
+        wires[path].publish(keys.COLOR, m.compressed_image(stamp, "cam", "jpeg", jpeg), frame=i + 1)
+        wires[path].publish(keys.DEPTH, m.compressed_image(stamp, "cam", fmt, depth_bytes), frame=i + 1)
+        sent[path] += 1
+    q.put("done")
     result = q.get(timeout=120)
     proc.join(timeout=10)
     wire.close()
     summary = {}
     for name, values in result.items():
-        v = np.array(values)
+        v = np.array(values) if values else np.array([np.nan])
         summary[name] = {"p50_ms": float(np.percentile(v, 50)), "p99_ms": float(np.percentile(v, 99)),
-                         "mean_ms": float(v.mean()), "n": int(v.size)}
+                         "mean_ms": float(np.mean(v)), "pairs": len(values), "sent": sent[name],
+                         "pairs_per_sent": len(values) / max(sent[name], 1)}
     return summary
+
+
+def flat_figures(report: dict) -> dict[str, float]:
+    """The report's figures under their FIGURES keys."""
+    pcl, sim, pair, lat = (report["depth"]["pcl"], report["depth"]["sim"], report["pair"], report["latency"])
+    out = {"wire.load_avg": report["load_avg"]}
+    for name in ("default", "opencv_png"):
+        for k in ("ratio", "encode_ms", "decode_ms"):
+            out[f"wire.depth.pcl.{name}.{k}"] = pcl[name][k]
+    out["wire.depth.pcl.default_cost_vs_opencv_png"] = pcl["default"]["cost_vs_opencv_png"]
+    out["wire.depth.sim.default.ratio"] = sim["default"]["ratio"]
+    out["wire.depth.sim.default_cost_vs_opencv_png"] = sim["default"]["cost_vs_opencv_png"]
+    out["wire.pair.pcl.color_ratio"] = pair["color_ratio"]
+    out["wire.pair.pcl.ratio_raw_over_sent"] = pair["ratio_raw_over_sent"]
+    for path in ("default", "previous"):
+        for k in ("p50_ms", "p99_ms"):
+            out[f"wire.latency.{path}.{k}"] = lat[path][k]
+    out["wire.latency.default.pairs_per_sent"] = lat["default"]["pairs_per_sent"]
+    return out
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--frames", type=int, default=300, help="frames per latency run (default 300)")
+    ap.add_argument("--frames", type=int, default=2000, help="latency frames, both paths together (default 2000)")
     ap.add_argument("--fps", type=float, default=30.0, help="camera rate (default 30)")
+    ap.add_argument("--rounds", type=int, default=15, help="interleaved timing rounds of the codec table (default 15)")
     ap.add_argument("--json", type=Path, help="also write the figures as JSON here")
     args = ap.parse_args()
 
-    color, depth, what = sample_frames()
-    print(f"heeler wire benchmark — {what}, {color.shape[1]}x{color.shape[0]}, {args.fps:g} fps\n")
-    table = codec_table(color, depth, args.fps, 50)
-    print(f"{'stream':<7}{'bytes/frame':>12}{'raw/frame':>11}{'raw÷sent':>10}{'MB/s':>8}{'raw MB/s':>10}"
-          f"{'enc ms':>8}{'dec ms':>8}")
-    for name, r in table.items():
-        print(f"{name:<7}{r['bytes_per_frame']:>12,}{r['raw_bytes_per_frame']:>11,}{r['ratio_raw_over_sent']:>9.1f}x"
-              f"{r['mb_per_s']:>8.2f}{r['raw_mb_per_s']:>10.2f}{r['encode_ms']:>8.2f}{r['decode_ms']:>8.2f}")
+    color, depth, what = pcl_pair()
+    load0 = os.getloadavg()[0]
+    print(f"heeler wire benchmark — {what}, {color.shape[1]}x{color.shape[0]}; load average {load0:.1f} "
+          f"on {os.cpu_count()} CPUs\n")
+    codecs = variants()
+    report: dict = {"depth": {}, "source": what}
+    for label, image in (("pcl", depth), ("sim", sim_depth())):
+        rows = depth_table(image, codecs, args.rounds)
+        report["depth"][label] = rows
+        print(f"depth codecs on the {label} frame ({args.rounds} interleaved rounds, medians); cost = "
+              f"(encode + decode) ÷ OpenCV PNG level 1's")
+        print(f"{'codec':<11}{'format':<30}{'bytes':>9}{'raw÷sent':>10}{'enc ms':>8}{'dec ms':>8}{'cost':>7}")
+        for name, r in rows.items():
+            print(f"{name:<11}{r['format']:<30}{r['bytes']:>9,}{r['ratio']:>9.2f}x{r['encode_ms']:>8.2f}"
+                  f"{r['decode_ms']:>8.2f}{r['cost_vs_opencv_png']:>7.2f}")
+        print()
+    pair = pair_figures(color, depth)
+    report["pair"] = pair
+    print(f"PCL pair, default codecs: colour {pair['color_ratio']:.1f}x, depth {pair['depth_ratio']:.1f}x, "
+          f"both messages (CDR) raw ÷ sent {pair['ratio_raw_over_sent']:.1f}x\n")
 
     from tests.conftest import free_port  # a port nobody uses
 
-    runs = {}
-    for shm in (False, True):
-        runs["shm_on" if shm else "shm_off"] = latency(color, depth, shm=shm, n=args.frames, fps=args.fps,
-                                                        port=free_port())
-    print(f"\nloopback latency, publish → decoded in another process ({args.frames} frames each)")
-    print(f"{'stream':<7}{'shm off p50':>12}{'p99':>8}{'shm on p50':>12}{'p99':>8}{'p50 off÷on':>12}")
-    for name in ("color", "depth"):
-        off, on = runs["shm_off"][name], runs["shm_on"][name]
-        print(f"{name:<7}{off['p50_ms']:>12.2f}{off['p99_ms']:>8.2f}{on['p50_ms']:>12.2f}{on['p99_ms']:>8.2f}"
-              f"{off['p50_ms'] / on['p50_ms']:>11.2f}x")
+    lat = latency(color, depth, frames=args.frames, fps=args.fps, port=free_port())
+    report["latency"] = lat
+    print(f"publish → decoded pair over loopback TCP, no shared memory, {args.fps:g} fps, {args.frames} frames "
+          f"in blocks of {BLOCK} alternating:")
+    print(f"{'path':<10}{'pairs':>7}{'sent':>7}{'p50 ms':>8}{'p99 ms':>8}{'mean ms':>9}")
+    for name, r in lat.items():
+        print(f"{name:<10}{r['pairs']:>7}{r['sent']:>7}{r['p50_ms']:>8.2f}{r['p99_ms']:>8.2f}{r['mean_ms']:>9.2f}")
+    report["load_avg"] = (load0 + os.getloadavg()[0]) / 2
+    print(f"\nload average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end")
+    report["figures"] = flat_figures(report)
     if args.json:
-        args.json.write_text(json.dumps({"codecs": table, "latency": runs}, indent=2))
+        write_json(str(args.json), report)
     return 0
 
 

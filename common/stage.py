@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Protocol, Sequence
 
@@ -147,7 +148,9 @@ class Bus:
         for slot in self._slots:
             if not any(t.name == topic.name for t in slot.stage.inputs):
                 continue
-            with slot.lock:
+            # A stage that says it is ``concurrent`` locks what it shares itself (the FramePairer
+            # decodes color and depth at once on their two delivering threads).
+            with nullcontext() if getattr(slot.stage, "concurrent", False) else slot.lock:
                 try:
                     outputs = list(slot.stage.handle(topic, msg, now) or ())
                 except WireError as exc:

@@ -94,7 +94,7 @@ def test_every_setting_is_documented() -> None:
 @pytest.mark.parametrize("text,needle", [
     ("[base]\nmax_lienar = 0.5\n", "base.max_lienar"),
     ('[safety]\nwatchdog_s = "x"\n', "safety.watchdog_s"),
-    ("[codecs]\npng_level = 12\n", "codecs.png_level = 12"),
+    ("[codecs]\npng_level = 13\n", "codecs.png_level = 13"),
 ])
 def test_command_exits_2_with_one_line_and_no_traceback(tmp_path: Path, text: str, needle: str) -> None:
     p = write(tmp_path, text)

@@ -32,6 +32,11 @@ class CodecSection:
     """Compression of the camera streams on the wire."""
 
     jpeg_quality: int = setting(80, ge=1, le=100, doc="JPEG quality of the color stream")
-    png_level: int = setting(1, ge=0, le=9, doc="PNG compression level of the depth stream (0 fastest, 9 smallest)")
+    depth_format: Literal["png", "rvl", "zstd"] = setting(
+        "png", doc="Depth compression: png (every ROS 2 compressedDepth subscriber decodes it), rvl (ROS 2 Jazzy "
+                   "and later, ROS 1 Noetic), zstd (heeler only); docs/network.md has the measurements")
+    png_level: int = setting(2, ge=0, le=12, doc="png: deflate level of the depth PNG (libdeflate: 0 stored, "
+                                                 "1 fastest … 12 smallest)")
+    zstd_level: int = setting(1, ge=-7, le=22, doc="zstd: Zstandard level of the depth stream (negative: faster)")
     depth_max_m: float = setting(10.0, gt=0.0, le=65.535, unit="m",
                                  doc="Depth beyond this is sent as 0 (invalid), as compressed_depth_image_transport does")

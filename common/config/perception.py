@@ -10,6 +10,7 @@ from common.config.loader import setting
 
 REPO = Path(__file__).resolve().parents[2]
 PACKAGED_MODEL = REPO / "models" / "ssdlite_person.onnx"
+INT8_MODEL = REPO / "models" / "ssdlite_person_int8.onnx"  # tools/quantize_detector.py
 
 
 @dataclass(frozen=True)
