@@ -1,13 +1,23 @@
-"""Detector and tracker benchmark: time per stage at 1 and 2 threads, and accuracy on TUD-Stadtmitte.
+"""Detector and perception benchmark: threads and spinning, perception ÷ detector, int8, TUD accuracy.
 
-    python bench/detector.py [--frames 60] [--rounds 5] [--no-eval]
+    python bench/detector.py [--frames 60] [--rounds 5] [--no-eval] [--json OUT]
 
-Timing: the packaged SSDLite model on real 640 x 480 street frames (TUD-Stadtmitte when
-../shared/data is there, else the PCL corridor image or a synthetic frame), preprocessing,
-onnxruntime inference and numpy postprocessing timed separately; 1 and 2 threads alternate
-round by round so both see the same machine load. Accuracy: precision/recall at IoU 0.5 over
-the 179 frames, and the tracker's ID switches / IDF1 on degraded ground truth and on the
-detector's own boxes.
+1. Timing: the packaged SSDLite model on real 640 x 480 street frames (TUD-Stadtmitte when
+   ../shared/data is there, else the PCL corridor image or a synthetic frame), preprocessing,
+   onnxruntime inference and numpy postprocessing timed separately, at 1 and 2 intra-op threads
+   with onnxruntime's spinning on and off: four settings alternating round by round so all see
+   the same machine load; wall ms and the process's CPU ms (all threads) per frame.
+2. Perception ÷ detector on the real PCL RGB-D pair (5 people), with the default configuration:
+   one perception frame (decode both images, detect, track, identify a selected target) against
+   the detector alone on the decoded colour image, interleaved; then perception as the
+   workstation runs it (the pair published at 30 fps by another process over Zenoh, decoded on the
+   subscription threads while the previous frame is detected), its wall and CPU seconds per frame
+   ÷ the detector's.
+3. int8 (models/ssdlite_person_int8.onnx, tools/quantize_detector.py) beside the float model:
+   inference time, and TUD precision/recall on all 179 frames and on the 134 the calibration
+   never saw.
+4. Accuracy: precision/recall at IoU 0.5 over the 179 frames, and the tracker's ID switches /
+   IDF1 on degraded ground truth and on the detector's own boxes.
 """
 
 from __future__ import annotations
@@ -25,7 +35,13 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from common.config.perception import DetectorSection, TrackerSection  # noqa: E402
+from bench._report import write_json  # noqa: E402
+from common import keys  # noqa: E402
+from common import messages as m  # noqa: E402
+from common.codecs import ImageCodec  # noqa: E402
+from common.config import load_config  # noqa: E402
+from common.config.perception import INT8_MODEL, DetectorSection, TrackerSection  # noqa: E402
+from common.frames import FramePairer  # noqa: E402
 from workstation_side.detection import make_detector  # noqa: E402
 from workstation_side.tracking import Tracker  # noqa: E402
 from workstation_side.tracking.evaluation import (  # noqa: E402
@@ -34,6 +50,30 @@ from workstation_side.tracking.evaluation import (  # noqa: E402
 DATA = Path(os.environ.get("HEELER_DATA", REPO.parent / "shared" / "data"))
 TUD = DATA / "tud_stadtmitte"
 TUD_FRAMES = range(1, 180)
+PCL = DATA / "pcl_five_people"
+SETTINGS = ((1, False), (1, True), (2, False), (2, True))  # (threads, spinning)
+
+#: Figures this bench reports (bench/all.py checks them; README figures name these keys).
+FIGURES = {
+    **{f"detector.t{n}_{'spin' if spin else 'nospin'}.{k}": "{:.1f} ms"
+       for n, spin in SETTINGS for k in ("wall_ms", "cpu_ms", "infer_ms")},
+    "detector.perception_over_detector": "{:.2f}",
+    "detector.perception.frame_ms": "{:.1f} ms",
+    "detector.perception.detector_ms": "{:.1f} ms",
+    "detector.perception.decode_ms": "{:.2f} ms",
+    "detector.perception.cpu_over_wall": "{:.2f}",
+    "detector.live.perception_over_detector": "{:.2f}",
+    "detector.live.cpu_over_detector_cpu": "{:.2f}",
+    "detector.live.frame_ms": "{:.1f} ms",
+    "detector.int8.infer_over_float": "{:.2f}",
+    "detector.int8.recall_drop": "{:.3f}",
+    "detector.int8.recall_drop_held_out": "{:.3f}",
+    "detector.tud.precision": "{:.3f}",
+    "detector.tud.recall": "{:.3f}",
+    "detector.tracker.idf1": "{:.3f}",
+    "detector.tracker.id_switches": "{:.0f}",
+    "detector.load_avg": "{:.1f}",
+}
 
 
 def load_frames(count: int) -> tuple[list[np.ndarray], str]:
@@ -47,37 +87,220 @@ def load_frames(count: int) -> tuple[list[np.ndarray], str]:
 
 
 def time_stages(detector, frames: list[np.ndarray]) -> np.ndarray:
-    """(frames, 3) seconds for preprocess, infer, postprocess."""
-    out = np.zeros((len(frames), 3))
+    """(frames, 5) seconds: preprocess, infer, postprocess wall; whole-frame wall and process CPU."""
+    out = np.zeros((len(frames), 5))
     for i, image in enumerate(frames):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         tensor, geometry = detector.preprocess(image)
         t1 = time.perf_counter()
         raw = detector.infer(tensor)
         t2 = time.perf_counter()
         detector.postprocess(raw, geometry)
-        out[i] = (t1 - t0, t2 - t1, time.perf_counter() - t2)
+        t3 = time.perf_counter()
+        out[i] = (t1 - t0, t2 - t1, t3 - t2, t3 - t0, time.process_time() - c0)
     return out
 
 
-def bench_timing(frames: list[np.ndarray], rounds: int) -> None:
-    detectors = {n: make_detector(DetectorSection(threads=n)) for n in (1, 2)}
+def bench_timing(frames: list[np.ndarray], rounds: int) -> dict:
+    """The four (threads, spinning) settings, alternating round by round; medians in ms."""
+    detectors = {s: make_detector(DetectorSection(threads=s[0], spinning=s[1])) for s in SETTINGS}
     for det in detectors.values():
         time_stages(det, frames[:5])                     # warm-up
-    samples: dict[int, list[np.ndarray]] = {1: [], 2: []}
+    samples: dict[tuple, list[np.ndarray]] = {s: [] for s in SETTINGS}
     for _ in range(rounds):
-        for n, det in detectors.items():
-            samples[n].append(time_stages(det, frames))
-    print(f"{'threads':>7} {'pre ms':>8} {'infer ms':>9} {'post ms':>8} {'total ms':>9} {'fps':>6} "
-          f"{'(pre+post)/infer':>17}")
-    medians = {}
-    for n, runs in samples.items():
+        for s, det in detectors.items():
+            samples[s].append(time_stages(det, frames))
+    print(f"{'threads':>7} {'spinning':>8} {'pre ms':>7} {'infer ms':>9} {'post ms':>8} {'wall ms':>8} "
+          f"{'CPU ms':>7} {'CPU÷wall':>8}")
+    figures = {}
+    for (n, spin), runs in samples.items():
         ms = np.median(np.concatenate(runs), axis=0) * 1e3
-        medians[n] = ms
-        print(f"{n:>7} {ms[0]:8.2f} {ms[1]:9.2f} {ms[2]:8.2f} {ms.sum():9.2f} {1e3 / ms.sum():6.1f} "
-              f"{(ms[0] + ms[2]) / ms[1]:16.1%}")
-    print(f"inference speed-up 2 vs 1 thread: {medians[1][1] / medians[2][1]:.2f}x (medians over "
-          f"{rounds} x {len(frames)} frames per setting)")
+        print(f"{n:>7} {'on' if spin else 'off':>8} {ms[0]:7.2f} {ms[1]:9.2f} {ms[2]:8.2f} {ms[3]:8.2f} "
+              f"{ms[4]:7.2f} {ms[4] / ms[3]:8.2f}")
+        name = f"detector.t{n}_{'spin' if spin else 'nospin'}"
+        figures.update({f"{name}.wall_ms": ms[3], f"{name}.cpu_ms": ms[4], f"{name}.infer_ms": ms[1]})
+    print(f"(medians over {rounds} x {len(frames)} frames per setting)")
+    return figures
+
+
+def bench_perception(rounds: int) -> dict:
+    """One perception frame (decode + detect + track + identify) ÷ the detector alone, on the PCL pair."""
+    from workstation_side.perception.stage import PerceptionStage
+
+    if not (PCL / "rgb.png").is_file():
+        print("\n(no perception figures: the PCL pair is not in ../shared/data)")
+        return {}
+    cfg = load_config(None, overrides=['perception.auto_select="nearest"'])
+    color = cv2.imread(str(PCL / "rgb.png"))
+    depth = cv2.imread(str(PCL / "depth_mm.png"), cv2.IMREAD_UNCHANGED)
+    codec = ImageCodec.from_config(cfg.codecs)
+    jpeg, depth_bytes, fmt = codec.encode_color(color), codec.encode_depth(depth), codec.depth_format_string()
+    decoded = ImageCodec.color_from_message(m.compressed_image(1, "cam", "jpeg", jpeg))
+    stage = PerceptionStage(cfg)
+    pairer = FramePairer(shape=(cfg.camera.height, cfg.camera.width))
+    period = int(1e9 / cfg.camera.fps)
+    frame_no = 0
+
+    def perception_frame() -> tuple[float, float]:
+        nonlocal frame_no
+        frame_no += 1
+        stamp = 1_000_000_000 + frame_no * period
+        t0 = time.perf_counter()
+        pairer.handle(keys.DEPTH, m.compressed_image(stamp, "cam", fmt, depth_bytes), stamp)
+        (topic, frame), = pairer.handle(keys.COLOR, m.compressed_image(stamp, "cam", "jpeg", jpeg), stamp)
+        t1 = time.perf_counter()
+        stage.handle(topic, frame, stamp)
+        return time.perf_counter() - t0, t1 - t0
+
+    for _ in range(cfg.perception.auto_select_frames + 5):   # tracks confirmed, the target selected
+        perception_frame()
+    frame_s, decode_s, alone_s, cpu_s = [], [], [], []
+    for _ in range(rounds):
+        c0 = time.process_time()
+        f, d = perception_frame()
+        cpu_s.append(time.process_time() - c0)
+        frame_s.append(f)
+        decode_s.append(d)
+        t0 = time.perf_counter()
+        stage.detector.detect(decoded)
+        alone_s.append(time.perf_counter() - t0)
+    state = stage.last.verdict.state if stage.last else "none"
+    fr, al, de, cpu = (float(np.median(v)) * 1e3 for v in (frame_s, alone_s, decode_s, cpu_s))
+    print(f"\nperception on the PCL pair ({len(stage.last.boxes) if stage.last else 0} people, identifier "
+          f"{state}, detector threads {cfg.detector.threads}, spinning {'on' if cfg.detector.spinning else 'off'}; "
+          f"{rounds} interleaved frames, medians):")
+    print(f"  perception frame {fr:.1f} ms (decode {de:.2f} ms), detector alone {al:.1f} ms: "
+          f"perception ÷ detector {fr / al:.2f}; process CPU per perception frame {cpu:.1f} ms")
+    return {"detector.perception_over_detector": fr / al, "detector.perception.frame_ms": fr,
+            "detector.perception.detector_ms": al, "detector.perception.decode_ms": de,
+            "detector.perception.cpu_over_wall": cpu / fr}
+
+
+def _camera(port: int, go, stop) -> None:
+    """Another process: the PCL pair published at the camera rate whenever ``go`` is set."""
+    from common.transport import Wire
+
+    cfg = load_config(None, overrides=[f'zenoh.robot.listen=["tcp/127.0.0.1:{port}"]', "zenoh.shared_memory=false"])
+    codec = ImageCodec.from_config(cfg.codecs)
+    color = cv2.imread(str(PCL / "rgb.png"))
+    depth = cv2.imread(str(PCL / "depth_mm.png"), cv2.IMREAD_UNCHANGED)
+    jpeg, depth_bytes, fmt = codec.encode_color(color), codec.encode_depth(depth), codec.depth_format_string()
+    wire = Wire.open(cfg, "robot")
+    period, i = 1.0 / cfg.camera.fps, 0
+    while not stop.is_set():
+        if not go.wait(0.1):
+            continue
+        stamp = m.now_ns()
+        wire.publish(keys.COLOR, m.compressed_image(stamp, "cam", "jpeg", jpeg), frame=i)
+        wire.publish(keys.DEPTH, m.compressed_image(stamp, "cam", fmt, depth_bytes), frame=i)
+        i += 1
+        stop.wait(period)
+    wire.close()
+
+
+def bench_perception_live(seconds: float, rounds: int) -> dict:
+    """Perception as the workstation runs it, ÷ the detector alone, alternating ``rounds`` times.
+
+    Another process publishes the PCL pair at the camera rate over Zenoh on loopback; this one
+    runs the workstation's path: CDR decoding on Zenoh's thread, latest-only subscriptions drained
+    by a thread per stream, the bus, the concurrent FramePairer, the perception stage. Its figure
+    is wall seconds (and this process's CPU seconds) per perception frame while the camera outpaces
+    it; the detector alone runs on the decoded colour image between the windows, the camera paused.
+    """
+    import multiprocessing as mp
+
+    from common.stage import Bus
+    from common.transport import Wire
+    from tests.conftest import free_port
+    from workstation_side.perception.stage import PerceptionStage
+
+    if not (PCL / "rgb.png").is_file():
+        return {}
+    port = free_port()
+    cfg = load_config(None, overrides=['perception.auto_select="nearest"', "zenoh.shared_memory=false",
+                                       f'zenoh.workstation.connect=["tcp/127.0.0.1:{port}"]'])
+    ctx = mp.get_context("spawn")
+    go, stop = ctx.Event(), ctx.Event()
+    camera = ctx.Process(target=_camera, args=(port, go, stop), daemon=True)
+    camera.start()
+    wire = Wire.open(cfg, "workstation")
+    bus = Bus(wire)
+    bus.add(FramePairer(tolerance_s=cfg.streams.pair_tolerance_s, window=cfg.streams.pair_window,
+                        shape=(cfg.camera.height, cfg.camera.width)))
+    stage = bus.add(PerceptionStage(cfg))
+    bus.connect()
+    decoded = cv2.imread(str(PCL / "rgb.png"))
+    live, alone = {"wall": 0.0, "cpu": 0.0, "frames": 0}, {"wall": 0.0, "cpu": 0.0, "frames": 0}
+    try:
+        go.set()
+        deadline = time.monotonic() + 60
+        while stage.identifier.state_name == "waiting" and time.monotonic() < deadline:
+            time.sleep(0.2)                                 # connected, tracks confirmed, the target selected
+        for _ in range(rounds):
+            f0, c0, t0 = stage.timing.frames, time.process_time(), time.perf_counter()
+            time.sleep(seconds)
+            live["frames"] += stage.timing.frames - f0
+            live["wall"] += time.perf_counter() - t0
+            live["cpu"] += time.process_time() - c0
+            go.clear()
+            time.sleep(0.5)                                  # the frames in flight finish
+            c0, t0 = time.process_time(), time.perf_counter()
+            while time.perf_counter() - t0 < seconds:
+                stage.detector.detect(decoded)
+                alone["frames"] += 1
+            alone["wall"] += time.perf_counter() - t0
+            alone["cpu"] += time.process_time() - c0
+            go.set()
+    finally:
+        stop.set()
+        go.set()
+        camera.join(timeout=10)
+        wire.close()
+    per = {k: (d["wall"] / max(d["frames"], 1), d["cpu"] / max(d["frames"], 1)) for k, d in
+           (("live", live), ("alone", alone))}
+    state = stage.last.verdict.state if stage.last else "none"
+    print(f"\nperception live on the PCL pair, {cfg.camera.fps:g} fps from another process over Zenoh (identifier "
+          f"{state}): {live['frames']} frames, {1e3 * per['live'][0]:.1f} ms wall and {1e3 * per['live'][1]:.1f} ms "
+          f"CPU each; detector alone {1e3 * per['alone'][0]:.1f} ms wall, {1e3 * per['alone'][1]:.1f} ms CPU; "
+          f"perception ÷ detector {per['live'][0] / per['alone'][0]:.2f} (wall), "
+          f"{per['live'][1] / per['alone'][1]:.2f} (CPU)")
+    return {"detector.live.perception_over_detector": per["live"][0] / per["alone"][0],
+            "detector.live.cpu_over_detector_cpu": per["live"][1] / per["alone"][1],
+            "detector.live.frame_ms": 1e3 * per["live"][0]}
+
+
+def bench_int8(rounds: int) -> dict:
+    """The int8 model beside the float one: inference time (interleaved) and TUD precision/recall."""
+    if not INT8_MODEL.is_file() or not (TUD / "gt.txt").is_file():
+        print(f"\n(no int8 figures: {INT8_MODEL.name} or TUD-Stadtmitte missing)")
+        return {}
+    from tools.quantize_detector import CALIBRATION_TUD
+
+    models = {"float": make_detector(DetectorSection()), "int8": make_detector(DetectorSection(model=INT8_MODEL))}
+    truth = read_mot(TUD / "gt.txt")
+    images = {f: cv2.imread(str(TUD / "frames" / f"{f:06d}.jpg")) for f in TUD_FRAMES}
+    found: dict[str, dict] = {k: {} for k in models}
+    infer: dict[str, list[float]] = {k: [] for k in models}
+    for f, img in images.items():
+        for name, det in models.items():
+            tensor, geometry = det.preprocess(img)
+            t0 = time.perf_counter()
+            raw = det.infer(tensor)
+            infer[name].append(time.perf_counter() - t0)
+            found[name][f] = det.postprocess(raw, geometry)
+    held = [f for f in TUD_FRAMES if f not in set(CALIBRATION_TUD)]
+    scores = {}
+    print(f"\nint8 beside float ({DetectorSection().threads} threads; TUD-Stadtmitte, IoU 0.5, threshold "
+          f"{DetectorSection().score_threshold}):")
+    print(f"{'model':>6} {'infer ms':>9} {'P all':>6} {'R all':>6} {'P held-out':>10} {'R held-out':>10}")
+    for name in models:
+        s = detection_score(truth, {f: d.boxes for f, d in found[name].items()})
+        h = detection_score({f: truth[f] for f in held}, {f: found[name][f].boxes for f in held})
+        scores[name] = (s, h, float(np.median(infer[name])) * 1e3)
+        print(f"{name:>6} {scores[name][2]:9.2f} {s.precision:6.3f} {s.recall:6.3f} {h.precision:10.3f} {h.recall:10.3f}")
+    return {"detector.int8.infer_over_float": scores["int8"][2] / scores["float"][2],
+            "detector.int8.recall_drop": scores["float"][0].recall - scores["int8"][0].recall,
+            "detector.int8.recall_drop_held_out": scores["float"][1].recall - scores["int8"][1].recall}
 
 
 def bench_tracker(found: dict) -> None:
@@ -90,7 +313,7 @@ def bench_tracker(found: dict) -> None:
     print(f"tracker update: {per_frame:.3f} ms/frame at {mean_dets:.1f} detections/frame")
 
 
-def bench_accuracy() -> None:
+def bench_accuracy() -> dict:
     truth = read_mot(TUD / "gt.txt")
     low = make_detector(DetectorSection(score_threshold=0.05))
     raw = {f: low.detect(cv2.imread(str(TUD / "frames" / f"{f:06d}.jpg"))) for f in TUD_FRAMES}
@@ -105,6 +328,8 @@ def bench_accuracy() -> None:
               f"{s.false_negatives:5d}{mark}")
     detector = make_detector(DetectorSection())
     found = {f: detector.detect(cv2.imread(str(TUD / "frames" / f"{f:06d}.jpg"))) for f in TUD_FRAMES}
+    at_default = detection_score(truth, {f: d.boxes for f, d in found.items()})
+    figures = {"detector.tud.precision": at_default.precision, "detector.tud.recall": at_default.recall}
     print("\ntracker (defaults) on TUD-Stadtmitte:")
     print(f"{'input':>38} {'ID sw':>6} {'IDF1':>6} {'IDP':>6} {'IDR':>6} {'MOTA':>6}")
     rows = [(f"truth, 10% dropped, 5% jitter, seed {s}", degrade(truth, drop=0.1, jitter=0.05, seed=s))
@@ -113,24 +338,37 @@ def bench_accuracy() -> None:
     for name, seen in rows:
         s = tracking_score(truth, track_sequence(Tracker(TrackerSection()), seen, TUD_FRAMES))
         print(f"{name:>38} {s.id_switches:6d} {s.idf1:6.3f} {s.idp:6.3f} {s.idr:6.3f} {s.mota:6.3f}")
+    figures.update({"detector.tracker.idf1": s.idf1, "detector.tracker.id_switches": s.id_switches})
     bench_tracker(found)
+    return figures
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=60, help="frames per timing round")
-    parser.add_argument("--rounds", type=int, default=5, help="timing rounds per thread count")
+    parser.add_argument("--rounds", type=int, default=5, help="timing rounds per setting")
+    parser.add_argument("--perception-frames", type=int, default=60, help="interleaved perception/detector frames")
+    parser.add_argument("--live-seconds", type=float, default=5.0, help="seconds per live perception window")
     parser.add_argument("--no-eval", action="store_true", help="timing only")
+    parser.add_argument("--json", type=Path, help="also write the figures as JSON here")
     args = parser.parse_args()
     frames, source = load_frames(args.frames)
+    load0 = os.getloadavg()[0]
     print(f"SSDLite person detector, {frames[0].shape[1]}x{frames[0].shape[0]} frames from {source}, "
-          f"{os.cpu_count()} CPUs")
-    bench_timing(frames, args.rounds)
+          f"{os.cpu_count()} CPUs, load average {load0:.1f}")
+    figures = bench_timing(frames, args.rounds)
+    figures.update(bench_perception(args.perception_frames))
+    figures.update(bench_perception_live(args.live_seconds, args.rounds))
     if not args.no_eval:
+        figures.update(bench_int8(args.rounds))
         if (TUD / "gt.txt").is_file():
-            bench_accuracy()
+            figures.update(bench_accuracy())
         else:
             print(f"\n(no accuracy figures: {TUD} not found; set HEELER_DATA)")
+    figures["detector.load_avg"] = (load0 + os.getloadavg()[0]) / 2
+    print(f"\nload average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end")
+    if args.json:
+        write_json(str(args.json), {"figures": figures})
     return 0
 
 

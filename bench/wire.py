@@ -2,9 +2,10 @@
 
     python bench/wire.py [--frames 2000] [--fps 30] [--rounds 15] [--json OUT]
 
-1. Depth codecs, side by side (interleaved round by round, medians): bytes, raw ÷ sent, encode
-   and decode ms of every depth format and level, on the real PCL Kinect frame and on a
-   simulator frame; the previous codec (OpenCV's PNG, level 1) is the reference row.
+1. Depth codecs, side by side (interleaved round by round, medians and the best round): bytes,
+   raw ÷ sent, encode and decode ms of every depth format and level, on the real PCL Kinect frame
+   and on a simulator frame; the previous codec (OpenCV's PNG, level 1) is the reference row.
+   Then decoding the pair's images: OpenCV's JPEG decoder vs heeler's, fresh arrays vs reused buffers.
 2. The real PCL pair (rgb.png + depth_mm.png) with the default codecs: raw ÷ sent over both
    messages as they go on the wire (CDR).
 3. Publish → decoded latency of a colour + depth pair over Zenoh on loopback TCP (shared memory
@@ -52,7 +53,19 @@ FIGURES = {
     "wire.depth.pcl.opencv_png.encode_ms": "{:.2f} ms",
     "wire.depth.pcl.opencv_png.decode_ms": "{:.2f} ms",
     "wire.depth.pcl.default_cost_vs_opencv_png": "{:.2f}×",
-    "wire.depth.sim.default.ratio": "{:.1f}×",
+    "wire.depth.pcl.default_best_vs_opencv_png": "{:.2f}×",
+    "wire.depth.pcl.zstd1.ratio": "{:.1f}×",
+    "wire.depth.pcl.zstd1.best_vs_opencv_png": "{:.2f}×",
+    "wire.depth.pcl.rvl.ratio": "{:.1f}×",
+    "wire.depth.pcl.rvl.best_vs_opencv_png": "{:.2f}×",
+    "wire.depth.sim.zstd1.ratio": "{:.2f}×",
+    "wire.depth.sim.rvl.ratio": "{:.2f}×",
+    "wire.decode.color_opencv_ms": "{:.2f} ms",
+    "wire.decode.color_ms": "{:.2f} ms",
+    "wire.decode.color_fresh_over_reused": "{:.2f}×",
+    "wire.decode.depth_ms": "{:.2f} ms",
+    "wire.decode.depth_fresh_over_reused": "{:.2f}×",
+    "wire.depth.sim.default.ratio": "{:.2f}×",
     "wire.depth.sim.default_cost_vs_opencv_png": "{:.2f}×",
     "wire.pair.pcl.color_ratio": "{:.1f}×",
     "wire.pair.pcl.ratio_raw_over_sent": "{:.1f}×",
@@ -131,12 +144,35 @@ def depth_table(depth: np.ndarray, codecs: dict[str, ImageCodec], rounds: int) -
     rows = {}
     for name in codecs:
         e, d = float(np.median(enc[name][1:])), float(np.median(dec[name][1:]))
+        best = min(a + b for a, b in zip(enc[name][1:], dec[name][1:]))
         rows[name] = {"bytes": size[name], "ratio": depth.nbytes / size[name], "encode_ms": e, "decode_ms": d,
-                      "format": codecs[name].depth_format_string()}
-    ref = rows["opencv_png"]["encode_ms"] + rows["opencv_png"]["decode_ms"]
+                      "best_ms": best, "format": codecs[name].depth_format_string()}
+    ref, ref_best = rows["opencv_png"]["encode_ms"] + rows["opencv_png"]["decode_ms"], rows["opencv_png"]["best_ms"]
     for row in rows.values():
         row["cost_vs_opencv_png"] = (row["encode_ms"] + row["decode_ms"]) / ref
+        row["best_vs_opencv_png"] = row["best_ms"] / ref_best
     return rows
+
+
+def decode_table(color: np.ndarray, depth: np.ndarray, rounds: int) -> dict[str, dict]:
+    """Decoding one pair's images: OpenCV's decoders vs heeler's, into fresh arrays vs reused buffers."""
+    codec = ImageCodec.from_config(load_config(None).codecs)
+    jpeg = np.frombuffer(codec.encode_color(color), np.uint8)
+    dmsg = codec.depth_message(depth, 1, "cam")
+    cbuf, dbuf = np.empty_like(color), np.empty_like(depth)
+    ways = {
+        "color_opencv": lambda: cv2.imdecode(jpeg, cv2.IMREAD_COLOR),
+        "color_fresh": lambda: ImageCodec.decode_color(jpeg),
+        "color_reused": lambda: ImageCodec.decode_color(jpeg, out=cbuf),
+        "depth_fresh": lambda: ImageCodec.depth_from_message(dmsg),
+        "depth_reused": lambda: ImageCodec.depth_from_message(dmsg, out=dbuf),
+    }
+    times: dict[str, list[float]] = {k: [] for k in ways}
+    for _ in range(rounds + 1):
+        for name, fn in ways.items():
+            times[name].append(_ms(fn)[0])
+    assert np.array_equal(ways["color_opencv"](), ways["color_reused"]()), "simplejpeg and OpenCV differ"
+    return {k: {"median_ms": float(np.median(v[1:])), "best_ms": float(min(v[1:]))} for k, v in times.items()}
 
 
 def pair_figures(color: np.ndarray, depth: np.ndarray) -> dict:
@@ -249,6 +285,17 @@ def flat_figures(report: dict) -> dict[str, float]:
         for k in ("ratio", "encode_ms", "decode_ms"):
             out[f"wire.depth.pcl.{name}.{k}"] = pcl[name][k]
     out["wire.depth.pcl.default_cost_vs_opencv_png"] = pcl["default"]["cost_vs_opencv_png"]
+    out["wire.depth.pcl.default_best_vs_opencv_png"] = pcl["default"]["best_vs_opencv_png"]
+    for name in ("zstd1", "rvl"):
+        out[f"wire.depth.pcl.{name}.ratio"] = pcl[name]["ratio"]
+        out[f"wire.depth.pcl.{name}.best_vs_opencv_png"] = pcl[name]["best_vs_opencv_png"]
+        out[f"wire.depth.sim.{name}.ratio"] = sim[name]["ratio"]
+    dec = report["decode"]
+    out["wire.decode.color_opencv_ms"] = dec["color_opencv"]["median_ms"]
+    out["wire.decode.color_ms"] = dec["color_reused"]["median_ms"]
+    out["wire.decode.color_fresh_over_reused"] = dec["color_fresh"]["median_ms"] / dec["color_reused"]["median_ms"]
+    out["wire.decode.depth_ms"] = dec["depth_reused"]["median_ms"]
+    out["wire.decode.depth_fresh_over_reused"] = dec["depth_fresh"]["median_ms"] / dec["depth_reused"]["median_ms"]
     out["wire.depth.sim.default.ratio"] = sim["default"]["ratio"]
     out["wire.depth.sim.default_cost_vs_opencv_png"] = sim["default"]["cost_vs_opencv_png"]
     out["wire.pair.pcl.color_ratio"] = pair["color_ratio"]
@@ -279,11 +326,19 @@ def main() -> int:
         report["depth"][label] = rows
         print(f"depth codecs on the {label} frame ({args.rounds} interleaved rounds, medians); cost = "
               f"(encode + decode) ÷ OpenCV PNG level 1's")
-        print(f"{'codec':<11}{'format':<30}{'bytes':>9}{'raw÷sent':>10}{'enc ms':>8}{'dec ms':>8}{'cost':>7}")
+        print(f"{'codec':<11}{'format':<30}{'bytes':>9}{'raw÷sent':>10}{'enc ms':>8}{'dec ms':>8}{'cost':>7}"
+              f"{'best ms':>9}{'best cost':>10}")
         for name, r in rows.items():
             print(f"{name:<11}{r['format']:<30}{r['bytes']:>9,}{r['ratio']:>9.2f}x{r['encode_ms']:>8.2f}"
-                  f"{r['decode_ms']:>8.2f}{r['cost_vs_opencv_png']:>7.2f}")
+                  f"{r['decode_ms']:>8.2f}{r['cost_vs_opencv_png']:>7.2f}{r['best_ms']:>9.2f}"
+                  f"{r['best_vs_opencv_png']:>10.2f}")
         print()
+    dec = decode_table(color, depth, args.rounds * 3)
+    report["decode"] = dec
+    print(f"decoding the PCL pair's images ({args.rounds * 3} interleaved rounds): median / best ms")
+    for name, r in dec.items():
+        print(f"  {name:<14}{r['median_ms']:7.2f} /{r['best_ms']:6.2f}")
+    print()
     pair = pair_figures(color, depth)
     report["pair"] = pair
     print(f"PCL pair, default codecs: colour {pair['color_ratio']:.1f}x, depth {pair['depth_ratio']:.1f}x, "

@@ -28,6 +28,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+import simplejpeg
 
 from common import messages as m
 from common import png16, rvl
@@ -99,13 +100,27 @@ class ImageCodec:
         return buf.tobytes()
 
     @staticmethod
-    def decode_color(data: bytes | np.ndarray, *, shape: tuple[int, int] | None = None) -> np.ndarray:
-        """BGR image from JPEG (or PNG) bytes; CodecError when corrupt or of the wrong size."""
+    def decode_color(data: bytes | np.ndarray, *, shape: tuple[int, int] | None = None,
+                     out: np.ndarray | None = None) -> np.ndarray:
+        """BGR image from JPEG (or PNG) bytes (a JPEG into ``out`` when it is big enough); CodecError
+        when corrupt or of the wrong size.
+
+        JPEG goes through libjpeg-turbo's TurboJPEG API (simplejpeg): the same pixels as OpenCV's
+        decoder, several times faster here (bench/wire.py), and into a buffer the caller keeps.
+        """
         buf = _as_u8(data)
         _check_color_bytes(buf)
-        img = _imdecode(buf, cv2.IMREAD_COLOR)
-        if img is None:
-            raise CodecError("corrupt color image")
+        if bytes(buf[:2]) == _JPEG_SOI:
+            try:
+                img = simplejpeg.decode_jpeg(buf, colorspace="BGR", buffer=out)
+            except ValueError as exc:
+                if out is None or "too small" not in str(exc):
+                    raise CodecError(f"corrupt color image ({exc})") from None
+                return ImageCodec.decode_color(buf, shape=shape)  # larger than the buffer: its own array
+        else:
+            img = _imdecode(buf, cv2.IMREAD_COLOR)
+            if img is None:
+                raise CodecError("corrupt color image")
         _check_shape(img, shape, "color")
         return img
 
@@ -173,9 +188,10 @@ class ImageCodec:
         return m.compressed_image(ns, frame_id, self.depth_format_string(), self.encode_depth(depth_mm))
 
     @classmethod
-    def color_from_message(cls, msg: Any, *, shape: tuple[int, int] | None = None) -> np.ndarray:
+    def color_from_message(cls, msg: Any, *, shape: tuple[int, int] | None = None,
+                           out: np.ndarray | None = None) -> np.ndarray:
         cls.check_color_message(msg)
-        return cls.decode_color(msg.data, shape=shape)
+        return cls.decode_color(msg.data, shape=shape, out=out)
 
     @classmethod
     def depth_from_message(cls, msg: Any, *, shape: tuple[int, int] | None = None,

@@ -11,6 +11,7 @@ import numpy as np
 
 from common import keys
 from common import messages as m
+from common.buffers import BufferPool
 from common.codecs import ImageCodec
 from common.errors import CodecError
 from common.stage import Output, local_topic
@@ -37,7 +38,8 @@ class FramePairer:
     the workstation's color and depth subscriptions each drain on a thread of their own, so on two
     cores the color image decodes while the depth image is still arriving or decoding, and a pair
     is ready when the slower of the two is, with no hand-off between threads. OpenCV's JPEG
-    decoder, libdeflate and zstd release the GIL. Only the pairing itself is locked. Decoded
+    decoder, libdeflate and zstd release the GIL. With ``shape`` known, images are decoded into
+    reused buffers (:class:`~common.buffers.BufferPool`). Only the pairing itself is locked. Decoded
     images wait (at most ``window`` per stream) until their partner comes; a stream whose partner
     never comes (a color-only camera) is passed on alone once no depth has been seen for
     ``depth_absent_s``. A payload that does not decode raises CodecError, which the bus counts as
@@ -57,6 +59,10 @@ class FramePairer:
         self._absent_ns = int(depth_absent_s * 1e9)
         self._last_depth_ns: int | None = None
         self._shape = shape
+        # Decoded images go into reused buffers (common.buffers): enough for the images waiting here,
+        # the frame downstream stages are working on and a few that a consumer keeps.
+        self._color_pool = BufferPool((*shape, 3), np.uint8, limit=window + 4) if shape else None
+        self._depth_pool = BufferPool(shape, np.uint16, limit=window + 4) if shape else None
         self._lock = threading.Lock()
         self._frames = 0
         self.paired = 0
@@ -65,7 +71,7 @@ class FramePairer:
     def handle(self, topic: Any, msg: Any, now_ns: int) -> Iterable[Output]:
         st = m.stamp_ns(msg.header.stamp)
         if topic.name == keys.DEPTH.name:
-            depth = ImageCodec.depth_from_message(msg, shape=self._shape)
+            depth = ImageCodec.depth_from_message(msg, shape=self._shape, out=self._buffer(self._depth_pool))
             with self._lock:
                 self._last_depth_ns = now_ns
                 partner = self._take(self._color, st)
@@ -73,7 +79,7 @@ class FramePairer:
                     self._keep(self._depth, st, depth)
                     return ()
                 return self._emit(partner, depth)
-        color = ImageCodec.color_from_message(msg, shape=self._shape)
+        color = ImageCodec.color_from_message(msg, shape=self._shape, out=self._buffer(self._color_pool))
         with self._lock:
             partner = self._take(self._depth, st)
             if partner is not None:
@@ -82,6 +88,10 @@ class FramePairer:
                 return self._emit((msg, color), None)
             self._keep(self._color, st, (msg, color))
             return ()
+
+    @staticmethod
+    def _buffer(pool: BufferPool | None) -> np.ndarray | None:
+        return pool.take() if pool is not None else None
 
     def _keep(self, q: collections.deque, st: int, item: Any) -> None:
         if len(q) == q.maxlen:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from common.config import load_config
-from common.config.perception import PACKAGED_MODEL, DetectorSection
+from common.config.perception import INT8_MODEL, PACKAGED_MODEL, DetectorSection
 from common.errors import ConfigError, ModelError
 from conftest import data_path
 from workstation_side.detection import EXPORT_COMMAND, make_detector
@@ -153,3 +153,20 @@ def test_oracle_needs_its_factory():
 def test_non_image_input_is_refused(detector):
     with pytest.raises(ValueError, match="uint8"):
         detector.detect(np.zeros((10, 10, 3), dtype=np.float32))
+
+
+def test_int8_is_named_by_config_and_finds_the_five_people():
+    cfg = load_config(None, overrides=['detector.model="int8"']).detector
+    assert cfg.model_path == INT8_MODEL and INT8_MODEL.is_file()
+    found = make_detector(cfg).detect(cv2.imread(str(data_path("pcl_five_people", "rgb.png"))))
+    best = iou_matrix(FIVE_PEOPLE, found.boxes).max(axis=1)
+    assert len(found) <= 7 and np.all(best >= 0.5), best
+    with pytest.raises(ConfigError, match="yolo"):
+        load_config(None, overrides=['detector.kind="yolo"', 'detector.model="int8"'])
+
+
+@pytest.mark.parametrize("spinning", [False, True])
+def test_spinning_reaches_the_onnxruntime_session(spinning):
+    session = make_detector(DetectorSection(spinning=spinning)).session
+    options = session.get_session_options()
+    assert options.get_session_config_entry("session.intra_op.allow_spinning") == ("1" if spinning else "0")

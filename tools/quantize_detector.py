@@ -66,7 +66,7 @@ def quantize(data: Path, out: Path) -> Path:
         quant_pre_process(str(PACKAGED_MODEL), str(prepared), skip_symbolic_shape=True)  # static shapes
         quantize_static(str(prepared), str(out), _Frames(images, detector), quant_format=QuantFormat.QDQ,
                         per_channel=True, activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8,
-                        calibrate_method=CalibrationMethod.MinMax)
+                        calibrate_method=CalibrationMethod.Percentile)
     digest = hashlib.sha256(out.read_bytes()).hexdigest()
     print(f"wrote {out} ({out.stat().st_size} bytes, sha256 {digest}) calibrated on {len(images)} images")
     return out

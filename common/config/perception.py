@@ -20,9 +20,12 @@ class DetectorSection:
     kind: Literal["ssdlite", "yolo", "oracle"] = setting(
         "ssdlite", doc="ssdlite: the packaged SSDLite-MobileNetV2 person model; yolo: your own YOLOv8-style "
                        "ONNX model; oracle: the simulator's truth boxes with noise")
-    model: Path | None = setting(None, doc="ONNX model file; none = the packaged models/ssdlite_person.onnx "
-                                           "(yolo needs a path)")
-    threads: int = setting(2, ge=1, le=64, doc="onnxruntime intra-op threads")
+    model: Path | None = setting(None, doc="ONNX model file; none = the packaged models/ssdlite_person.onnx; "
+                                           "\"int8\" = its int8 quantisation models/ssdlite_person_int8.onnx "
+                                           "(docs/detection.md); yolo needs a path")
+    threads: int = setting(2, ge=1, le=64, doc="onnxruntime intra-op threads (bench/detector.py measures 1 and 2)")
+    spinning: bool = setting(False, doc="onnxruntime's worker threads busy-wait for work "
+                                        "(session.intra_op.allow_spinning); off leaves the cores to the rest")
     score_threshold: float = setting(0.3, gt=0.0, lt=1.0, doc="Keep boxes whose person score is at least this")
     nms_iou: float = setting(0.6, gt=0.0, le=1.0, doc="Non-maximum suppression drops a box overlapping a "
                                                       "better one by more than this IoU (0.6 as the original graph)")
@@ -32,12 +35,19 @@ class DetectorSection:
     class_index: int = setting(0, ge=0, le=9999, doc="yolo: the class column that means person (0 in COCO)")
 
     def __post_init__(self) -> None:
-        if self.kind == "yolo" and self.model is None:
+        if self.kind == "yolo" and (self.model is None or self.names_int8):
             raise ValueError('kind = "yolo" needs model = "<path to your .onnx>"')
+
+    @property
+    def names_int8(self) -> bool:
+        """``model = "int8"``: the packaged model's int8 quantisation (a bare name, not a file)."""
+        return self.model is not None and self.model.name == "int8" and not self.model.suffix
 
     @property
     def model_path(self) -> Path:
         """The model file this section names, the packaged SSDLite model by default."""
+        if self.names_int8:
+            return INT8_MODEL
         return self.model if self.model is not None else PACKAGED_MODEL
 
 

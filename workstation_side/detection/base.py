@@ -49,8 +49,14 @@ class InputGeometry:
         return np.clip(out, 0.0, limit)
 
 
-def open_session(path: Path, threads: int, *, hint: str):
-    """An onnxruntime CPU session on ``path``; ModelError (with ``hint``) if it is missing or unreadable."""
+def open_session(path: Path, threads: int, *, hint: str, spinning: bool = False):
+    """An onnxruntime CPU session on ``path``; ModelError (with ``hint``) if it is missing or unreadable.
+
+    ``spinning``: whether onnxruntime's intra-op worker threads busy-wait for work between and
+    after runs (``session.intra_op.allow_spinning``, onnxruntime's default on). Spinning trades CPU
+    for wake-up latency; on a two-core machine the spinning worker takes the core the decoders and
+    the rest of perception need (bench/detector.py measures both).
+    """
     import onnxruntime as ort
 
     if not path.is_file():
@@ -60,6 +66,8 @@ def open_session(path: Path, threads: int, *, hint: str):
     options.inter_op_num_threads = 1
     options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
     options.log_severity_level = 3
+    options.add_session_config_entry("session.intra_op.allow_spinning", "1" if spinning else "0")
+    options.add_session_config_entry("session.inter_op.allow_spinning", "1" if spinning else "0")
     try:
         return ort.InferenceSession(str(path), sess_options=options, providers=["CPUExecutionProvider"])
     except Exception as exc:  # onnxruntime raises its own pybind types for bad files
@@ -85,7 +93,7 @@ class OnnxDetector:
     def __init__(self, cfg: DetectorSection) -> None:
         self.cfg = cfg
         self.path = cfg.model_path
-        self.session = open_session(self.path, cfg.threads, hint=self.hint)
+        self.session = open_session(self.path, cfg.threads, hint=self.hint, spinning=cfg.spinning)
         inp = self.session.get_inputs()[0]
         self.input_name = inp.name
         self.input_width, self.input_height = self._input_size(inp.shape)

@@ -43,7 +43,11 @@ PIXEL, TRACK, NEAREST, CLEAR = 0, 1, 2, 3  # heeler_msgs/SelectTarget modes
 
 @dataclass
 class PerceptionTiming:
-    """What perception itself cost: frames, wall and CPU seconds inside ``handle`` (no decoding, no simulator)."""
+    """What perception itself cost: frames, wall and CPU seconds inside ``handle`` (no decoding, no simulator).
+
+    CPU is the process's (``time.process_time``, every thread): onnxruntime infers on threads of its
+    own, which the calling thread's clock would miss. Whatever else the process runs meanwhile counts too.
+    """
 
     frames: int = 0
     wall_s: float = 0.0
@@ -120,13 +124,13 @@ class PerceptionStage:
         return self._timed(msg)
 
     def _timed(self, frame: CameraFrame) -> list[Output]:
-        w0, c0 = time.perf_counter(), time.thread_time()
+        w0, c0 = time.perf_counter(), time.process_time()
         out = self._frame(frame)
         if out:
             t = self.timing
             t.frames += 1
             t.wall_s += time.perf_counter() - w0
-            t.cpu_s += time.thread_time() - c0
+            t.cpu_s += time.process_time() - c0
         return out
 
     def _detect(self, frame: CameraFrame) -> Detections | None:
