@@ -44,7 +44,7 @@ from common.config.perception import INT8_MODEL, DetectorSection, TrackerSection
 from common.frames import FramePairer  # noqa: E402
 from workstation_side.detection import make_detector  # noqa: E402
 from workstation_side.tracking import Tracker  # noqa: E402
-from workstation_side.tracking.evaluation import (  # noqa: E402
+from bench.mot_metrics import (  # noqa: E402
     degrade, detection_score, read_mot, track_sequence, tracking_score)
 
 DATA = Path(os.environ.get("HEELER_DATA", REPO.parent / "shared" / "data"))
