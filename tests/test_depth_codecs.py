@@ -12,6 +12,7 @@ import pytest
 from common import keys
 from common import messages as m
 from common import png16, rvl
+from common.buffers import BufferPool
 from common.codecs import DEPTH_FORMATS, ImageCodec, depth_compression
 from common.errors import CodecError
 from common.frames import FramePairer
@@ -196,3 +197,32 @@ def test_a_corrupt_image_is_refused_on_arrival_and_its_partner_waits() -> None:
     assert pairer.handle(keys.DEPTH, codec.depth_message(depth, 5, "c"), 0) == ()
     (_topic, frame), = pairer.handle(keys.COLOR, codec.color_message(color, 5, "c"), 0)
     assert frame.depth is not None and int(frame.depth[3, 3]) == 900
+
+
+def test_a_buffer_is_lent_again_only_when_nobody_holds_it() -> None:
+    pool = BufferPool((4, 5), np.uint16, limit=2)
+    a = pool.take()
+    b = pool.take()
+    assert a is not b and pool.allocated == 2
+    view = a[1:3]
+    del a
+    c = pool.take()                       # a view keeps its base: a new one (beyond the limit, not kept)
+    assert c is not b and c.base is None and pool.allocated == 3
+    del view, c
+    assert pool.take() is pool._buffers[0]
+
+
+def test_frames_the_pairer_handed_out_are_never_overwritten() -> None:
+    codec = ImageCodec()
+    pairer = FramePairer(shape=(24, 32), window=2)
+    kept = []
+    for i in range(12):
+        stamp = 1_000_000_000 + i * 33_000_000
+        pairer.handle(keys.DEPTH, codec.depth_message(np.full((24, 32), 500 + i, np.uint16), stamp, "c"), 0)
+        (_t, frame), = pairer.handle(keys.COLOR, codec.color_message(np.full((24, 32, 3), 10 * i, np.uint8),
+                                                                     stamp, "c"), 0)
+        if i % 3 == 0:
+            kept.append((i, frame))                 # some frames kept, the others dropped at once
+    for i, frame in kept:
+        assert int(frame.depth[0, 0]) == 500 + i and abs(int(frame.color[0, 0, 0]) - 10 * i) <= 3
+    assert pairer._depth_pool.allocated < 12     # the dropped frames' buffers were reused
