@@ -8,18 +8,20 @@ import sys
 from pathlib import Path
 
 from bench.all import BENCHES, Bench, declared_figures, run_bench
-from tools.readme_figures import quoted_keys, rewrite
+from tools.readme_figures import pages, quoted_keys, rewrite
 
 REPO = Path(__file__).resolve().parent.parent
 
 
 def test_every_figure_the_readme_quotes_is_a_key_bench_all_reports() -> None:
-    text = (REPO / "README.md").read_text()
-    quoted = quoted_keys(text)
-    assert quoted, "README.md quotes no figure with its key (<!--fig:KEY-->value<!--/fig-->)"
-    assert text.count("<!--fig:") == text.count("<!--/fig-->") == len(quoted), "a figure marker is not closed"
-    unknown = sorted(set(quoted) - set(declared_figures()))
-    assert unknown == [], f"README.md quotes keys no registered bench declares: {unknown}"
+    assert quoted_keys((REPO / "README.md").read_text()), "README.md quotes no figure with its key"
+    declared = set(declared_figures())
+    for page in pages():
+        text = page.read_text()
+        quoted = quoted_keys(text)
+        assert text.count("<!--fig:") == text.count("<!--/fig-->") == len(quoted), f"{page}: a marker is not closed"
+        unknown = sorted(set(quoted) - declared)
+        assert unknown == [], f"{page.name} quotes keys no registered bench declares: {unknown}"
 
 
 def test_registered_benches_are_scripts_with_a_json_option() -> None:
