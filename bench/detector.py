@@ -61,7 +61,7 @@ FIGURES = {
     "detector.perception.frame_ms": "{:.1f} ms",
     "detector.perception.detector_ms": "{:.1f} ms",
     "detector.perception.decode_ms": "{:.2f} ms",
-    "detector.perception.cpu_over_wall": "{:.2f}",
+    "detector.perception.cpu_over_detector_cpu": "{:.2f}",
     "detector.live.perception_over_detector": "{:.2f}",
     "detector.live.cpu_over_detector_cpu": "{:.2f}",
     "detector.live.frame_ms": "{:.1f} ms",
@@ -154,26 +154,28 @@ def bench_perception(rounds: int) -> dict:
 
     for _ in range(cfg.perception.auto_select_frames + 5):   # tracks confirmed, the target selected
         perception_frame()
-    frame_s, decode_s, alone_s, cpu_s = [], [], [], []
+    frame_s, decode_s, alone_s, cpu_s, alone_cpu_s = [], [], [], [], []
     for _ in range(rounds):
         c0 = time.process_time()
         f, d = perception_frame()
         cpu_s.append(time.process_time() - c0)
         frame_s.append(f)
         decode_s.append(d)
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         stage.detector.detect(decoded)
         alone_s.append(time.perf_counter() - t0)
+        alone_cpu_s.append(time.process_time() - c0)
     state = stage.last.verdict.state if stage.last else "none"
-    fr, al, de, cpu = (float(np.median(v)) * 1e3 for v in (frame_s, alone_s, decode_s, cpu_s))
+    fr, al, de, cpu, alone_cpu = (float(np.median(v)) * 1e3 for v in (frame_s, alone_s, decode_s, cpu_s, alone_cpu_s))
     print(f"\nperception on the PCL pair ({len(stage.last.boxes) if stage.last else 0} people, identifier "
           f"{state}, detector threads {cfg.detector.threads}, spinning {'on' if cfg.detector.spinning else 'off'}; "
           f"{rounds} interleaved frames, medians):")
     print(f"  perception frame {fr:.1f} ms (decode {de:.2f} ms), detector alone {al:.1f} ms: "
-          f"perception ÷ detector {fr / al:.2f}; process CPU per perception frame {cpu:.1f} ms")
+          f"perception ÷ detector {fr / al:.2f}; process CPU per frame {cpu:.1f} ms vs {alone_cpu:.1f} ms "
+          f"({cpu / alone_cpu:.2f})")
     return {"detector.perception_over_detector": fr / al, "detector.perception.frame_ms": fr,
             "detector.perception.detector_ms": al, "detector.perception.decode_ms": de,
-            "detector.perception.cpu_over_wall": cpu / fr}
+            "detector.perception.cpu_over_detector_cpu": cpu / alone_cpu}
 
 
 def _camera(port: int, go, stop) -> None:

@@ -106,7 +106,9 @@ class ImageCodec:
         when corrupt or of the wrong size.
 
         JPEG goes through libjpeg-turbo's TurboJPEG API (simplejpeg): the same pixels as OpenCV's
-        decoder, several times faster here (bench/wire.py), and into a buffer the caller keeps.
+        decoder, written into a buffer the caller keeps. OpenCV's ``imdecode`` allocates a new image
+        every call, and on the development machines took 1.1 to 10 ms for the same 640 x 480 JPEG
+        depending on the process's allocation history; into a reused buffer it is about 1 ms (bench/wire.py).
         """
         buf = _as_u8(data)
         _check_color_bytes(buf)
