@@ -37,8 +37,8 @@ class FramePairer:
     that delivers it, outside any lock (``concurrent``: the bus does not serialise this stage):
     the workstation's color and depth subscriptions each drain on a thread of their own, so on two
     cores the color image decodes while the depth image is still arriving or decoding, and a pair
-    is ready when the slower of the two is, with no hand-off between threads. OpenCV's JPEG
-    decoder, libdeflate and zstd release the GIL. With ``shape`` known, images are decoded into
+    is ready when the slower of the two is, with no hand-off between threads. libjpeg-turbo
+    (simplejpeg), libdeflate and zstd release the GIL. With ``shape`` known, images are decoded into
     reused buffers (:class:`~common.buffers.BufferPool`). Only the pairing itself is locked. Decoded
     images wait (at most ``window`` per stream) until their partner comes; a stream whose partner
     never comes (a color-only camera) is passed on alone once no depth has been seen for
