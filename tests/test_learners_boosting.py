@@ -34,7 +34,7 @@ def test_ozaboost_matches_a_hand_traced_update():
     # λ0_sc = 1, λ ← 1·1/(2·1) = 0.5; learner 1: k1 = 0 (0.5822 ≤ e^-0.5 = 0.6065), abstains
     m.learn_one([0.9], 1)
     assert m.lam_sc.tolist() == [1, 0] and m.lam_sw.tolist() == [0, 0]
-    assert m.weak.bank.w[:, 0, :].tolist() == [[0, 2], [0, 0]]
+    assert m.weak.bank.w[:, 0, :].T.tolist() == [[0, 2], [0, 0]]   # (learner, class) of feature 0
     # sample 3 (0.3, y=0), λ=1: k0 = 0, learner 0 says 1, wrong: λ0_sw = 1, λ ← 1·2/(2·1) = 1;
     # learner 1: k1 = 1 (0.368 < 0.4331 ≤ 0.736), learns (0.3, 0), right: λ1_sc = 1
     m.learn_one([0.3], 0)
