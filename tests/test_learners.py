@@ -47,42 +47,6 @@ def test_stump_weight_equals_repeated_samples():
     np.testing.assert_allclose(a.predict_proba_many(X), b.predict_proba_many(X))
 
 
-@pytest.mark.parametrize("n_classes", [2, 3])
-def test_bank_lookahead_is_the_answer_after_learning(n_classes):
-    rng = np.random.default_rng(4)
-    bank = StumpBank(6, 3, n_classes)
-    X, y = separable_stream(60, seed=2, n_classes=n_classes)
-    X = np.concatenate([X, rng.random((60, 1))], axis=1)
-    for t in range(60):
-        bank.learn(bank.samples(X[t:t + 1], y[t:t + 1]), rng.integers(0, 3, (1, 6)).astype(float))
-    x, c = np.array([[0.5, 0.2, np.nan]]), np.array([n_classes - 1])
-    table = bank.lookahead(bank.samples(x, c), np.array([0.0, 1.0, 4.0]))          # (L, K)
-    for j, k in enumerate([0.0, 1.0, 4.0]):
-        copy = StumpBank(6, 3, n_classes)
-        copy._stats[:] = bank._stats
-        copy.learn(copy.samples(x, c), np.full((1, 6), k))
-        np.testing.assert_array_equal(table[:, j], copy.answers(x, c)[0])
-
-
-def test_bank_stream_is_learning_one_sample_after_another():
-    """A stump's answers along a stream (one cumulative sum) are its lookahead answers sample by sample."""
-    rng = np.random.default_rng(8)
-    X, y = separable_stream(40, seed=6)
-    X[rng.random(X.shape) < 0.2] = np.nan
-    k = rng.integers(0, 3, 40).astype(float)
-    streamed, stepped = StumpBank(3, 2), StumpBank(3, 2)
-    got = streamed.stream(1, streamed.samples(X, y), k)
-    expected = []
-    for t in range(40):
-        one = stepped.samples(X[t:t + 1], y[t:t + 1])
-        expected.append(stepped.lookahead(one, [k[t]], [1])[0, 0])
-        stepped.learn(one, np.array([[0.0, k[t], 0.0]]))
-    streamed.settle()
-    np.testing.assert_array_equal(got, expected)
-    np.testing.assert_array_equal(streamed._stats, stepped._stats)
-    assert (got != 0).any() and (got == 0).any()  # both answers and abstentions were compared
-
-
 @pytest.mark.parametrize("make", [DecisionStump, Perceptron, GaussianNB, HoeffdingTree])
 @pytest.mark.parametrize("n_classes", [2, 3])
 def test_learners_learn_a_separable_stream(make, n_classes):

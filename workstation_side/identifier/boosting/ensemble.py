@@ -32,7 +32,7 @@ class WeakEnsemble:
     def learn(self, x: np.ndarray, y: int, weights: np.ndarray) -> None:
         """Learner l learns (x, y) with weight ``weights[l]``; 0 skips it."""
         if self.bank is not None:
-            self.bank.learn(self.bank.samples(x, [y]), np.asarray(weights)[None, :])
+            self.bank.learn(x[None, :], [y], np.asarray(weights)[None, :])
             return
         for model, w in zip(self.models, weights):
             if w > 0:

@@ -39,7 +39,8 @@ import math
 import numpy as np
 
 from workstation_side.identifier.boosting.ensemble import LearnerFactory, WeakEnsemble, weighted_vote
-from workstation_side.identifier.boosting.poisson import NORMAL_ABOVE, poisson_from_uniform, poisson_from_uniforms
+from workstation_side.identifier.boosting.oza_kernels import frame_draws, model_weights, sequence
+from workstation_side.identifier.boosting.poisson import poisson_from_uniform
 from workstation_side.identifier.learners.base import FeatureVector, OnlineClassifier, as_matrix, as_vector
 from workstation_side.identifier.learners.stump import RIGHT, WRONG, BinaryScores
 
@@ -71,57 +72,31 @@ class OzaBoost(OnlineClassifier):
         """Oza's step: learner m's answer is taken after it learnt its k copies."""
         v, c = as_vector(x, self.n_features), self._check_label(y)
         lam = _weight(w)
-        u = self.rng.random(self.n_models).tolist()
+        u = self.rng.random(self.n_models)
         if lam == 0.0:
             return
         self._learnt()
-        bank = self.weak.bank
-        if bank is None:
-            def outcome(m: int, k: int) -> int:
-                model = self.weak.models[m]
-                if k:
-                    model.learn_one(v, c, float(k))
-                return model.verdict_one(v, c)
-            self._chain(u, lam, outcome)
+        if self.weak.bank is None:
+            self._learn_generic(u.tolist(), v, c, lam)
             return
-        one = bank.samples(v, [c])
-        row = bank.lookahead(one, self._ks).tolist()
-        kmax = len(self._ks) - 1
-
-        def looked_up(m: int, k: int) -> int:
-            if k <= kmax:
-                return row[m][k]
-            return int(bank.lookahead(one, np.array([k]), np.array([m]))[0, 0])
-
-        ks = self._chain(u, lam, looked_up)
-        bank.learn(one, np.asarray(ks, dtype=np.float64)[None, :])
+        self._sequence(v[None, :], np.array([c], dtype=np.intp), np.array([lam]), u[None, :])
 
     def learn_stream(self, X: np.ndarray, Y: np.ndarray, weights: np.ndarray | None = None) -> None:
-        """:meth:`learn_one` on each row of X in turn — the same result bit for bit, in L vectorised steps."""
+        """:meth:`learn_one` on each row of X in turn, in one call: the same result bit for bit."""
         X, Y, lam = self._batch(X, Y, weights)
         U = self.rng.random((len(X), self.n_models))
-        use = lam > 0
-        if not use.all():
-            X, Y, lam, U = X[use], Y[use], lam[use], U[use]
         if not len(X):
             return
         self._learnt()
-        bank = self.weak.bank
-        if bank is None:
-            for s in range(len(X)):  # the generic learners have no stream path: Oza's steps one by one
+        if self.weak.bank is None:
+            for s in np.flatnonzero(lam > 0).tolist():
                 self._learn_generic(U[s].tolist(), X[s], int(Y[s]), float(lam[s]))
             return
-        samples = bank.samples(X, Y)
-        zero = np.zeros(1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for m in range(self.n_models):
-                outcome = bank.stream(m, samples, poisson_from_uniforms(U[:, m], lam))
-                right, wrong = outcome == RIGHT, outcome == WRONG
-                # λsc and λsw after each sample, accumulated in sample order as learn_one adds them
-                sc = np.cumsum(np.concatenate([self.lam_sc[m:m + 1], np.where(right, lam, zero)]))[1:]
-                sw = np.cumsum(np.concatenate([self.lam_sw[m:m + 1], np.where(wrong, lam, zero)]))[1:]
-                lam = np.where(right, lam * ((sc + sw) / (2.0 * sc)), np.where(wrong, lam * ((sc + sw) / (2.0 * sw)), lam))
-                self.lam_sc[m], self.lam_sw[m] = sc[-1], sw[-1]
+        self._sequence(X, Y, lam, U)
+
+    def _sequence(self, X: np.ndarray, Y: np.ndarray, lam: np.ndarray, U: np.ndarray) -> None:
+        bank = self.weak.bank
+        sequence(bank.sums, self.lam_sc, self.lam_sw, U, lam, np.ascontiguousarray(X), Y, bank.var_floor)
         bank.settle()
 
     def learn_many(self, X: np.ndarray, Y: np.ndarray, weights: np.ndarray | None = None) -> None:
@@ -129,8 +104,8 @@ class OzaBoost(OnlineClassifier):
 
         Every learner's answer on every sample is the one it gave before the frame — if this very array
         was just scored by :meth:`predict_proba_many`, those answers are reused. Each sample's chain over
-        the learners (Poisson draws from the frame's uniforms, λ^sc/λ^sw bookkeeping) then runs in turn
-        over plain floats, and all the k's are learnt in one update.
+        the learners (Poisson draws from the frame's uniforms, λ^sc/λ^sw bookkeeping) then runs in turn,
+        and all the k's are learnt in one update.
         """
         X, Y, lam = self._batch(X, Y, weights)
         U = self.rng.random((len(X), self.n_models))
@@ -139,13 +114,14 @@ class OzaBoost(OnlineClassifier):
         bank = self.weak.bank
         scores, self._scores = self._scores, None
         if bank is not None:
-            table = bank.answers(X, Y, scores).tolist()
+            table = bank.answers(X, Y, scores)
         else:
-            table = [[m.verdict_one(X[s], int(Y[s])) for m in self.weak.models] for s in range(len(X))]
-        ks = self._draws(U, lam.tolist(), table)
+            table = np.array([[m.verdict_one(X[s], int(Y[s])) for m in self.weak.models] for s in range(len(X))],
+                             dtype=np.int8)
+        ks = self._draws(U, lam, table)
         self._learnt()
         if bank is not None:
-            bank.learn(bank.samples(X, Y), ks)
+            bank.learn(X, Y, ks)
             return
         for s in range(len(X)):
             for model, k in zip(self.weak.models, ks[s].tolist()):
@@ -168,47 +144,11 @@ class OzaBoost(OnlineClassifier):
             raise ValueError("sample weights must be one finite, non-negative number per sample")
         return X, Y, lam
 
-    def _draws(self, U: np.ndarray, lams: list[float], outcomes: list[list[int]]) -> np.ndarray:
-        """Each learner's k for each sample (S, L) when every outcome is known beforehand (the frame-synchronous
-        update): the chains run sample after sample, updating λ^sc and λ^sw.
-
-        The same arithmetic as :meth:`_chain` with :func:`poisson_from_uniform`, over plain floats. Most draws
-        are 0 (λ shrinks along a chain of learners that get the sample right): u ≤ e^−λ, which holds for sure
-        while λ is below −ln u by more than rounding can move either — those skip the inversion.
-        """
-        S, L = U.shape
-        ks = np.zeros((S, L))
-        with np.errstate(divide="ignore"):
-            sure_zero = (-np.log(U) * (1.0 - 1e-12) - 1e-12).tolist()
-        uniforms = U.tolist()
-        sc, sw = self.lam_sc.tolist(), self.lam_sw.tolist()
-        exp = math.exp
-        for s, (lam, row) in enumerate(zip(lams, outcomes)):
-            if lam <= 0.0:
-                continue
-            below, u = sure_zero[s], uniforms[s]
-            for m, r in enumerate(row):
-                if lam > below[m]:
-                    if lam > NORMAL_ABOVE:
-                        ks[s, m] = poisson_from_uniform(u[m], lam)
-                    else:
-                        p = exp(-lam)
-                        cdf, k, um = p, 0, u[m]
-                        while um > cdf and k < 1000:
-                            k += 1
-                            p *= lam / k
-                            cdf += p
-                        if k:
-                            ks[s, m] = k
-                if r == RIGHT:
-                    a = sc[m] + lam
-                    sc[m] = a
-                    lam *= (a + sw[m]) / (2.0 * a)
-                elif r == WRONG:
-                    b = sw[m] + lam
-                    sw[m] = b
-                    lam *= (sc[m] + b) / (2.0 * b)
-        self.lam_sc[:], self.lam_sw[:] = sc, sw
+    def _draws(self, U: np.ndarray, lam: np.ndarray, outcomes: np.ndarray) -> np.ndarray:
+        """Each learner's k for each sample (S, L) when every outcome (S, L) is known beforehand (the frame-
+        synchronous update), λ^sc and λ^sw updated as the chains run (:func:`.oza_kernels.frame_draws`)."""
+        ks = np.empty(U.shape)
+        frame_draws(U, lam, outcomes, self.lam_sc, self.lam_sw, ks)
         return ks
 
     def _learn_generic(self, u: list[float], v: np.ndarray, c: int, lam: float) -> None:
@@ -249,18 +189,15 @@ class OzaBoost(OnlineClassifier):
         return self._alpha
 
     def _model_weights(self) -> np.ndarray:
-        # (1 − ε)/ε = (λsc + a)/(λsw + a); ε < ½ exactly where λsc > λsw; ε ≥ 1e-6 caps the ratio
-        a = self.error_prior
-        with np.errstate(divide="ignore", invalid="ignore"):
-            odds = (self.lam_sc + a) / (self.lam_sw + a)
-        return np.where(self.lam_sc > self.lam_sw, np.log(np.minimum(odds, _MAX_ODDS)), 0.0)
+        out = np.empty(self.n_models)
+        model_weights(self.lam_sc, self.lam_sw, float(self.error_prior), _MAX_ODDS, out)
+        return out
 
     def predict_proba_many(self, X: np.ndarray) -> np.ndarray:
         X = as_matrix(X, self.n_features)
         bank = self.weak.bank
         if bank is not None and bank.binary:
-            self._scores = scores = bank.binary_scores(X)  # learn_many on the same array reuses the answers
-            p1 = bank.binary_vote(scores, self.model_weights())
+            p1, self._scores = bank.score_frame(X, self.model_weights())  # learn_many on this X reuses the answers
             out = np.empty((len(X), 2))
             out[:, 1] = p1
             np.subtract(1.0, p1, out=out[:, 0])

@@ -1,4 +1,4 @@
-"""Online weighted decision stumps, stored as one bank so a whole ensemble is vectorised.
+"""Online weighted decision stumps, stored as one bank so a whole ensemble is learnt and queried at once.
 
 A stump looks at ONE feature. For every feature it keeps, per class, the weighted count, sum
 and sum of squares of the values it was shown. With a variance pooled over the classes the
@@ -8,22 +8,10 @@ decision is a single threshold between the class means (the online stump of Grab
 separates the classes best so far, by Fisher's ratio (between-class over pooled within-class
 scatter), which the kept sums give in closed form — nothing else has to be remembered.
 
-:class:`StumpBank` holds L such stumps as one array of sums, so an ensemble's answers for a whole
-frame are a fixed handful of numpy operations, whatever L and the number of people. It learns
-three ways, each adding the same per-sample sums and judging with the same function, so they
-agree bit for bit:
-
-* :meth:`StumpBank.learn` — every stump learns every sample with its own weight, in one matrix
-  product (the identifier's frame);
-* :meth:`StumpBank.lookahead` — each stump's answer on a sample after it learnt k copies of it,
-  for several k at once, changing nothing (Oza's step for one sample needs the answer after the
-  k copies before the next stump's k can be drawn);
-* :meth:`StumpBank.stream` — one stump learns a sequence of samples in order, and its answer on
-  each right after learning it comes out of one cumulative sum over the sequence (Oza's steps
-  for a whole stream, stump by stump: the paper's initial training in one batch).
-
-With two classes a stump's answer is a log-odds linear in its feature, bias + slope·(x − mid),
-so scoring a frame is one gather of the chosen features and a few array operations.
+:class:`StumpBank` holds L such stumps as one (3, C, F, L) array of sums. Its loops — choosing each
+stump's feature, a stump's answer, learning, and for two classes scoring a frame — are compiled
+(:mod:`.stump_kernels`), so a frame of a few people costs a few calls, whatever L; with two classes a
+stump's answer is a log-odds linear in its feature, bias + slope·(x − mid).
 """
 
 from __future__ import annotations
@@ -31,72 +19,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import expit
 
+from workstation_side.identifier.learners import stump_kernels as kernels
 from workstation_side.identifier.learners.base import FeatureVector, OnlineClassifier, as_matrix, as_vector, softmax
 
 ABSTAIN, WRONG, RIGHT = 0, -1, 1
-_TINY = 1e-300  # divisor where a weight is 0: the sums there are 0 too, so the quotient is 0
-
-
-def _class_sum(a: np.ndarray, axis: int = 0) -> np.ndarray:
-    """Sum over the class axis; for two classes one addition, the same value as ``sum``."""
-    if a.shape[axis] == 2:
-        return a[(slice(None),) * axis + (0,)] + a[(slice(None),) * axis + (1,)]
-    return a.sum(axis=axis)
-
-
-def _fisher(stats: np.ndarray, var_floor: float) -> tuple[np.ndarray, ...]:
-    """Means (C, F, ...), pooled variances, Fisher ratios and total weights (F, ...) from sums (3, C, F, ...).
-
-    Where a class has no weight its sums are 0, so its mean and scatter come out 0 without a mask; a
-    feature nobody has seen gets ratio −1, below any seen feature's.
-    """
-    w, s1, s2 = stats
-    mu = s1 / np.maximum(w, _TINY)
-    wtot, sum1 = _class_sum(stats[:2], axis=1)
-    safe_tot = np.maximum(wtot, _TINY)
-    var = np.maximum(_class_sum(s2 - s1 * mu) / safe_tot, var_floor)
-    grand = sum1 / safe_tot
-    between = _class_sum(w * np.square(mu - grand)) / safe_tot
-    return mu, var, np.where(wtot > 0, between / var, -1.0), wtot
-
-
-def _judge(stats: np.ndarray, x0: np.ndarray, known: np.ndarray, y: np.ndarray, var_floor: float) -> np.ndarray:
-    """RIGHT/WRONG/ABSTAIN (int8, shape (...)) of stumps with sums ``stats`` (3, C, F, ...) on samples
-    ``x0``/``known`` (broadcastable to (F, ...)) of labels ``y`` (broadcastable to (...))."""
-    mu, var, ratio, wtot = _fisher(stats, var_floor)
-    f = np.argmax(ratio, axis=0)[None]                                          # (1, ...)
-    pick = lambda a: np.take_along_axis(a, f, axis=0)[0]                        # noqa: E731  (F, ...) → (...)
-    pick_c = lambda a: np.take_along_axis(a, f[None], axis=1)[:, 0]             # noqa: E731  (C, F, ...) → (C, ...)
-    able = pick(np.broadcast_to(known, ratio.shape) & (wtot > 0))
-    xf = pick(np.broadcast_to(x0, ratio.shape))
-    with np.errstate(divide="ignore"):
-        logits = np.log(pick_c(stats[0])) - (xf - pick_c(mu)) ** 2 / (2.0 * pick(var))
-    right = np.argmax(logits, axis=0) == y
-    return np.where(able, np.where(right, RIGHT, WRONG), ABSTAIN).astype(np.int8)
-
-
-@dataclass(frozen=True)
-class Samples:
-    """Samples as the bank learns them, one column per sample: values with unknowns as 0 (F, S), which are
-    known (F, S), labels (S,), and ``placed`` (3, C, F, S): each sample's moments (known, x, x²) in its
-    class's slot, zeros in the others — what learning it once adds to the sums."""
-
-    x0: np.ndarray
-    known: np.ndarray
-    y: np.ndarray
-    placed: np.ndarray
-
-    def increments(self, k: np.ndarray) -> np.ndarray:
-        """What sample s adds with weight ``k[s]``, as sums (3, C, F, S)."""
-        return self.placed * k
 
 
 @dataclass(frozen=True)
 class BinaryScores:
-    """What a two-class bank said about a frame: each stump's log-odds of class 1 (N, L), and which stumps
-    could answer (N, L) (a known feature and something learnt). :meth:`StumpBank.answers` reuses it."""
+    """What a two-class bank said about a frame (:meth:`StumpBank.score_frame`): each stump's log-odds of class 1
+    (N, L), and which stumps could answer (N, L): a known feature and something learnt. :meth:`StumpBank.answers`
+    on the same frame reuses it."""
 
     X: np.ndarray
     log_odds: np.ndarray
@@ -107,8 +41,7 @@ class StumpBank:
     """L online decision stumps over F features and C classes, learnt and queried together.
 
     The sums are one (3, C, F, L) array — Σ weight, Σ w·x, Σ w·x² per class, feature and learner
-    (``w``, ``s1``, ``s2`` are views of shape (C, F, L)) — laid out so that every operation on them
-    runs over contiguous memory and learning a frame is one matrix product.
+    (``w``, ``s1``, ``s2`` are views of shape (C, F, L)).
     """
 
     def __init__(self, n_learners: int, n_features: int, n_classes: int = 2, *, var_floor: float = 1e-4) -> None:
@@ -117,8 +50,9 @@ class StumpBank:
         self._stats = np.zeros((3, n_classes, n_features, n_learners))
         self.w, self.s1, self.s2 = self._stats            # views
         self._rows = np.arange(n_learners)
-        self._classes = np.arange(n_classes, dtype=np.intp)[:, None]
-        self._params = np.empty((4, n_features, n_learners))  # per feature and stump: bias, slope, mid, weight
+        self._f = np.zeros(n_learners, dtype=np.intp)
+        self._var_f = np.ones(n_learners)
+        self._params = np.zeros((4, n_learners))  # bias, slope, mid (two classes), weight seen
         self._refresh()
 
     @property
@@ -129,47 +63,21 @@ class StumpBank:
     def binary(self) -> bool:
         return self.shape[2] == 2
 
-    # -- samples ----------------------------------------------------------------------------------
-    def samples(self, X: np.ndarray, Y: np.ndarray) -> Samples:
-        """(S, F) values (NaN = unknown) and (S,) labels as the bank learns them."""
-        XT = np.atleast_2d(X).T
-        Y = np.asarray(Y, dtype=np.intp).reshape(-1)
-        moments = np.empty((3,) + XT.shape)
-        known = XT == XT
-        x0 = np.where(known, XT, 0.0)
-        moments[0], moments[1] = known, x0
-        np.multiply(x0, x0, out=moments[2])
-        onehot = (self._classes == Y).astype(np.float64)                  # (C, S)
-        return Samples(x0, known, Y, moments[:, None] * onehot[:, None, :])
+    @property
+    def sums(self) -> np.ndarray:
+        """The sums (3, C, F, L) themselves, for compiled learning loops (:mod:`..boosting.oza_kernels`); call
+        :meth:`settle` after changing them."""
+        return self._stats
 
     # -- what answers need ------------------------------------------------------------------------
     def _refresh(self) -> None:
         """Recompute what answers need (each stump's chosen feature and its parameters) after learning."""
-        mu, var, ratio, wtot = self._fit = _fisher(self._stats, self.var_floor)
-        self._f = f = np.argmax(ratio, axis=0)
+        kernels.choose(self._stats, self.var_floor, self._f, self._var_f, self._params)
         self._general = None
-        if self.binary:
-            P = self._params
-            with np.errstate(divide="ignore", invalid="ignore"):
-                logw = np.log(self.w)
-                np.subtract(logw[1], logw[0], out=P[0])
-            np.divide(np.subtract(mu[1], mu[0]), var, out=P[1])
-            np.multiply(np.add(mu[0], mu[1]), 0.5, out=P[2])
-            P[3] = wtot
-            chosen = P[:, f, self._rows]                                     # (4, L)
-            self._bias, self._slope, self._mid = chosen[0], chosen[1], chosen[2]
-            self._seen_f = chosen[3] > 0
-        else:
-            self._seen_f = wtot[f, self._rows] > 0
 
-    def _general_params(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """log class weights (L, C), class means (L, C) and 1/(2σ²) (L,) of each stump's chosen feature."""
-        if self._general is None:
-            mu, var, _, _ = self._fit
-            f, r = self._f, self._rows
-            with np.errstate(divide="ignore"):
-                self._general = (np.log(self.w[:, f, r]).T, mu[:, f, r].T, 0.5 / var[f, r])
-        return self._general
+    def settle(self) -> None:
+        """Make answers reflect sums changed in place."""
+        self._refresh()
 
     def chosen_features(self) -> np.ndarray:
         """The feature each stump currently answers with, shape (L,)."""
@@ -178,68 +86,51 @@ class StumpBank:
     # -- answers ----------------------------------------------------------------------------------
     def proba(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-learner class probabilities (N, L, C) and which learners could answer (N, L)."""
-        logw, mu, inv2var = self._general_params()
+        if self._general is None:  # log w_c, μ_c, 1/(2σ²) of each stump's chosen feature
+            w, s1 = self.w[:, self._f, self._rows], self.s1[:, self._f, self._rows]
+            with np.errstate(divide="ignore"):
+                self._general = (np.log(w).T, (s1 / np.maximum(w, kernels.TINY)).T, 0.5 / self._var_f)
+        logw, mu, inv2var = self._general
         xm = X[:, self._f]                                                   # (N, L)
-        valid = self._seen_f & ~np.isnan(xm)
+        valid = (self._params[3] > 0) & ~np.isnan(xm)
         d = np.where(valid, xm, 0.0)[..., None] - mu
         p = softmax(logw - d * d * inv2var[:, None])
         return np.where(valid[..., None], p, 1.0 / self.shape[2]), valid
 
-    def binary_scores(self, X: np.ndarray) -> BinaryScores:
-        """Each stump's log-odds of class 1 on every row of X (two classes only): NaN where it cannot answer."""
-        xm = X.take(self._f, axis=1)
-        return BinaryScores(X, self._bias + self._slope * (xm - self._mid), (xm == xm) & self._seen_f)
-
-    def binary_vote(self, scores: BinaryScores, alpha: np.ndarray) -> np.ndarray:
-        """P(class 1) (N,): Σ_l α_l p_l / Σ_l α_l over the stumps that answered; ½ where none did."""
-        p1 = np.where(scores.able, expit(scores.log_odds), 0.0)
-        den = scores.able @ alpha
-        return np.divide(p1 @ alpha, den, out=np.full(len(den), 0.5), where=den > 0)
+    def score_frame(self, X: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray, BinaryScores]:
+        """Two classes: P(class 1) of every row of X as Σ_l α_l p_l / Σ_l α_l over the stumps that answered (½
+        where none did), and what each stump said."""
+        X = np.ascontiguousarray(X, dtype=np.float64)
+        N, L = len(X), self.shape[0]
+        log_odds, able, p1 = np.empty((N, L)), np.empty((N, L), dtype=np.bool_), np.empty(N)
+        kernels.score_two_class(X, self._f, self._params, np.ascontiguousarray(alpha, dtype=np.float64),
+                                log_odds, able, p1)
+        return p1, BinaryScores(X, log_odds, able)
 
     def answers(self, X: np.ndarray, Y: np.ndarray, scores: BinaryScores | None = None) -> np.ndarray:
         """RIGHT/WRONG/ABSTAIN of every learner on every sample as the bank is now, (S, L) int8.
 
-        ``scores`` (two classes): :meth:`binary_scores` of this X, if the frame was just scored."""
-        Y = np.asarray(Y).reshape(-1, 1)
+        ``scores`` (two classes): :meth:`score_frame`'s of this X, if the frame was just scored."""
+        Y = np.ascontiguousarray(Y, dtype=np.intp).reshape(-1)
         if self.binary:
-            s = scores if scores is not None and scores.X is X else self.binary_scores(X)
-            right = (s.log_odds > 0) == (Y == 1)
-            able = s.able
-        else:
-            p, able = self.proba(X)
-            right = np.argmax(p, axis=-1) == Y
+            s = scores if scores is not None and scores.X is X else self.score_frame(X, np.zeros(self.shape[0]))[1]
+            out = np.empty(s.able.shape, dtype=np.int8)
+            kernels.answers_two_class(s.log_odds, s.able, Y, out)
+            return out
+        p, able = self.proba(X)
+        right = np.argmax(p, axis=-1) == Y[:, None]
         return np.where(able, np.where(right, RIGHT, WRONG), ABSTAIN).astype(np.int8)
 
+    def answer_one(self, learner: int, x: np.ndarray, y: int) -> int:
+        """RIGHT/WRONG/ABSTAIN of one stump on one sample, as Oza's step judges it (:func:`.stump_kernels.answer`)."""
+        return int(kernels.answer(self._stats, learner, np.ascontiguousarray(x, dtype=np.float64), y, self.var_floor))
+
     # -- learning ---------------------------------------------------------------------------------
-    def lookahead(self, samples: Samples, ks: np.ndarray, learners: np.ndarray | None = None) -> np.ndarray:
-        """RIGHT/WRONG/ABSTAIN of each learner on the first sample after it learnt it with weight k.
-
-        ``ks`` (K,). Returns int8 (L', K) for the selected learners (all by default). Nothing changes.
-        """
-        sel = slice(None) if learners is None else np.asarray(learners)
-        inc = samples.placed[..., :1] * np.asarray(ks, dtype=np.float64)               # (3, C, F, K)
-        out = _judge(self._stats[..., None, sel] + inc[..., None], samples.x0[:, :1, None],
-                     samples.known[:, :1, None], samples.y[0], self.var_floor)           # (K, L')
-        return out.T
-
-    def learn(self, samples: Samples, weights: np.ndarray) -> None:
-        """Learner l learns sample s with weight ``weights[s, l]`` (0 = not at all), all in one update."""
-        S = len(samples.y)
-        K = np.asarray(weights, dtype=np.float64).reshape(S, -1)
-        self._stats += (samples.placed.reshape(-1, S) @ K).reshape(self._stats.shape)
-        self._refresh()
-
-    def stream(self, learner: int, samples: Samples, k: np.ndarray) -> np.ndarray:
-        """Learner ``learner`` learns the samples in order, sample s with weight ``k[s]``; returns its
-        RIGHT/WRONG/ABSTAIN on each sample right after learning it (S,). Call :meth:`settle` when done."""
-        seq = np.concatenate([self._stats[..., learner, None], samples.increments(np.asarray(k, dtype=np.float64))],
-                             axis=-1)                                               # (3, C, F, S+1)
-        np.cumsum(seq, axis=-1, out=seq)                                            # the sums after each sample
-        self._stats[..., learner] = seq[..., -1]
-        return _judge(seq[..., 1:], samples.x0, samples.known, samples.y, self.var_floor)
-
-    def settle(self) -> None:
-        """Make answers reflect what :meth:`stream` learnt."""
+    def learn(self, X: np.ndarray, Y: np.ndarray, weights: np.ndarray) -> None:
+        """Learner l learns sample s (X (S, F), labels Y (S,)) with weight ``weights[s, l]`` (0 = not at all)."""
+        X = np.ascontiguousarray(np.atleast_2d(X), dtype=np.float64)
+        K = np.ascontiguousarray(weights, dtype=np.float64).reshape(len(X), -1)
+        kernels.learn_weighted(self._stats, X, np.ascontiguousarray(Y, dtype=np.intp).reshape(-1), K)
         self._refresh()
 
 
@@ -252,15 +143,14 @@ class DecisionStump(OnlineClassifier):
 
     def learn_one(self, x: FeatureVector, y: int, w: float = 1.0) -> None:
         v = as_vector(x, self.n_features)
-        self.bank.learn(self.bank.samples(v, [self._check_label(y)]), np.array([[w]]))
+        self.bank.learn(v[None, :], [self._check_label(y)], np.array([[w]]))
 
     def predict_proba_many(self, X: np.ndarray) -> np.ndarray:
         p, _ = self.bank.proba(as_matrix(X, self.n_features))
         return p[:, 0, :]
 
     def verdict_one(self, x: np.ndarray, y: int) -> int:
-        v = as_vector(x, self.n_features)
-        return int(self.bank.answers(v[None, :], np.array([self._check_label(y)]))[0, 0])
+        return self.bank.answer_one(0, as_vector(x, self.n_features), self._check_label(y))
 
     @property
     def feature(self) -> int:
