@@ -112,7 +112,7 @@ def bench_tud(cfg: HeelerConfig) -> None:
 
 
 # -- the simulator ----------------------------------------------------------------------------------------
-def sim_sequence(cfg: HeelerConfig, scenario: str, seed: int, kind: str, seconds: float) -> tuple[Frames, Frames]:
+def sim_sequence(overrides: list[str], scenario: str, seed: int, kind: str, seconds: float) -> tuple[Frames, Frames]:
     """Truth and confirmed visible tracks of a TrailRig lockstep run with the oracle detector."""
     from bench.evaluation import detectable
     from bench.lockstep import LockstepRunner
@@ -121,7 +121,7 @@ def sim_sequence(cfg: HeelerConfig, scenario: str, seed: int, kind: str, seconds
     from robot_side.sim.rig import TrailRig
     from workstation_side.detection.oracle import OracleDetector
 
-    run_cfg = load_config(None, overrides=[f'sim.scenario="{scenario}"', f"sim.seed={seed}",
+    run_cfg = load_config(None, overrides=[*overrides, f'sim.scenario="{scenario}"', f"sim.seed={seed}",
                                            f'tracker.kind="{kind}"'])
     runner = LockstepRunner(run_cfg)
     rig = TrailRig(runner.world)
@@ -147,14 +147,13 @@ def sim_sequence(cfg: HeelerConfig, scenario: str, seed: int, kind: str, seconds
     return truth, tracks
 
 
-def bench_sim(scenarios: list[str], seeds: list[int], seconds: float) -> None:
-    base = load_config(None)
+def bench_sim(overrides: list[str], scenarios: list[str], seeds: list[int], seconds: float) -> None:
     print(f"\nsimulator, TrailRig 1.4 m behind the target, oracle detector, first {seconds:.0f} s:")
     print(HEADER)
     for scenario in scenarios:
         for seed in seeds:
             for kind in ("image", "floor"):
-                truth, tracks = sim_sequence(base, scenario, seed, kind, seconds)
+                truth, tracks = sim_sequence(overrides, scenario, seed, kind, seconds)
                 print(score_row(f"{scenario} seed {seed}, {kind}", truth, tracks), flush=True)
 
 
@@ -309,7 +308,7 @@ def main() -> int:
     if "tud" in sections:
         bench_tud(cfg) if have_tud else print(f"(no TUD figures: {TUD} not found; set HEELER_DATA)")
     if "sim" in sections:
-        bench_sim(args.scenarios.split(","), [int(s) for s in args.seeds.split(",")], args.seconds)
+        bench_sim(args.set, args.scenarios.split(","), [int(s) for s in args.seeds.split(",")], args.seconds)
     if "descriptor" in sections:
         bench_descriptor(cfg) if have_tud else print(f"(no descriptor figures: {TUD} not found)")
     if "cost" in sections:

@@ -14,8 +14,9 @@ with a covariance that says how good it is:
   else a nominal one), when the top is neither cut nor hidden. Poorly conditioned when the camera is near head height:
   the covariance says so, and the two image cues are fused by their information when both exist.
 
-A depth read where a nearer person's box covers the torso, and that disagrees with the image cues beyond
-their joint uncertainty, is the nearer person's: the image cues are used instead.
+A depth read where a nearer person's box covers the torso may be the nearer person's: it is taken to be when
+it equals theirs (within ``same_depth_m``), or disagrees with the image cues beyond their joint uncertainty;
+the image cues are used instead (or none, and the tracker goes by the image).
 
 The floor is the camera model's :class:`~common.camera.FloorPlane`, so a tilted camera (TUD-Stadtmitte's,
 from its calibration) works like the robot's level one. :class:`OdometryBuffer` gives the base's pose in
@@ -137,6 +138,7 @@ class FloorNoise:
     learnt_height_sigma_m: float = 0.04
     cut_margin_px: float = 2.0        # an edge this close to the image's border is cut
     consistency_chi2: float = 13.8    # depth vs image cues: farther apart than this (99.9 %, 2 dof) disagree
+    same_depth_m: float = 0.3         # a covered box's depth this close to its coverer's is the coverer's
 
 
 @dataclass(frozen=True)
@@ -225,33 +227,39 @@ class FloorGeometry:
         margin = np.maximum(nz.cut_margin_px, 2.0 * sigma_v)
         top_ok = (b[:, 1] > margin) & ~_behind_nearer(b, uc, b[:, 1])
         bottom_ok = (b[:, 3] < k.height - 1 - margin) & ~_behind_nearer(b, uc, b[:, 3])
-        zero = np.zeros(n)
-        foot, foot_cov = self._ray_cue(uc, b[:, 3], zero, sigma_u, sigma_v, zero)
-        head, head_cov = self._ray_cue(uc, b[:, 1], hgt, sigma_u, sigma_v, h_sigma)
-        foot_ok = bottom_ok & np.isfinite(foot).all(axis=1) & np.isfinite(foot_cov).all(axis=(1, 2))
-        head_ok = top_ok & np.isfinite(head).all(axis=1) & np.isfinite(head_cov).all(axis=(1, 2))
-        img_xy, img_cov = _fuse(foot, foot_cov, foot_ok, head, head_cov, head_ok)
-        img_ok = foot_ok | head_ok
-        source = np.where(foot_ok & head_ok, FOOT_HEAD, np.where(foot_ok, FOOT, np.where(head_ok, HEAD, NONE)))
-        xy, cov = img_xy, img_cov
         has_depth = z > 0
+        theirs = covered = np.zeros(n, dtype=bool)
+        if has_depth.any():
+            # A depth read where a nearer person covers the torso may be theirs: it is, when it is their depth
+            # too, or when it disagrees with the image cues.
+            covering = _covering_torso(b)
+            theirs = np.any(covering & (np.abs(z[:, None] - z[None, :]) <= nz.same_depth_m) & has_depth[None, :], 1)
+            covered = covering.any(axis=1)
+        # The image cues, where they are needed: without depth, or to check a covered one.
+        xy, cov = np.full((n, 2), np.nan), np.full((n, 2, 2), np.nan)
+        source = np.full(n, NONE)
+        rows = np.flatnonzero(~has_depth | covered)
+        if len(rows):
+            zero = np.zeros(len(rows))
+            foot, foot_cov = self._ray_cue(uc[rows], b[rows, 3], zero, sigma_u[rows], sigma_v[rows], zero)
+            head, head_cov = self._ray_cue(uc[rows], b[rows, 1], hgt[rows], sigma_u[rows], sigma_v[rows], h_sigma[rows])
+            foot_ok = bottom_ok[rows] & np.isfinite(foot).all(axis=1) & np.isfinite(foot_cov).all(axis=(1, 2))
+            head_ok = top_ok[rows] & np.isfinite(head).all(axis=1) & np.isfinite(head_cov).all(axis=(1, 2))
+            xy[rows], cov[rows] = _fuse(foot, foot_cov, foot_ok, head, head_cov, head_ok)
+            source[rows] = np.where(foot_ok & head_ok, FOOT_HEAD, np.where(foot_ok, FOOT, np.where(head_ok, HEAD, NONE)))
         if has_depth.any():
             d_xy, d_cov = self._depth_cue(b, z, sigma_u)
-            gap = d_xy - img_xy
-            both = d_cov + img_cov
-            with np.errstate(invalid="ignore"):
-                d2 = np.einsum("ni,nij,nj->n", gap, _inv2(both), gap)
-            # A depth is someone else's only where a nearer person covers the torso it was read on.
-            torso = b[:, 1] + 0.35 * bh
-            covered = _behind_nearer(b, uc, torso)
-            agree = has_depth & ~(covered & img_ok & (d2 > nz.consistency_chi2))
-            xy = np.where(agree[:, None], d_xy, xy)
-            cov = np.where(agree[:, None, None], d_cov, cov)
-            source = np.where(agree, DEPTH, source)
+            disagree = np.zeros(n, dtype=bool)
+            check = np.flatnonzero(covered & has_depth & (source != NONE))
+            if len(check):
+                gap = d_xy[check] - xy[check]
+                d2 = np.einsum("ni,nij,nj->n", gap, _inv2(d_cov[check] + cov[check]), gap)
+                disagree[check] = d2 > nz.consistency_chi2
+            agree = has_depth & ~theirs & ~disagree
+            xy[agree], cov[agree], source[agree] = d_xy[agree], d_cov[agree], DEPTH
         # Where the head top is seen: its height above the floor at the position found.
         height = self._head_height(b, xy, top_ok & (source != NONE) & (source != HEAD))
-        xy = np.where((source != NONE)[:, None], xy, np.nan)
-        cov = np.where((source != NONE)[:, None, None], cov, np.nan)
+        xy[source == NONE], cov[source == NONE] = np.nan, np.nan
         return FloorMeasurements(xy, cov, source, height)
 
     def _depth_cue(self, b: np.ndarray, z: np.ndarray, sigma_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -313,6 +321,20 @@ def _behind_nearer(boxes: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarra
         & (v[:, None] > boxes[None, :, 1]) & (v[:, None] < boxes[None, :, 3])
     nearer = boxes[None, :, 3] > boxes[:, None, 3] + 0.02 * (boxes[:, None, 3] - boxes[:, None, 1])
     return np.any(inside & nearer, axis=1)
+
+
+def _covering_torso(boxes: np.ndarray) -> np.ndarray:
+    """(N, N): box j is a nearer person's (bottom lower in the image) and overlaps box i's torso patch (the
+    patch :func:`common.camera.box_depth_m` reads)."""
+    n = len(boxes)
+    if n < 2:
+        return np.zeros((n, n), dtype=bool)
+    w, h = boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]
+    patch = np.stack([boxes[:, 0] + 0.35 * w, boxes[:, 1] + 0.15 * h, boxes[:, 0] + 0.65 * w, boxes[:, 1] + 0.55 * h], 1)
+    overlap = (patch[:, None, 0] < boxes[None, :, 2]) & (patch[:, None, 2] > boxes[None, :, 0]) \
+        & (patch[:, None, 1] < boxes[None, :, 3]) & (patch[:, None, 3] > boxes[None, :, 1])
+    nearer = boxes[None, :, 3] > boxes[:, None, 3] + 0.02 * h[:, None]
+    return overlap & nearer
 
 
 def _inv2(m: np.ndarray) -> np.ndarray:

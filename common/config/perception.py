@@ -87,8 +87,12 @@ class TrackerSection:
                                     doc="floor: weight of 1 − IoU with the track's predicted box in the association cost")
     appearance_weight: float = setting(1.0, ge=0.0, le=10.0,
                                        doc="floor: weight of the appearance distance in the association cost")
+    continue_limit: float = setting(0.6, gt=0.0, le=10.0,
+                                    doc="floor: a recent track continues with a detection only if their mean of "
+                                        "1 − IoU and appearance distance is below this")
     cost_limit: float = setting(0.5, gt=0.0, le=10.0,
-                                doc="floor: a pair whose weighted mean cost is this or more never matches")
+                                doc="floor: a track is given a detection by floor distance and appearance only if "
+                                    "their weighted mean is below this")
     reid_distance: float = setting(0.45, gt=0.0, le=1.0,
                                    doc="floor: a track not seen for max_misses frames is given back only to a "
                                        "detection whose appearance distance is below this")

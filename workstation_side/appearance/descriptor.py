@@ -17,7 +17,6 @@ import numpy as np
 
 from common.config.appearance import AppearanceSection
 from workstation_side.appearance.binning import HsvBinning
-from workstation_side.appearance.sampling import grid_points
 
 PARTS = ("head", "torso", "legs")
 
@@ -78,6 +77,8 @@ class AppearanceExtractor:
         self.cfg, self.binning = cfg, binning
         self.parts = np.array(cfg.parts, dtype=np.float64)          # (P, 4) fractions of the box
         self.samples = cfg.grid[0] * cfg.grid[1]
+        self._fu = (np.arange(cfg.grid[0]) + 0.5) / cfg.grid[0]   # sample centres across a region
+        self._fv = (np.arange(cfg.grid[1]) + 0.5) / cfg.grid[1]
 
     @classmethod
     def from_config(cls, cfg: object) -> "AppearanceExtractor":
@@ -112,18 +113,22 @@ class AppearanceExtractor:
         if n == 0:
             return Descriptors.empty(parts, bins)
         H, W = image_bgr.shape[:2]
-        u, v = grid_points(self.regions(b).reshape(-1, 4), self.cfg.grid)   # (N*P, S)
-        u, v = u.reshape(n, -1), v.reshape(n, -1)                           # (N, P*S)
+        gc, gr = self.cfg.grid
+        r = self.regions(b)                                                  # (N, P, 4)
+        u = r[..., 0, None] + (r[..., 2] - r[..., 0])[..., None] * self._fu  # (N, P, gc) sample columns
+        v = r[..., 1, None] + (r[..., 3] - r[..., 1])[..., None] * self._fv  # (N, P, gr) sample rows
         iu, iv = np.floor(u).astype(np.intp), np.floor(v).astype(np.intp)
-        usable = (iu >= 0) & (iu < W) & (iv >= 0) & (iv < H)
+        usable = ((iv >= 0) & (iv < H))[..., :, None] & ((iu >= 0) & (iu < W))[..., None, :]   # (N, P, gr, gc)
         if n > 1:
             near = (b[:, 3] - b[:, 1]) if nearness is None else np.asarray(nearness, dtype=np.float64)
-            nearer = near[None, :] > near[:, None]                          # nearer[i, j]: j is nearer than i
-            inside = (u[:, :, None] >= b[None, None, :, 0]) & (u[:, :, None] < b[None, None, :, 2]) \
-                & (v[:, :, None] >= b[None, None, :, 1]) & (v[:, :, None] < b[None, None, :, 3])
-            usable &= ~np.any(inside & nearer[:, None, :], axis=2)
-        pixels = image_bgr[np.clip(iv, 0, H - 1), np.clip(iu, 0, W - 1)]      # (N, P*S, 3)
-        hsv = cv2.cvtColor(np.ascontiguousarray(pixels.reshape(1, -1, 3)), cv2.COLOR_BGR2HSV)
+            nearer = (near[None, :] > near[:, None])[:, None, None, :]      # [i, ., ., j]: j is nearer than i
+            in_u = (u[..., None] >= b[:, 0]) & (u[..., None] < b[:, 2]) & nearer   # (N, P, gc, N)
+            in_v = (v[..., None] >= b[:, 1]) & (v[..., None] < b[:, 3])            # (N, P, gr, N)
+            hidden = np.einsum("nprj,npcj->nprc", in_v.astype(np.uint8), in_u.astype(np.uint8)) > 0
+            usable &= ~hidden
+        flat = np.clip(iv, 0, H - 1)[..., :, None] * W + np.clip(iu, 0, W - 1)[..., None, :]
+        pixels = np.take(image_bgr.reshape(-1, 3), flat.ravel(), axis=0)
+        hsv = cv2.cvtColor(pixels.reshape(1, -1, 3), cv2.COLOR_BGR2HSV)
         bin_of = self.binning.of_hsv(hsv).reshape(n, parts, self.samples)
         usable = usable.reshape(n, parts, self.samples)
         slot = (np.arange(n * parts).reshape(n, parts, 1) * bins + bin_of)[usable]

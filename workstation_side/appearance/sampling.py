@@ -1,9 +1,8 @@
-"""Pixels of many regions of one image in one gather: a fixed grid of samples per region.
+"""Pixels of many regions of one image in one gather: a fixed grid of nearest-pixel samples per region.
 
-Every region (a box's ROI) is read as ``(columns, rows)`` nearest-pixel samples, so every sample is a real
-pixel colour (not a blend across a shirt's edge) and all regions of a frame stack into one array for one
-colour conversion. :func:`resized_pixels` samples exactly as ``cv2.resize(roi, size, INTER_NEAREST)`` of
-each region's pixel crop does (the identifier's colour model), only for all regions at once.
+:func:`resized_pixels` samples exactly as ``cv2.resize(crop, size, INTER_NEAREST)`` of each region's pixel
+crop does — what the identifier's colour model does box by box — for all regions at once, so every sample is
+a real pixel colour (not a blend across a shirt's edge) and a frame's regions take one colour conversion.
 """
 
 from __future__ import annotations
@@ -40,15 +39,3 @@ def resized_pixels(image: np.ndarray, rois: np.ndarray, size: tuple[int, int]) -
     px = px.reshape(len(r), rows * cols, *image.shape[2:])
     px[~ok] = 0
     return px, ok
-
-
-def grid_points(rois: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Sample centres of a ``size`` = (columns, rows) grid over each region: (u (M, rows*cols), v (M, rows*cols))."""
-    cols, rows = size
-    r = np.asarray(rois, dtype=np.float64).reshape(-1, 4)
-    fu = (np.arange(cols) + 0.5) / cols
-    fv = (np.arange(rows) + 0.5) / rows
-    u = r[:, 0, None] + (r[:, 2] - r[:, 0])[:, None] * fu[None, :]
-    v = r[:, 1, None] + (r[:, 3] - r[:, 1])[:, None] * fv[None, :]
-    return (np.broadcast_to(u[:, None, :], (len(r), rows, cols)).reshape(len(r), -1),
-            np.broadcast_to(v[:, :, None], (len(r), rows, cols)).reshape(len(r), -1))

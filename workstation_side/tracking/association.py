@@ -89,4 +89,8 @@ def assign(cost: np.ndarray, limit: float) -> tuple[np.ndarray, np.ndarray, np.n
     r, c = r[real], c[real]
     ok = square[r, c] < never
     pairs = np.stack([r[ok], c[ok]], axis=1)
-    return (pairs, np.setdiff1d(np.arange(rows), pairs[:, 0]), np.setdiff1d(np.arange(cols), pairs[:, 1]))
+    lone_rows = np.ones(rows, dtype=bool)
+    lone_rows[pairs[:, 0]] = False
+    lone_cols = np.ones(cols, dtype=bool)
+    lone_cols[pairs[:, 1]] = False
+    return pairs, np.flatnonzero(lone_rows), np.flatnonzero(lone_cols)

@@ -24,6 +24,7 @@ move anyone: positions are in the odometry frame.
 from __future__ import annotations
 
 import collections
+import statistics
 from typing import Any
 
 import numpy as np
@@ -81,11 +82,8 @@ class _FloorTrack:
         self.last_seen_ns = stamp_ns
         self.descriptor: Descriptor | None = None
         self.heights: collections.deque[float] = collections.deque(maxlen=cfg.height_samples)
+        self.height_m = float("nan")          # the median of ``heights``, kept as they come
         self._observe(frame, row)
-
-    @property
-    def height_m(self) -> float:
-        return float(np.median(self.heights)) if self.heights else float("nan")
 
     def predict(self, dt: float) -> None:
         self.age += 1
@@ -128,6 +126,7 @@ class _FloorTrack:
         h = float(frame.floor.height_m[row])
         if np.isfinite(h) and head_clear:
             self.heights.append(h)
+            self.height_m = statistics.median(self.heights)
         if new is not None:
             self.descriptor = new if self.descriptor is None else self.descriptor.blend(new, self.rate)
             self.descriptor = self.descriptor.with_height(self.height_m)
@@ -183,10 +182,13 @@ class FloorTracker:
         confident = detections.scores >= self.cfg.new_track_score
         recent = [i for i, t in enumerate(self._tracks) if t.misses <= self.cfg.max_misses]
         coasting = [i for i, t in enumerate(self._tracks) if t.misses > self.cfg.max_misses]
-        left, dets = self._match(recent, np.flatnonzero(confident), frame, stamp, self.continuation_cost)
-        waiting, newcomers = self._match(left + coasting, dets, frame, stamp, self.reidentification_cost)
+        near_limit = self.cfg.continue_limit
+        left, dets = self._match(recent, np.flatnonzero(confident), frame, stamp, self.continuation_cost, near_limit)
+        waiting, newcomers = self._match(left + coasting, dets, frame, stamp, self.reidentification_cost,
+                                         self.cfg.cost_limit)
         still_recent = [i for i in waiting if self._tracks[i].misses <= self.cfg.max_misses]
-        left, _ = self._match(still_recent, np.flatnonzero(~confident), frame, stamp, self.continuation_cost)
+        left, _ = self._match(still_recent, np.flatnonzero(~confident), frame, stamp, self.continuation_cost,
+                              near_limit)
         waiting = [i for i in waiting if i not in still_recent] + left
         for i in waiting:
             self._tracks[i].miss()
@@ -289,12 +291,12 @@ class FloorTracker:
         return out
 
     def _match(self, track_rows: list[int], det_rows: np.ndarray, frame: _FrameDetections, stamp: int,
-               cost_of: Any) -> tuple[list[int], np.ndarray]:
+               cost_of: Any, limit: float) -> tuple[list[int], np.ndarray]:
         """Assign ``det_rows`` to the tracks ``track_rows`` by ``cost_of``; the tracks and detections left over."""
         if not track_rows or det_rows.size == 0:
             return track_rows, det_rows
         cost = cost_of(track_rows, det_rows, frame)
-        pairs, lone_tracks, lone_dets = assign(cost, self.cfg.cost_limit)
+        pairs, lone_tracks, lone_dets = assign(cost, limit)
         for r, col in pairs:
             t, row = self._tracks[track_rows[r]], int(det_rows[col])
             xy, cov = self._position_for(t, frame, row)

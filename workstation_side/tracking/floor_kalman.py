@@ -8,9 +8,25 @@ positions with their own covariances (:mod:`common.floor`).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 _H = np.eye(2, 4)
+
+
+@functools.lru_cache(maxsize=64)
+def _transition(dt: float, accel_sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """The constant-velocity transition over ``dt`` and its white-acceleration noise (frame periods repeat)."""
+    f = np.eye(4)
+    f[0, 2] = f[1, 3] = dt
+    q = accel_sigma ** 2
+    qm = np.zeros((4, 4))
+    qm[:2, :2] = np.eye(2) * q * dt ** 3 / 3.0
+    qm[:2, 2:] = qm[2:, :2] = np.eye(2) * q * dt ** 2 / 2.0
+    qm[2:, 2:] = np.eye(2) * q * dt
+    f.flags.writeable = qm.flags.writeable = False
+    return f, qm
 
 
 class FloorKalman:
@@ -27,15 +43,9 @@ class FloorKalman:
     def predict(self, dt: float) -> None:
         if dt <= 0.0:
             return
-        f = np.eye(4)
-        f[0, 2] = f[1, 3] = dt
-        q = self.accel_sigma ** 2
-        qm = np.zeros((4, 4))
-        qm[:2, :2] = np.eye(2) * q * dt ** 3 / 3.0
-        qm[:2, 2:] = qm[2:, :2] = np.eye(2) * q * dt ** 2 / 2.0
-        qm[2:, 2:] = np.eye(2) * q * dt
+        f, q = _transition(dt, self.accel_sigma)
         self.x = f @ self.x
-        self.P = f @ self.P @ f.T + qm
+        self.P = f @ self.P @ f.T + q
 
     def update(self, xy: np.ndarray, cov: np.ndarray) -> None:
         s = self.P[:2, :2] + cov
