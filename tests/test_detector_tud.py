@@ -1,7 +1,8 @@
 """Detector and tracker on the 179 real street frames of TUD-Stadtmitte against its ground truth.
 
-Floors are set from measurement at the defaults (docs/detection.md): precision 0.875, recall
-0.766 at IoU 0.5; tracking the detector's boxes, 14 ID switches and IDF1 0.673.
+Floors are set from measurement at the defaults (docs/detection.md, docs/tracking.md): precision 0.875,
+recall 0.766 at IoU 0.5; tracking the detector's boxes, the image tracker 15 ID switches and IDF1 0.677;
+the floor tracker (no depth: foot points and head tops through calib.xml's camera) 13 and 0.709.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import pytest
 from common.config.perception import DetectorSection, TrackerSection
 from conftest import data_path
 from workstation_side.detection import make_detector
-from workstation_side.tracking import Tracker
+from workstation_side.tracking import FrameContext, Tracker
 from bench.mot_metrics import detection_score, read_mot, track_sequence, tracking_score
 
 FRAMES = range(1, 180)
@@ -40,3 +41,17 @@ def test_tracking_the_detector_boxes(sequence):
     assert score.id_switches <= 20
     assert score.idf1 >= 0.60
     assert score.mota >= 0.60
+
+
+def test_tracking_the_detector_boxes_on_the_floor(sequence):
+    from bench.tracker import TUD_PERIOD_NS, tud_floor_tracker
+    from common.config import load_config
+
+    truth, found = sequence
+    folder = data_path("tud_stadtmitte", "frames")
+    context = lambda f: FrameContext(f * TUD_PERIOD_NS, color=cv2.imread(str(folder / f"{f:06d}.jpg")))  # noqa: E731
+    floor = tracking_score(truth, track_sequence(tud_floor_tracker(load_config(None)), found, FRAMES, context=context))
+    image = tracking_score(truth, track_sequence(Tracker(TrackerSection()), found, FRAMES))
+    assert floor.id_switches <= 15
+    assert floor.idf1 >= 0.69
+    assert floor.idf1 > image.idf1 and floor.id_switches < image.id_switches

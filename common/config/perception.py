@@ -87,7 +87,7 @@ class TrackerSection:
                                     doc="floor: weight of 1 − IoU with the track's predicted box in the association cost")
     appearance_weight: float = setting(1.0, ge=0.0, le=10.0,
                                        doc="floor: weight of the appearance distance in the association cost")
-    continue_limit: float = setting(0.6, gt=0.0, le=10.0,
+    continue_limit: float = setting(0.55, gt=0.0, le=10.0,
                                     doc="floor: a recent track continues with a detection only if their mean of "
                                         "1 − IoU and appearance distance is below this")
     cost_limit: float = setting(0.5, gt=0.0, le=10.0,

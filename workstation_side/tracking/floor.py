@@ -28,6 +28,7 @@ import statistics
 from typing import Any
 
 import numpy as np
+from scipy.stats import chi2
 
 from common.camera import CameraModel, box_depth_m
 from common.config.appearance import AppearanceSection
@@ -162,6 +163,8 @@ class FloorTracker:
         self._next_id = 1
         self._last_ns: int | None = None
         self.last_descriptors: Descriptors | None = None  # the last frame's detections' descriptors
+        # The bearing gate: the 1-dof quantile of the floor gate's probability.
+        self._bearing_gate = float(chi2.ppf(chi2.cdf(cfg.gate_chi2, 2), 1))
 
     @classmethod
     def from_config(cls, cfg: Any) -> "FloorTracker":
@@ -247,20 +250,52 @@ class FloorTracker:
     def reidentification_cost(self, track_rows: list[int], det_rows: np.ndarray,
                               frame: _FrameDetections) -> np.ndarray:
         """(T, D) costs of giving a detection to a track by where the person could be and what they look
-        like: the floor distance over its gate, averaged with the appearance distance; inf outside the floor
-        gate, without floor positions, or (for a track unseen for ``max_misses`` frames) for someone who
-        does not look like it (``reid_distance``)."""
+        like: the floor distance over its gate (for a detection without a floor position, the distance of its
+        box's column from a recent track's predicted bearing over that gate: a bearing alone does not bring
+        back a coasting track), averaged with the appearance distance; inf outside the gate, or (for a track
+        unseen for ``max_misses`` frames) for someone who does not look like it (``reid_distance``)."""
         c = self.cfg
         tracks = [self._tracks[i] for i in track_rows]
         d2 = self._mahalanobis(tracks, frame.xy[det_rows], frame.cov[det_rows])
+        # A detection with no floor position still has a bearing: its box's column.
+        bearing = self._bearing_d2(tracks, det_rows, frame)
+        no_floor = ~np.isfinite(frame.xy[det_rows]).all(axis=1)[None, :]
+        gated = np.where(no_floor, bearing / self._bearing_gate, np.nan_to_num(d2, nan=np.inf) / c.gate_chi2)
         app = self._appearance(tracks, det_rows, frame)
         looks = np.isfinite(app)
         stale = np.array([t.misses > c.max_misses for t in tracks])[:, None]
-        total = c.floor_weight * np.minimum(np.nan_to_num(d2, nan=np.inf) / c.gate_chi2, 1.0) \
+        total = c.floor_weight * np.minimum(np.nan_to_num(gated, nan=np.inf), 1.0) \
             + np.where(looks, c.appearance_weight * np.nan_to_num(app), 0.0)
         cost = total / (c.floor_weight + np.where(looks, c.appearance_weight, 0.0))
-        allowed = (d2 <= c.gate_chi2) & (~stale | ~looks | (app < c.reid_distance))
+        allowed = (gated <= 1.0) & (~stale | ~looks | (app < c.reid_distance)) & ~(stale & no_floor)
         return np.where(allowed, cost, np.inf)
+
+    def _bearing_d2(self, tracks: list[_FloorTrack], det_rows: np.ndarray, frame: _FrameDetections) -> np.ndarray:
+        """(T, D) squared Mahalanobis distances in the image column between each track's predicted position
+        and each detection's box centre (1 dof); NaN without a floor state or behind the camera."""
+        out = np.full((len(tracks), len(det_rows)), np.nan)
+        rows = [i for i, t in enumerate(tracks) if t.kalman is not None]
+        if not rows or not len(det_rows):
+            return out
+        k = self.camera.intrinsics
+        xy = np.stack([tracks[i].kalman.x[:2] for i in rows])              # type: ignore[union-attr]
+        cov = np.stack([tracks[i].kalman.P[:2, :2] for i in rows])         # type: ignore[union-attr]
+        rot = frame.pose.rotation()
+        local = frame.pose.to_local(xy) - self.geometry.mount
+        ahead, left = local[:, 0], local[:, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = k.cx - k.fx * left / ahead                                    # a level camera's column
+            jac = np.stack([k.fx * left / ahead ** 2, -k.fx / ahead], axis=1) @ rot.T   # du / d(odom x, y)
+        var_track = np.einsum("ni,nij,nj->n", jac, cov, jac)
+        b = frame.detections.boxes[det_rows]
+        width = b[:, 2] - b[:, 0]
+        side_cut = (b[:, 0] <= self.cfg.cut_margin_px) | (b[:, 2] >= k.width - 1 - self.cfg.cut_margin_px)
+        var_det = np.where(side_cut, width, self.cfg.centre_sigma * width) ** 2
+        gap = (b[:, 0] + b[:, 2])[None, :] / 2.0 - u[:, None]
+        d2 = gap ** 2 / (var_track[:, None] + var_det[None, :])
+        out[rows] = np.where((ahead > 0.3)[:, None], d2, np.nan)
+        return out
+
 
     def _mahalanobis(self, tracks: list[_FloorTrack], xy: np.ndarray, cov: np.ndarray) -> np.ndarray:
         """(T, D) squared Mahalanobis distances; NaN where the track or the detection has no floor position."""
