@@ -97,8 +97,7 @@ def disk_path(messages: list[tuple[int, Stream, bytes]], folder: Path) -> tuple[
     """Seconds, bytes, messages for the BagWriter alone (flushed every 1 s of recorded time, as recording)."""
     writer = BagWriter(folder / "bag")
     writer.open()
-    conns = {s.topic.name: writer.add_connection(s.topic.ros_name("robot1"), s.topic.type, typestore=m.typestore(),
-                                                 offered_qos_profiles=[offered_qos(s.topic)])
+    conns = {s.topic.name: writer.add_topic(s.topic.ros_name("robot1"), s.topic.type, qos=[offered_qos(s.topic)])
              for s in {id(s): s for _t, s, _d in messages}.values()}
     t0 = time.perf_counter()
     next_flush = _T0 + 1_000_000_000

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rosbags.typesys.base import Nodetype
+from rosbags.interfaces import Nodetype
 
 from common import keys
 from common import messages as m
@@ -80,12 +80,10 @@ def write_bag(path: Path, messages: list[tuple[str, str, int, bytes, int | None,
     for i, (name, typename, log_ns, data, publish_ns, sequence) in enumerate(messages):
         if name not in conns:
             topic = next((t for t in keys.TOPICS if t.ros_name("robot1") == name), keys.STATUS)
-            conns[name] = writer.add_connection(name, typename, typestore=m.typestore(),
-                                                offered_qos_profiles=[offered_qos(topic)])
+            conns[name] = writer.add_topic(name, typename, qos=[offered_qos(topic)])
         writer.write_message(conns[name], log_ns, data, publish_ns=publish_ns, sequence=sequence)
         if flush_every and (i + 1) % flush_every == 0:
             writer.flush()
-            assert writer.storage is not None
-            flushed.append(writer.storage.size)
+            flushed.append(writer.size)
     writer.close()
     return flushed

@@ -1,39 +1,36 @@
-"""Write a rosbag2 directory with MCAP storage through rosbags, the way a live recorder needs it.
+"""Write a rosbag2 directory with MCAP storage, the way a live recorder needs it.
 
-rosbags' :class:`~rosbags.rosbag2.Writer` gives the rosbag2 layout, the ros2msg schemas
-(with their dependencies, as MCAP's ros2msg encoding expects) and the RIHS01 hashes. A
-recorder needs four things more, added here:
+The MCAP files are written by the official ``mcap`` writer (profile ``ros2``, ``ros2msg``
+schemas, ``cdr`` messages, chunked, optionally zstd); rosbags gives the schema texts (each
+``.msg`` with its dependencies, as MCAP's ros2msg encoding expects) and the RIHS01 type
+hashes from its typestore; metadata.yaml (rosbag2 version 9) is written here. What a
+recorder needs besides plain writing:
 
 * each message keeps its publisher's send time as MCAP ``publish_time`` and its frame
   counter as MCAP ``sequence`` (the Zenoh frame attachment), so a replay reproduces them;
 * the open chunk is closed and flushed on demand (every ``flush_interval_s``), so a killed
   recorder leaves a file whose every flushed chunk :mod:`common.recording.repair` recovers;
-* files split by size or duration (``<name>_0.mcap``, ``<name>_1.mcap``, ... as rosbag2 does);
+* files split by size or duration (``<name>_0.mcap``, ``<name>_1.mcap``, ... as rosbag2 does),
+  each with every topic's schema and channel;
 * chunks close at a configurable size.
-
-This leans on rosbags' MCAP storage internals (``chunk``, ``bio``, ``close_chunk``), which
-is why pyproject pins rosbags to one minor version.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from io import StringIO
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO, Sequence
 
-from rosbags.interfaces import Connection, ConnectionExtRosbag2
-from rosbags.rosbag2 import Writer, WriterError
-from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
-from rosbags.rosbag2.metadata import dump_qos_v9
-from rosbags.rosbag2.storage_mcap import McapWriter, write_channel, write_schema, write_uint16, write_uint32, \
-    write_uint64
-from ruamel.yaml import YAML
+from mcap.writer import CompressionType, Writer as McapWriter
+from rosbags.interfaces import Qos
 
+from common import messages as m
 from common.errors import BagError
+from common.recording.qos import qos_dicts, qos_text, yaml_text
 
 ROSBAG2_VERSION = 9  # rosbag2 metadata version of ROS 2 Jazzy
-_MESSAGE = 0x05
+ROS_DISTRO = "jazzy"
+_COMPRESSION = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD}
 
 
 @dataclass(frozen=True)
@@ -46,210 +43,235 @@ class FileEntry:
     messages: int
 
 
-class McapStorage(McapWriter):
-    """rosbags' MCAP storage with per-message publish time and sequence, flushing and a chosen file name."""
+@dataclass(frozen=True)
+class BagTopic:
+    """One topic of a bag: its ROS name and type, schema text, type hash and offered QoS."""
 
-    def __init__(self, bag_dir: Path, compression: CompressionMode, *, file_name: str, chunk_bytes: int) -> None:
-        target = bag_dir / file_name
-        if target.exists():
-            raise BagError(f"{target} exists already, not overwriting")
-        # rosbags names its file after the bag directory; a split bag needs one name per file, so the
-        # file is renamed as soon as it exists (the open handle follows the rename).
-        super().__init__(bag_dir, compression)
-        self.path.rename(target)
-        self.path = target
-        self.chunk_bytes = chunk_bytes
+    id: int
+    name: str
+    type: str
+    msgdef: str
+    rihs01: str
+    qos: tuple[Qos, ...] = ()
+    serialization_format: str = "cdr"
 
-    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
-        self.write_message(connection.id, timestamp, data, publish_ns=timestamp, sequence=0)
 
-    def write_message(self, channel_id: int, log_ns: int, data: bytes | memoryview, *,
-                      publish_ns: int, sequence: int) -> None:
-        """One MCAP message record (as rosbags' ``write``, plus publish time and sequence)."""
-        chunk = self.chunk
-        self.message_start_time = min(log_ns, self.message_start_time)
-        self.message_end_time = max(log_ns, self.message_end_time)
-        self.channel_stats[channel_id] += 1
-        chunk.message_start_time = min(log_ns, chunk.message_start_time)
-        chunk.message_end_time = max(log_ns, chunk.message_end_time)
-        chunk.msgs[channel_id].append((log_ns, chunk.bio.tell()))
-        bio = chunk.bio
-        bio.write(_MESSAGE.to_bytes(1, "little"))
-        write_uint64(bio, 22 + len(data))
-        write_uint16(bio, channel_id)
-        write_uint32(bio, sequence & 0xFFFFFFFF)
-        write_uint64(bio, log_ns)
-        write_uint64(bio, publish_ns)
-        bio.write(data)
-        if bio.tell() >= self.chunk_bytes:
-            self.close_chunk()
+@dataclass
+class _Counts:
+    messages: int = 0
+    start_ns: int = 0
+    end_ns: int = 0
 
-    def close_chunk(self) -> None:
-        if not self.chunk.msgs:  # schemas and channels only: MCAP wants zero times, not the sentinels
-            self.chunk.message_start_time = 0
-        super().close_chunk()
+    def add(self, log_ns: int) -> None:
+        self.start_ns = log_ns if not self.messages else min(self.start_ns, log_ns)
+        self.end_ns = log_ns if not self.messages else max(self.end_ns, log_ns)
+        self.messages += 1
+
+
+class _McapFile:
+    """One .mcap file of the bag, written by the mcap writer, with its schemas and channels."""
+
+    def __init__(self, path: Path, *, chunk_bytes: int, compression: str) -> None:
+        try:
+            self._fh: BinaryIO = path.open("xb")
+        except FileExistsError:
+            raise BagError(f"{path} exists already, not overwriting") from None
+        self.path = path
+        self._writer = McapWriter(self._fh, chunk_size=chunk_bytes, compression=_COMPRESSION[compression])
+        self._writer.start(profile="ros2", library="heeler (mcap)")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[int, int] = {}  # BagTopic.id -> channel id
+        self.counts = _Counts()
+        self._written = self._fh.tell()
+        self._pending = 0  # bytes handed to the writer since it last wrote to the file (the open chunk)
+
+    def add(self, topic: BagTopic) -> None:
+        schema = self._schemas.get(topic.type)
+        if schema is None:
+            schema = self._writer.register_schema(topic.type, "ros2msg", topic.msgdef.encode())
+            self._schemas[topic.type] = schema
+        self._channels[topic.id] = self._writer.register_channel(
+            topic.name, topic.serialization_format, schema,
+            {"offered_qos_profiles": qos_text(topic.qos), "topic_type_hash": topic.rihs01})
+
+    def write(self, topic: BagTopic, log_ns: int, data: bytes | memoryview, publish_ns: int, sequence: int) -> None:
+        self._writer.add_message(self._channels[topic.id], log_time=log_ns, data=bytes(data),
+                                 publish_time=publish_ns, sequence=sequence & 0xFFFFFFFF)
+        self.counts.add(log_ns)
+        now = self._fh.tell()
+        self._pending = 0 if now != self._written else self._pending + len(data)
+        self._written = now
 
     def flush(self) -> None:
-        """Close the open chunk and hand everything to the operating system."""
-        if self.chunk.bio.tell():
-            self.close_chunk()
-        self.bio.flush()
+        self._writer.flush()
+        self._written, self._pending = self._fh.tell(), 0
 
     @property
     def size(self) -> int:
-        """Bytes of the file so far, the open chunk included."""
-        return self.bio.tell() + self.chunk.bio.tell()
-
-    @property
-    def messages(self) -> int:
-        return sum(self.channel_stats.values())
+        """Bytes of the file so far, about the open chunk included."""
+        return self._written + self._pending
 
     def entry(self) -> FileEntry:
-        n = self.messages
-        start = self.message_start_time if n else 0
-        return FileEntry(self.path.name, start, self.message_end_time - start if n else 0, n)
+        c = self.counts
+        return FileEntry(self.path.name, c.start_ns if c.messages else 0, c.end_ns - c.start_ns, c.messages)
 
-    def adopt(self, previous: "McapStorage") -> None:
-        """Register the schemas and channels of the previous file of the bag (same ids)."""
-        for schema in previous.schemas:
-            self.schemas.append(schema)
-            write_schema(self.chunk.bio, schema)
-        for channel in previous.channels:
-            self.channels.append(channel)
-            self.channel_stats[channel.id] = 0
-            write_channel(self.chunk.bio, channel, self.schemas)
+    def close(self, metadata_text: str) -> None:
+        """Write rosbag2's metadata record, the summary and the footer."""
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": metadata_text})
+        self._writer.finish()
+        self._fh.close()
 
-    def close(self, version: int, metadata: str) -> None:
-        if not self.messages:
-            self.message_start_time = 0
-        super().close(version, metadata)
+    def abandon(self) -> None:
+        self._fh.close()
 
 
-class BagWriter(Writer):
+class BagWriter:
     """A rosbag2 (version 9) MCAP bag that flushes, splits and keeps publish times and sequences.
 
-    ``add_connection`` is rosbags' own; write with :meth:`write_message`, call :meth:`flush`
-    periodically, :meth:`close` at the end (writes metadata.yaml).
+    :meth:`open`, then :meth:`add_topic` once per topic and :meth:`write_message`; call
+    :meth:`flush` periodically and :meth:`close` at the end (writes metadata.yaml).
     """
 
     def __init__(self, path: Path | str, *, chunk_bytes: int = 1 << 20, split_bytes: int = 0, split_ns: int = 0,
                  compression: str = "none", file_stem: str | None = None) -> None:
-        if Path(path).exists():
-            raise BagError(f"{path} exists already, not overwriting")
-        super().__init__(path, version=ROSBAG2_VERSION, storage_plugin=StoragePlugin.MCAP)
-        if compression == "zstd":
-            self.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        elif compression != "none":
+        self.path = Path(path)
+        if self.path.exists():
+            raise BagError(f"{self.path} exists already, not overwriting")
+        if compression not in _COMPRESSION:
             raise BagError(f"unknown compression {compression!r} (none, zstd)")
+        self.compression = compression
         self.chunk_bytes = chunk_bytes
         self.split_bytes = split_bytes
         self.split_ns = split_ns
         self.file_stem = file_stem or self.path.name
+        self.topics: list[BagTopic] = []
+        self.counts: dict[int, int] = {}  # BagTopic.id -> messages
+        self.custom_data: dict[str, str] = {}
         self.closed_files: list[FileEntry] = []
-        self.storage: McapStorage | None = None  # type: ignore[assignment]
+        self._total = _Counts()
+        self._file: _McapFile | None = None
+
+    @property
+    def metapath(self) -> Path:
+        return self.path / "metadata.yaml"
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        """A ``custom_data`` entry of metadata.yaml."""
+        self.custom_data[str(key)] = str(value)
 
     def open(self) -> None:
         try:
             self.path.mkdir(mode=0o755, parents=True)
         except FileExistsError:
             raise BagError(f"{self.path} exists already, not overwriting") from None
-        self.storage = self._new_storage()
+        self._file = self._new_file()
 
-    def _new_storage(self) -> McapStorage:
+    def _new_file(self) -> _McapFile:
         name = f"{self.file_stem}_{len(self.closed_files)}.mcap"
-        return McapStorage(self.path, self.compression_mode, file_name=name, chunk_bytes=self.chunk_bytes)
+        file = _McapFile(self.path / name, chunk_bytes=self.chunk_bytes, compression=self.compression)
+        for topic in self.topics:
+            file.add(topic)
+        return file
 
-    def _store(self) -> McapStorage:
-        if self.storage is None:
-            raise WriterError("Bag was not opened.")
-        return self.storage
+    def _current(self) -> _McapFile:
+        if self._file is None:
+            raise BagError(f"{self.path}: the bag is not open")
+        return self._file
 
-    def write_message(self, connection: Connection, log_ns: int, data: bytes | memoryview, *,
+    def add_topic(self, name: str, typename: str, *, qos: Sequence[Qos] = (), msgdef: str | None = None,
+                  rihs01: str | None = None, serialization_format: str = "cdr") -> BagTopic:
+        """Register a topic; its schema text and type hash come from heeler's typestore unless given."""
+        if any(t.name == name and t.type == typename for t in self.topics):
+            raise BagError(f"{self.path}: topic {name} ({typename}) added twice")
+        if msgdef is None or rihs01 is None:
+            store = m.typestore()
+            if typename not in store.fielddefs:
+                raise BagError(f"{name}: type {typename} is unknown, give its definition and hash")
+            msgdef = store.generate_msgdef(typename, ros_version=2)[0] if msgdef is None else msgdef
+            rihs01 = store.hash_rihs01(typename) if rihs01 is None else rihs01
+        topic = BagTopic(len(self.topics) + 1, name, typename, msgdef, rihs01, tuple(qos), serialization_format)
+        self._current().add(topic)
+        self.topics.append(topic)
+        self.counts[topic.id] = 0
+        return topic
+
+    def write_message(self, topic: BagTopic, log_ns: int, data: bytes | memoryview, *,
                       publish_ns: int | None = None, sequence: int = 0) -> None:
         """Write one message received at ``log_ns`` (sent at ``publish_ns``, frame counter ``sequence``)."""
-        store = self._store()
-        if store.messages and self._split_due(store, log_ns):
+        file = self._current()
+        if file.counts.messages and self._split_due(file, log_ns):
             self.split()
-            store = self._store()
-        store.write_message(connection.id, log_ns, data, publish_ns=log_ns if publish_ns is None else publish_ns,
-                            sequence=sequence)
-        self.counts[connection.id] += 1
-        self.min_timestamp = min(log_ns, self.min_timestamp)
-        self.max_timestamp = max(log_ns, self.max_timestamp)
+            file = self._current()
+        file.write(topic, log_ns, data, log_ns if publish_ns is None else publish_ns, sequence)
+        self.counts[topic.id] += 1
+        self._total.add(log_ns)
 
-    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
-        self.write_message(connection, timestamp, data)
-
-    def _split_due(self, store: McapStorage, log_ns: int) -> bool:
-        return bool((self.split_bytes and store.size >= self.split_bytes)
-                    or (self.split_ns and log_ns - store.message_start_time >= self.split_ns))
+    def _split_due(self, file: _McapFile, log_ns: int) -> bool:
+        return bool((self.split_bytes and file.size >= self.split_bytes)
+                    or (self.split_ns and log_ns - file.counts.start_ns >= self.split_ns))
 
     def split(self) -> None:
         """Close the current file and go on in the next one."""
-        old = self._store()
+        old = self._current()
         self.closed_files.append(old.entry())
-        old.close(self.version, self._metadata_text(self.closed_files))
-        new = self._new_storage()
-        new.adopt(old)
-        self.storage = new
+        old.close(self._metadata_text(self.closed_files))
+        self._file = self._new_file()
 
     def flush(self) -> None:
-        self._store().flush()
+        """Close the open chunk and hand everything to the operating system."""
+        self._current().flush()
+
+    @property
+    def size(self) -> int:
+        """Bytes of the current file so far."""
+        return self._current().size
 
     @property
     def files(self) -> list[FileEntry]:
         """Every file of the bag so far, the open one last."""
-        return self.closed_files + ([self.storage.entry()] if self.storage is not None else [])
+        return self.closed_files + ([self._file.entry()] if self._file is not None else [])
 
     def close(self) -> None:
         """Close the last file and write metadata.yaml (atomically)."""
-        store = self._store()
-        self.closed_files.append(store.entry())
-        files = self.closed_files
-        store.close(self.version, self._metadata_text(files))
-        self.storage = None
+        file = self._current()
+        self.closed_files.append(file.entry())
+        file.close(self._metadata_text(self.closed_files))
+        self._file = None
         tmp = self.metapath.with_suffix(".yaml.tmp")
-        tmp.write_text(_yaml_text({"rosbag2_bagfile_information": self._metadata(files)}), "utf8")
+        tmp.write_text(yaml_text({"rosbag2_bagfile_information": self._metadata(self.closed_files)}), "utf8")
         tmp.replace(self.metapath)
 
+    def abort(self) -> None:
+        """Stop writing without closing the file properly (the caller discards the bag)."""
+        if self._file is not None:
+            self._file.abandon()
+            self._file = None
+
     def _metadata_text(self, files: list[FileEntry]) -> str:
-        return _yaml_text(self._metadata(files)).strip()
+        return yaml_text(self._metadata(files)).strip()
 
     def _metadata(self, files: list[FileEntry]) -> dict[str, Any]:
-        """The rosbag2_bagfile_information of rosbag2 version 9 (as rosbags writes it), for every file."""
-        count = sum(self.counts.values())
-        start = self.min_timestamp if count else 0
-        duration = max(0, self.max_timestamp - start) if count else 0
-        compression = "zstd" if self.compression_mode == CompressionMode.STORAGE else ""
+        """The rosbag2_bagfile_information of rosbag2 version 9, for every file."""
+        total = self._total
         return {
-            "version": self.version,
+            "version": ROSBAG2_VERSION,
             "storage_identifier": "mcap",
             "relative_file_paths": [f.name for f in files],
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": count,
+            "duration": {"nanoseconds": total.end_ns - total.start_ns if total.messages else 0},
+            "starting_time": {"nanoseconds_since_epoch": total.start_ns if total.messages else 0},
+            "message_count": total.messages,
             "topics_with_message_count": [
-                {"topic_metadata": {"name": c.topic, "type": c.msgtype,
-                                    "serialization_format": c.ext.serialization_format,
-                                    "offered_qos_profiles": dump_qos_v9(c.ext.offered_qos_profiles),
-                                    "type_description_hash": c.digest},
-                 "message_count": self.counts[c.id]}
-                for c in self.connections if isinstance(c.ext, ConnectionExtRosbag2)
+                {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": t.serialization_format,
+                                    "offered_qos_profiles": qos_dicts(t.qos), "type_description_hash": t.rihs01},
+                 "message_count": self.counts[t.id]}
+                for t in self.topics
             ],
             # Chunk compression is MCAP's own business; rosbag2 calls it no (file/message) compression.
             "compression_format": "",
             "compression_mode": "",
             "files": [{"path": f.name, "starting_time": {"nanoseconds_since_epoch": f.start_ns},
                        "duration": {"nanoseconds": f.duration_ns}, "message_count": f.messages} for f in files],
-            "custom_data": {**self.custom_data, "heeler.chunk_compression": compression or "none"},
-            "ros_distro": "jazzy",
+            "custom_data": {**self.custom_data, "heeler.chunk_compression": self.compression},
+            "ros_distro": ROS_DISTRO,
         }
-
-
-def _yaml_text(data: Any) -> str:
-    yaml = YAML(typ="safe")
-    yaml.default_flow_style = False
-    out = StringIO()
-    yaml.dump(data, out)
-    return out.getvalue()
 

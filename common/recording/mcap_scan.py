@@ -1,21 +1,24 @@
 """Read an MCAP file record by record, from the start, as far as it is intact.
 
-rosbags' reader needs the summary at the end of a file; a recorder that was killed never
+Indexed readers need the summary at the end of a file; a recorder that was killed never
 wrote one. This scanner needs nothing but the records themselves: it yields every message
-(with MCAP ``sequence`` and ``publish_time``, which rosbags' reader does not give, and
-which carry heeler's frame attachment), learns schemas and channels wherever they are
-(rosbags writes them inside chunks), and stops cleanly at the first truncated or corrupt
-record, saying where and why. Replay, ``bag info`` and ``bag repair`` all read through it.
+(with MCAP ``sequence`` and ``publish_time``, which carry heeler's frame attachment), learns
+schemas and channels wherever they are (the mcap writer puts them inside chunks), and stops
+cleanly at the first truncated or corrupt record, saying where and why (the mcap library's
+stream reader raises on the first bad byte and cannot say how much before it was whole).
+Replay, ``bag info`` and ``bag repair`` all read through it.
 """
 
 from __future__ import annotations
 
 import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO, Iterator
 
-from rosbags.rosbag2.storage_mcap import decompress
+import lz4.frame
+import zstandard
 
 MAGIC = b"\x89MCAP0\r\n"
 _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x02, 0x03, 0x04, 0x05, 0x06
@@ -115,10 +118,7 @@ class McapScan:
         _start, _end, size, crc = _CHUNK.unpack_from(body, 0)
         compression, pos = _string(body, _CHUNK.size)
         (n,) = struct.unpack_from("<Q", body, pos)
-        try:  # checks the size and, when the writer set one, the CRC
-            records = decompress(body[pos + 8:pos + 8 + n], compression, size, crc)
-        except Exception as exc:  # rosbags, zstd and lz4 each raise their own kind
-            raise ValueError(f"chunk does not decompress ({type(exc).__name__}: {exc})") from None
+        records = _decompress(body[pos + 8:pos + 8 + n], compression, size, crc)
         i = 0
         while i < len(records):
             op, length = _RECORD.unpack_from(records, i)
@@ -143,6 +143,26 @@ class McapScan:
             topic, pos = _string(body, 4)
             encoding, pos = _string(body, pos)
             self.channels.setdefault(cid, McapChannel(cid, sid, topic, encoding, _string_map(body, pos)))
+
+
+def _decompress(data: bytes, compression: str, size: int, crc: int) -> bytes:
+    """A chunk's records, checked against its uncompressed size and (when the writer set one) CRC."""
+    try:
+        if compression == "zstd":
+            records = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        elif compression == "lz4":
+            records = lz4.frame.decompress(data)
+        elif compression == "":
+            records = data
+        else:
+            raise ValueError(f"unknown compression {compression!r}")
+    except (zstandard.ZstdError, RuntimeError) as exc:  # lz4 raises RuntimeError
+        raise ValueError(f"chunk does not decompress ({type(exc).__name__}: {exc})") from None
+    if len(records) != size:
+        raise ValueError(f"chunk decompresses to {len(records)} bytes, not {size}")
+    if crc and zlib.crc32(records) != crc:
+        raise ValueError("chunk CRC mismatch")
+    return records
 
 
 def _string(buf: bytes, pos: int) -> tuple[str, int]:

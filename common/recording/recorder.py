@@ -19,12 +19,11 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import zenoh
-from rosbags.interfaces import Connection
 
 from common import messages as m
 from common.config.recording import RecordingSection
 from common.errors import ConfigError
-from common.recording.bagwriter import BagWriter
+from common.recording.bagwriter import BagTopic, BagWriter
 from common.recording.topics import LATCHED, RecordedTopic, TopicResolver, key_patterns, offered_qos, overlapping, \
     parse_types
 from common.status import OK, WARN
@@ -80,7 +79,7 @@ class Recorder:
         self.skipped = BadInput(log_period_s=30.0, logger=log)
         self.dropped = BadInput(log_period_s=5.0, logger=log)
         self.summary = RecordingSummary(Path(out))
-        self._connections: dict[str, Connection] = {}
+        self._topics: dict[str, BagTopic] = {}
         self._queue: collections.deque[_Item] = collections.deque()
         self._queued_bytes = 0
         self._wake = threading.Condition()
@@ -168,13 +167,12 @@ class Recorder:
             log.exception("recorder stopped writing")
 
     def _write(self, recorded: RecordedTopic, payload: bytes, info: SampleInfo) -> None:
-        conn = self._connections.get(recorded.key)
-        if conn is None:
-            conn = self.writer.add_connection(recorded.ros_name, recorded.type, typestore=m.typestore(),
-                                              offered_qos_profiles=[offered_qos(recorded.topic)])
-            self._connections[recorded.key] = conn
+        topic = self._topics.get(recorded.key)
+        if topic is None:
+            topic = self.writer.add_topic(recorded.ros_name, recorded.type, qos=[offered_qos(recorded.topic)])
+            self._topics[recorded.key] = topic
         sent = info.sent_ns if info.sent_ns is not None and info.sent_ns >= 0 else None  # MCAP times are unsigned
-        self.writer.write_message(conn, info.receive_ns, payload, publish_ns=sent, sequence=info.frame or 0)
+        self.writer.write_message(topic, info.receive_ns, payload, publish_ns=sent, sequence=info.frame or 0)
         s = self.summary
         s.messages += 1
         s.bytes += len(payload)

@@ -14,15 +14,13 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rosbags.interfaces import Connection
-from rosbags.rosbag2.metadata import parse_qos
-
 from common import messages as m
 from common.config.recording import RecordingSection
 from common.errors import BagError
 from common.recording.bag import Bag
-from common.recording.bagwriter import BagWriter
+from common.recording.bagwriter import BagTopic, BagWriter
 from common.recording.mcap_scan import MAGIC, McapChannel, McapScan
+from common.recording.qos import parse_qos
 
 
 @dataclass
@@ -102,38 +100,38 @@ def repair_bag(path: Path | str, cfg: RecordingSection = RecordingSection(), *, 
 
 
 def _copy_file(scan: McapScan, writer: BagWriter, hashes: dict[str, str], report: RepairReport) -> None:
-    connections: dict[int, Connection | None] = {}
+    topics: dict[int, BagTopic | None] = {}
     for msg in scan.messages():
-        if msg.channel_id not in connections:
+        if msg.channel_id not in topics:
             channel = scan.channels.get(msg.channel_id)
-            connections[msg.channel_id] = _connection(writer, scan, channel, hashes) if channel else None
-        conn = connections[msg.channel_id]
-        if conn is None:
+            topics[msg.channel_id] = _topic(writer, scan, channel, hashes) if channel else None
+        topic = topics[msg.channel_id]
+        if topic is None:
             channel = scan.channels.get(msg.channel_id)
             name = channel.topic if channel else f"channel {msg.channel_id}"
             report.skipped[name] = report.skipped.get(name, 0) + 1
             continue
-        writer.write_message(conn, msg.log_ns, msg.data, publish_ns=msg.publish_ns, sequence=msg.sequence)
+        writer.write_message(topic, msg.log_ns, msg.data, publish_ns=msg.publish_ns, sequence=msg.sequence)
         report.messages += 1
     if not scan.complete:
         report.damaged_files[scan.path.name] = scan.problem
         report.bytes_lost += scan.file_bytes - scan.valid_bytes
 
 
-def _connection(writer: BagWriter, scan: McapScan, channel: McapChannel, hashes: dict[str, str]) -> Connection | None:
-    """The writer's connection for a scanned channel (its schema text kept), added on first use."""
+def _topic(writer: BagWriter, scan: McapScan, channel: McapChannel, hashes: dict[str, str]) -> BagTopic | None:
+    """The writer's topic for a scanned channel (its schema text kept), added on first use."""
     schema = scan.schemas.get(channel.schema_id)
     if schema is None:
         return None
-    for conn in writer.connections:
-        if conn.topic == channel.topic and conn.msgtype == schema.name:
-            return conn
-    rihs01 = _hash_of(schema.name, hashes)
+    for topic in writer.topics:
+        if topic.name == channel.topic and topic.type == schema.name:
+            return topic
+    rihs01 = channel.metadata.get("topic_type_hash") or _hash_of(schema.name, hashes)
     if rihs01 is None:
         return None
-    qos = parse_qos(channel.metadata["offered_qos_profiles"]) if "offered_qos_profiles" in channel.metadata else []
-    return writer.add_connection(channel.topic, schema.name, msgdef=schema.data.decode(), rihs01=rihs01,
-                                 serialization_format=channel.message_encoding, offered_qos_profiles=qos)
+    return writer.add_topic(channel.topic, schema.name, msgdef=schema.data.decode(), rihs01=rihs01,
+                            serialization_format=channel.message_encoding,
+                            qos=parse_qos(channel.metadata.get("offered_qos_profiles")))
 
 
 def _recorded_hashes(bag: Bag) -> dict[str, str]:
