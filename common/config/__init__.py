@@ -18,6 +18,7 @@ from common.config.identifier import IdentifierSection
 from common.config.loader import build, describe, load, section
 from common.config.perception import DetectorSection, TrackerSection
 from common.config.recording import RecordingSection
+from common.config.ros import RosSection
 from common.config.robot import BaseSection, CameraSourceSection, LidarSection, RoboClawSection, SafetySection
 from common.config.sim import OracleSection, SimSection
 from common.config.transport import EndpointsSection, RobotSection, ZenohSection
@@ -51,6 +52,7 @@ class HeelerConfig:
     perception: PerceptionSection = section(PerceptionSection, doc="Perception stage: target selection and what the identifier sees")
     control: ControlSection = section(ControlSection, doc="Follow controller: distance, turning, limits, search")
     ui: UiSection = section(UiSection, doc="Browser UI: live view, target selection, e-stop")
+    ros: RosSection = section(RosSection, doc="How heeler appears to ROS 2: key expressions, graph, tf frames")
 
 
 def load_config(path: str | Path | None, *, overrides: Sequence[str] = ()) -> HeelerConfig:
