@@ -35,6 +35,7 @@ SELECT_TARGET = "heeler_msgs/msg/SelectTarget"
 SIM_TRUTH = "heeler_msgs/msg/SimTruth"
 RESUME = "heeler_msgs/msg/Resume"
 HEADER = "std_msgs/msg/Header"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 
 
 @functools.cache
@@ -124,21 +125,47 @@ def compressed_image(ns: int, frame_id: str, fmt: str, data: bytes | np.ndarray)
     return msg_class(COMPRESSED_IMAGE)(header=header(ns, frame_id), format=fmt, data=arr)
 
 
+def quaternion(x: float = 0.0, y: float = 0.0, z: float = 0.0, w: float = 1.0) -> Any:
+    return msg_class("geometry_msgs/msg/Quaternion")(x=float(x), y=float(y), z=float(z), w=float(w))
+
+
+def yaw_quaternion(yaw: float) -> Any:
+    """The rotation by ``yaw`` (rad) about z."""
+    return quaternion(z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
+
+
 def odometry(ns: int, frame_id: str, child_frame_id: str, x: float, y: float, yaw: float,
-             vx: float, wz: float) -> Any:
-    """nav_msgs/Odometry of a planar base (zero covariance: unknown)."""
+             vx: float, wz: float, *, pose_covariance: np.ndarray | None = None,
+             twist_covariance: np.ndarray | None = None) -> Any:
+    """nav_msgs/Odometry of a planar base; covariances row-major 6x6 (x, y, z, roll, pitch, yaw), zero = unknown."""
     t = msg_class
-    pose = t("geometry_msgs/msg/Pose")(
-        position=t("geometry_msgs/msg/Point")(x=float(x), y=float(y), z=0.0),
-        orientation=t("geometry_msgs/msg/Quaternion")(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0)),
-    )
-    cov = np.zeros(36, dtype=np.float64)
+    pose = t("geometry_msgs/msg/Pose")(position=t("geometry_msgs/msg/Point")(x=float(x), y=float(y), z=0.0),
+                                       orientation=yaw_quaternion(yaw))
+    zeros = np.zeros(36, dtype=np.float64)
     return t(ODOMETRY)(
         header=header(ns, frame_id),
         child_frame_id=child_frame_id,
-        pose=t("geometry_msgs/msg/PoseWithCovariance")(pose=pose, covariance=cov),
-        twist=t("geometry_msgs/msg/TwistWithCovariance")(twist=twist(vx, wz), covariance=cov.copy()),
+        pose=t("geometry_msgs/msg/PoseWithCovariance")(
+            pose=pose, covariance=zeros if pose_covariance is None else np.asarray(pose_covariance, np.float64).ravel()),
+        twist=t("geometry_msgs/msg/TwistWithCovariance")(
+            twist=twist(vx, wz),
+            covariance=zeros.copy() if twist_covariance is None else np.asarray(twist_covariance, np.float64).ravel()),
     )
+
+
+def transform(ns: int, parent: str, child: str, xyz: tuple[float, float, float], rotation: Any) -> Any:
+    """geometry_msgs/TransformStamped of ``child`` in ``parent`` at ``ns``."""
+    t = msg_class
+    return t("geometry_msgs/msg/TransformStamped")(
+        header=header(ns, parent), child_frame_id=child,
+        transform=t("geometry_msgs/msg/Transform")(
+            translation=t("geometry_msgs/msg/Vector3")(x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2])),
+            rotation=rotation))
+
+
+def tf_message(transforms: list[Any]) -> Any:
+    """tf2_msgs/TFMessage of some transforms."""
+    return msg_class(TF_MESSAGE)(transforms=list(transforms))
 
 
 def laser_scan(ns: int, frame_id: str, *, angle_min: float, angle_increment: float, ranges: np.ndarray,

@@ -19,7 +19,7 @@ from typing import Any, Iterable, Protocol, Sequence
 
 from common import messages as m
 from common.errors import WireError
-from common.keys import Delivery, Topic, key
+from common.keys import Delivery, Topic
 from common.transport import SampleInfo, Wire
 
 log = logging.getLogger(__name__)
@@ -122,7 +122,7 @@ class Bus:
             if route is not None:  # a DecodeError is counted as bad input by the subscription
                 route[1](m.decode(payload, route[0].type), info)
 
-        self.wire.subscribe_raw(key(self.wire.namespace, "**"), on_sample)
+        self.wire.subscribe_raw(self.wire.pattern("**"), on_sample)
 
     def _from_wire(self, topic: Topic) -> Any:
         def deliver(msg: Any, info: SampleInfo) -> None:

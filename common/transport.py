@@ -10,7 +10,15 @@ namespace and speaks :data:`common.keys.TOPICS`:
 * control messages (``cmd_vel``, ``estop``, ``target``, ``target/select``) are reliable,
   congestion control BLOCK, real-time priority, express (no batching delay);
 * every payload is CDR; a payload that does not decode is counted and logged
-  (rate-limited) by :class:`BadInput`, dropped, and nothing else is affected.
+  (rate-limited) by :class:`BadInput`, dropped, and nothing else is affected;
+* latched topics (``Topic.latched``: camera_info, tf_static) keep their last message for late
+  joiners: a queryable answers it (bridge keys, as zenoh-bridge-ros2dds serves transient local), or
+  the publisher's cache does (rmw_zenoh keys: an AdvancedPublisher, as rmw_zenoh_cpp declares it).
+
+Keys follow ``[ros] keys`` (:mod:`common.keys`). With ``rmw_zenoh`` every message carries
+rmw_zenoh's attachment (sequence number, source timestamp, source GID) and the process is a
+node of the ROS graph with a liveliness token per publisher and subscription
+(:mod:`common.ros.graph`), so ROS 2 tools on rmw_zenoh_cpp list and echo heeler's topics.
 """
 
 from __future__ import annotations
@@ -18,6 +26,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import re
 import struct
 import threading
 import time
@@ -26,6 +35,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 import zenoh
+import zenoh.ext
 
 from common import messages as m
 from common.acl import access_control_json
@@ -34,12 +44,35 @@ from common.config.access import AccessControlSection
 from common.config.transport import EndpointsSection, TlsSection, ZenohSection
 from common.errors import ConfigError, DecodeError, WireError
 from common.finite import message_problem
-from common.keys import Delivery, Topic, alive_key, key
+from common.keys import BridgeKeys, Delivery, KeyStyle, RmwZenohKeys, Topic, alive_key, topic_key
+from common.ros.attachment import Attachment
+from common.ros.graph import RosGraph, RosNode
+from common.ros.names import EntityKind, Qos as RosQos
 
 log = logging.getLogger(__name__)
 
-# Attachment of camera frames: frame counter and publisher wall-clock time (ns).
+# Attachment of camera frames with bridge keys: frame counter and publisher wall-clock time (ns).
 _FRAME_ATTACHMENT = struct.Struct("<Qq")
+_LATCH_HEARTBEAT_S = 0.5  # rmw_zenoh's sample-miss heartbeat of a reliable transient-local publisher
+
+
+def read_attachment(data: bytes) -> tuple[int | None, int | None]:
+    """Frame counter (or rmw_zenoh sequence number) and send time of an attachment; (None, None) for others."""
+    if len(data) == _FRAME_ATTACHMENT.size:
+        frame, sent = _FRAME_ATTACHMENT.unpack(data)
+        return frame, sent
+    try:
+        rmw = Attachment.decode(data)
+    except WireError:
+        return None, None
+    return rmw.sequence_number, rmw.source_timestamp
+
+
+def ros_qos(topic: Topic) -> RosQos:
+    """The QoS heeler advertises for ``topic`` in the ROS graph (it mirrors the Zenoh delivery)."""
+    best_effort = topic.delivery is Delivery.IMAGE
+    return RosQos(reliable=not best_effort, transient_local=topic.latched,
+                  depth=1 if best_effort or topic.latched else 10)
 
 
 def _insert_tls(conf: zenoh.Config, tls: TlsSection) -> None:
@@ -185,14 +218,43 @@ def decode_checked(payload: bytes, typename: str) -> Any:
 
 
 class TopicPublisher:
-    """Publishes messages of one topic, CDR-encoded, with the topic's QoS."""
+    """Publishes messages of one topic, CDR-encoded, with the topic's QoS.
 
-    def __init__(self, session: zenoh.Session, key_expr: str, topic: Topic) -> None:
+    With ``node`` (rmw_zenoh keys) it is also a publisher of that ROS node: a graph token, and
+    rmw_zenoh's attachment on every message. A latched topic keeps its last message for late joiners.
+    """
+
+    def __init__(self, session: zenoh.Session, key_expr: str, topic: Topic, *, node: RosNode | None = None,
+                 ros_name: str | None = None) -> None:
         self.topic = topic
         self.key = key_expr
-        self._pub = session.declare_publisher(key_expr, **qos_of(topic.delivery))
+        self._node = node
+        self._token: Any = None
+        self._queryable: Any = None
+        self._last: bytes | None = None
+        self._sequence = 0
+        qos = qos_of(topic.delivery)
+        if node is not None:
+            if topic.latched:  # as rmw_zenoh_cpp: a cache late subscribers query, found by liveliness
+                self._pub = zenoh.ext.declare_advanced_publisher(
+                    session, key_expr, **qos, cache=zenoh.ext.CacheConfig(1), publisher_detection=True,
+                    sample_miss_detection=zenoh.ext.MissDetectionConfig(sporadic_heartbeat=_LATCH_HEARTBEAT_S))
+            else:
+                self._pub = session.declare_publisher(key_expr, **qos)
+            entity, self._token = node.endpoint(EntityKind.PUBLISHER, ros_name or "/" + key_expr, topic.type,
+                                                ros_qos(topic))
+            self._gid = entity.gid()
+        else:
+            self._pub = session.declare_publisher(key_expr, **qos)
+            if topic.latched:
+                self._queryable = session.declare_queryable(key_expr, self._answer)
         self.bytes_sent = 0
         self.messages_sent = 0
+
+    def _answer(self, query: zenoh.Query) -> None:
+        last = self._last
+        if last is not None:
+            query.reply(self.key, last)
 
     def publish(self, msg: Any, *, frame: int | None = None) -> int:
         """Encode and send ``msg``; returns the payload size. ``frame`` tags camera frames."""
@@ -200,7 +262,13 @@ class TopicPublisher:
 
     def put_bytes(self, payload: bytes, *, frame: int | None = None) -> int:
         """Send already-encoded CDR bytes (replay, relays)."""
-        attachment = _FRAME_ATTACHMENT.pack(frame, time.time_ns()) if frame is not None else None
+        if self._node is not None:  # rmw_zenoh: a frame counter is the sequence number of its stream
+            self._sequence = frame if frame is not None else self._sequence + 1
+            attachment: bytes | None = Attachment(self._sequence, time.time_ns(), self._gid).encode()
+        else:
+            attachment = _FRAME_ATTACHMENT.pack(frame, time.time_ns()) if frame is not None else None
+        if self.topic.latched:
+            self._last = bytes(payload)
         self._pub.put(payload, attachment=attachment)
         self.bytes_sent += len(payload)
         self.messages_sent += 1
@@ -211,10 +279,14 @@ class TopicPublisher:
         """Whether any subscriber currently matches (skip costly work otherwise)."""
         try:
             return bool(self._pub.matching_status.matching)
-        except zenoh.ZError:
+        except (zenoh.ZError, AttributeError):  # an AdvancedPublisher does not tell
             return True
 
     def close(self) -> None:
+        if self._queryable is not None:
+            self._queryable.undeclare()
+        if self._token is not None and self._node is not None:
+            self._node.withdraw(self._token)
         self._pub.undeclare()
 
 
@@ -223,8 +295,11 @@ class Subscription:
 
     def __init__(self, session: zenoh.Session, key_expr: str, topic: Topic | None,
                  callback: Callable[[Any, SampleInfo], None], bad_input: BadInput, *,
-                 latest_only: bool, raw: bool = False) -> None:
+                 latest_only: bool, raw: bool = False, history: bool = False,
+                 on_close: Callable[[], None] | None = None) -> None:
+        """``history``: also take what latched publishers of rmw_zenoh keep (their caches)."""
         self.key = key_expr
+        self._on_close = on_close
         self._topic = topic
         self._callback = callback
         self._bad = bad_input
@@ -240,7 +315,11 @@ class Subscription:
         # Payloads are decoded on Zenoh's thread, so every bad one is counted even when a newer
         # sample would have replaced it; a latest-only subscriber then keeps a slot of one decoded
         # message, drained by a worker thread: a slow consumer skips frames instead of queueing them.
-        self._sub = session.declare_subscriber(key_expr, self._on_sample)
+        if history:
+            self._sub = zenoh.ext.declare_advanced_subscriber(
+                session, key_expr, self._on_sample, history=zenoh.ext.HistoryConfig(detect_late_publishers=True))
+        else:
+            self._sub = session.declare_subscriber(key_expr, self._on_sample)
         if latest_only:
             self._thread = threading.Thread(target=self._drain, name=f"sub:{key_expr}", daemon=True)
             self._thread.start()
@@ -262,9 +341,7 @@ class Subscription:
             payload = sample.payload.to_bytes()
             frame = sent = None
             if sample.attachment is not None:
-                att = sample.attachment.to_bytes()
-                if len(att) == _FRAME_ATTACHMENT.size:
-                    frame, sent = _FRAME_ATTACHMENT.unpack(att)
+                frame, sent = read_attachment(sample.attachment.to_bytes())
             info = SampleInfo(key_expr, now, len(payload), frame, sent)
             self.received += 1
             self.bytes_received += len(payload)
@@ -294,6 +371,9 @@ class Subscription:
             log.exception("handler of %s failed", info.key)
 
     def close(self) -> None:
+        if self._on_close is not None:
+            self._on_close()
+            self._on_close = None
         try:
             self._sub.undeclare()
         except zenoh.ZError:
@@ -309,33 +389,55 @@ class Wire:
     """A Zenoh session bound to one robot namespace, speaking heeler's topics."""
 
     def __init__(self, session: zenoh.Session, namespace: str, *, bad_input: BadInput | None = None,
-                 owns_session: bool = True) -> None:
+                 owns_session: bool = True, graph: RosGraph | None = None) -> None:
+        """``graph``: this session's identity in rmw_zenoh's ROS graph, for rmw_zenoh keys (None: bridge keys)."""
         self.session = session
         self.namespace = namespace
         self.bad_input = bad_input or BadInput()
         self._owns_session = owns_session
+        self._graph = graph
+        self.keys: KeyStyle = RmwZenohKeys(graph.domain_id) if graph is not None else BridgeKeys()
+        self._node = graph.node(namespace) if graph is not None else None
         self._publishers: dict[str, TopicPublisher] = {}
         self._subscriptions: list[Subscription] = []
         self._others: list[Any] = []
 
     @classmethod
     def open(cls, cfg: HeelerConfig, role: str, *, namespace: str | None = None) -> "Wire":
-        return cls(open_session(cfg, role), namespace or cfg.robot.namespace,
-                   bad_input=BadInput(log_period_s=cfg.status.bad_input_log_period_s))
+        session = open_session(cfg, role)
+        graph = None
+        if cfg.ros.keys == "rmw_zenoh":
+            graph = RosGraph(session, domain_id=cfg.ros.domain_id,
+                             node_name=cfg.ros.node_prefix + re.sub(r"[^A-Za-z0-9_]", "_", role))
+        return cls(session, namespace or cfg.robot.namespace,
+                   bad_input=BadInput(log_period_s=cfg.status.bad_input_log_period_s), graph=graph)
 
     def sharing(self, namespace: str) -> "Wire":
         """A Wire for another robot on this Wire's session (closing it leaves the session open)."""
         return Wire(self.session, namespace, bad_input=BadInput(log_period_s=self.bad_input.log_period_s),
-                    owns_session=False)
+                    owns_session=False, graph=self._graph)
+
+    @property
+    def rmw_zenoh(self) -> bool:
+        """Whether keys, attachments and graph tokens are rmw_zenoh_cpp's."""
+        return self._graph is not None
 
     def key(self, topic: Topic) -> str:
-        return key(self.namespace, topic.name)
+        return topic_key(self.keys, self.namespace, topic)
+
+    def pattern(self, relative: str = "**") -> str:
+        """The key expression of every topic of this robot whose relative name matches ``relative``."""
+        return self.keys.pattern(self.namespace, relative)
 
     def publisher(self, topic: Topic) -> TopicPublisher:
         """The (shared) publisher of ``topic`` in this namespace."""
-        k = self.key(topic)
+        return self.publisher_as(topic.ros_name(self.namespace), topic)
+
+    def publisher_as(self, ros_name: str, topic: Topic) -> TopicPublisher:
+        """The (shared) publisher of the ROS topic ``ros_name`` with ``topic``'s type and delivery (replay)."""
+        k = self.keys.ros_key(ros_name, topic.type)
         if k not in self._publishers:
-            self._publishers[k] = TopicPublisher(self.session, k, topic)
+            self._publishers[k] = TopicPublisher(self.session, k, topic, node=self._node, ros_name=ros_name)
         return self._publishers[k]
 
     def publish(self, topic: Topic, msg: Any, *, frame: int | None = None) -> int:
@@ -346,7 +448,14 @@ class Wire:
         """Decode ``topic`` and call ``callback(msg, info)``; images are latest-only by default."""
         if latest_only is None:
             latest_only = topic.delivery is Delivery.IMAGE
-        sub = Subscription(self.session, self.key(topic), topic, callback, self.bad_input, latest_only=latest_only)
+        on_close = None
+        if self._node is not None:  # a subscription of this node in the ROS graph
+            node = self._node
+            _entity, token = node.endpoint(EntityKind.SUBSCRIPTION, topic.ros_name(self.namespace), topic.type,
+                                           ros_qos(topic))
+            on_close = lambda: node.withdraw(token)  # noqa: E731
+        sub = Subscription(self.session, self.key(topic), topic, callback, self.bad_input, latest_only=latest_only,
+                           on_close=on_close)
         self._subscriptions.append(sub)
         return sub
 
@@ -357,8 +466,10 @@ class Wire:
             self._subscriptions.remove(sub)
 
     def subscribe_raw(self, key_expr: str, callback: Callable[[bytes, SampleInfo], None]) -> Subscription:
-        """Every sample under ``key_expr`` as bytes, in order (recorders)."""
-        sub = Subscription(self.session, key_expr, None, callback, self.bad_input, latest_only=False, raw=True)
+        """Every sample under ``key_expr`` as bytes, in order (recorders); with rmw_zenoh keys also what the
+        latched publishers keep (with bridge keys a recorder asks their queryables, :meth:`fetch_raw`)."""
+        sub = Subscription(self.session, key_expr, None, callback, self.bad_input, latest_only=False, raw=True,
+                           history=self.rmw_zenoh)
         self._subscriptions.append(sub)
         return sub
 
@@ -382,13 +493,37 @@ class Wire:
 
     def fetch(self, topic: Topic, *, timeout_s: float = 2.0) -> Any | None:
         """The latched value of ``topic``, or None when nobody answers in time."""
-        for reply in self.session.get(self.key(topic), timeout=timeout_s):
-            if reply.ok is not None:
-                try:
-                    return decode_checked(reply.ok.payload.to_bytes(), topic.type)
-                except WireError as exc:
-                    self.bad_input.record(self.key(topic), str(exc))
-        return None
+        payload = self.fetch_raw(topic, timeout_s=timeout_s)
+        if payload is None:
+            return None
+        try:
+            return decode_checked(payload, topic.type)
+        except WireError as exc:
+            self.bad_input.record(self.key(topic), str(exc))
+            return None
+
+    def fetch_raw(self, topic: Topic, *, timeout_s: float = 2.0) -> bytes | None:
+        """The CDR bytes of the latched value of ``topic`` (a queryable's answer, or a publisher cache's)."""
+        k = self.key(topic)
+        if not self.rmw_zenoh:
+            for reply in self.session.get(k, timeout=timeout_s):
+                if reply.ok is not None:
+                    return reply.ok.payload.to_bytes()
+            return None
+        got: list[bytes] = []
+        done = threading.Event()
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            got.append(sample.payload.to_bytes())
+            done.set()
+
+        sub = zenoh.ext.declare_advanced_subscriber(self.session, k, on_sample,
+                                                    history=zenoh.ext.HistoryConfig(detect_late_publishers=True))
+        try:
+            done.wait(timeout_s)
+        finally:
+            sub.undeclare()
+        return got[0] if got else None
 
     def announce(self, role: str) -> str:
         """Declare this process's liveliness token; returns its key."""
@@ -418,5 +553,7 @@ class Wire:
                 pub.close()
             except (zenoh.ZError, RuntimeError):  # RuntimeError: a callback is still putting; session.close() ends it
                 pass
+        if self._node is not None:
+            self._node.close()
         if self._owns_session:
             self.session.close()

@@ -14,9 +14,11 @@ from common.codecs import ImageCodec
 from common.acl import grants_by_identity
 from common.config import HeelerConfig
 from common.peers import AccessStatus
+from common.ros.frames import RobotFrames, static_transforms
 from common.stage import Bus
 from common.status import OK, WARN, StatusReporter
 from common.transport import SampleInfo, Wire
+from robot_side.base.covariance import OdometryCovariance
 from robot_side.base.loop import BaseLoop
 from robot_side.companion import Companion, companion_command
 from robot_side.camera.streamer import CameraStreamer
@@ -45,12 +47,16 @@ class RobotProcess:
         self.safety = SafetyLayer(cfg.safety, lidar_mount=lidar_mount(cfg.lidar) if lidar is not None else None)
         self.link = LinkGuard()  # after a workstation link loss, no motion until a fresh `resume`
         self.safety.add_gate(self.link.gate)
-        self.base_loop = BaseLoop(self.wire, self.devices.base, self.safety, cfg.base)
+        self.frames = RobotFrames.from_config(cfg)  # every frame id this robot publishes (common/ros/frames.py)
+        self.base_loop = BaseLoop(self.wire, self.devices.base, self.safety, cfg.base, frames=self.frames,
+                                  covariance=OdometryCovariance(cfg.base, cfg.roboclaw))
         self.streamer = CameraStreamer(self.wire, self.devices.source,
                                        Intrinsics.from_config(cfg.camera), ImageCodec.from_config(cfg.codecs),
-                                       fps=cfg.camera.fps, frame_id=cfg.camera.frame_id,
+                                       fps=cfg.camera.fps, frame_id=self.frames.color_optical,
+                                       depth_frame_id=self.frames.depth_optical,
                                        max_frames=cfg.camera_source.max_frames)
-        self.bus.produces(keys.COLOR, keys.DEPTH, keys.ODOM, keys.CAMERA_INFO, keys.SCAN)
+        self.bus.produces(keys.COLOR, keys.DEPTH, keys.ODOM, keys.TF, keys.TF_STATIC, keys.CAMERA_INFO,
+                          keys.DEPTH_CAMERA_INFO, keys.SCAN)
         self.wire.subscribe(keys.CMD_VEL, self._on_cmd_vel)
         self.wire.subscribe(keys.ESTOP, self._on_estop)
         s = cfg.safety
@@ -87,6 +93,7 @@ class RobotProcess:
         self.safety.on_estop(bool(msg.data), time.monotonic(), "topic")
 
     def _on_scan(self, scan: Any) -> None:
+        scan.header.frame_id = self.frames.laser  # the driver's own name, with the robot's prefix (tf)
         self.wire.publish(keys.SCAN, scan)
         if not hasattr(self.devices.lidar, "on_sector"):  # otherwise the arcs already went to safety
             self.safety.on_scan(scan, time.monotonic())
@@ -108,6 +115,7 @@ class RobotProcess:
 
     def start(self) -> "RobotProcess":
         self.wire.announce("robot")
+        self.wire.publish(keys.TF_STATIC, m.tf_message(static_transforms(self.cfg, self.frames, m.now_ns())))  # latched
         self.wire.watch_alive("workstation", self.link.on_alive)
         self.bus.connect()
         if self.companion is not None:

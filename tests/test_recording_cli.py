@@ -10,6 +10,7 @@ import pytest
 
 from common.config import load_config
 from common.errors import ConfigError
+from common.keys import BridgeKeys
 from common.recording.topics import KeyFilter, TopicResolver, key_patterns, overlapping, parse_types
 from tests.conftest import REPO
 
@@ -39,7 +40,7 @@ def test_keys_resolve_to_recorded_topics_by_the_table_or_the_configured_types() 
     assert resolver.resolve("robot1/cmd_vel").ros_name == "/robot1/cmd_vel"
     assert resolver.resolve("robot1/custom/temp").type == "std_msgs/msg/Float32"
     assert resolver.resolve("robot1/mystery") is None and resolver.resolve("robot2/cmd_vel") is None
-    assert key_patterns("robot1", ["camera/**", "/robot2/odom"]) == ["robot1/camera/**", "robot2/odom"]
+    assert key_patterns(BridgeKeys(), "robot1", ["camera/**", "/robot2/odom"]) == ["robot1/camera/**", "robot2/odom"]
     assert overlapping(["robot1/camera/**", "robot1/scan"]) is None
     assert overlapping(["robot1/**", "robot1/scan"]) == ("robot1/**", "robot1/scan")
     only = KeyFilter(["robot1/**"], ["robot1/camera/**"])

@@ -58,8 +58,8 @@ def _wait_subscribed(pub: TopicPublisher) -> None:
 
 
 def test_recorder_keeps_bytes_receive_time_and_frame_attachments(tmp_path: Path, port: int, robot: Wire) -> None:
-    info_msg = camera_info(Intrinsics.from_config(_config(port).camera), T0, "cam")
-    robot.latch(keys.CAMERA_INFO, lambda: info_msg)
+    static = m.tf_message([m.transform(T0, "robot1/base_link", "robot1/laser", (0.1, 0.0, 0.2), m.quaternion())])
+    robot.publish(keys.TF_STATIC, static)  # published once, before the recorder: it must ask for it
     cfg = _config(port, 'recording.types=["custom/temp=std_msgs/msg/Float32"]', "recording.flush_interval_s=0.2")
     rec_wire = Wire.open(cfg, "recorder")
     recorder = Recorder(rec_wire, tmp_path / "run", cfg.recording).start()
@@ -99,7 +99,7 @@ def test_recorder_keeps_bytes_receive_time_and_frame_attachments(tmp_path: Path,
     assert [x.frame for x in colors] == list(range(1000, 1020))
     assert all(before <= x.sent_ns <= x.log_ns <= after for x in colors)
     assert all(x.frame is None and before <= x.log_ns <= after for x in got["/robot1/odom"])
-    assert [x.data for x in got["/robot1/camera/color/camera_info"]] == [m.encode(info_msg)]  # fetched: latched
+    assert [x.data for x in got["/robot1/tf_static"]] == [m.encode(static)]  # fetched: latched
     (temp_msg,) = got["/robot1/custom/temp"]
     assert temp_msg.type == "std_msgs/msg/Float32" and m.decode(temp_msg.data, temp_msg.type).data == 21.5
 

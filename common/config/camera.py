@@ -28,7 +28,13 @@ class CameraSection:
     angle_model: Literal["pinhole", "linear"] = setting(
         "pinhole", doc="How pixel columns/rows become angles: atan through the intrinsics, or the paper's eq. 4")
     fps: float = setting(30.0, gt=0.0, le=240.0, unit="Hz", doc="Frame rate the camera (or its stand-in) delivers")
-    frame_id: str = setting("camera_color_optical_frame", min_len=1, doc="header.frame_id of the images")
+    frame_id: str = setting("camera_color_optical_frame", min_len=1,
+                            doc="header.frame_id of the colour images and their camera_info (REP-103 optical frame)")
+    depth_frame_id: str = setting("camera_depth_optical_frame", min_len=1,
+                                  doc="header.frame_id of the depth images and their camera_info; the depth is "
+                                      "registered to colour (same pixels), so tf puts it where the colour frame is")
+    link_frame_id: str = setting("camera_link", min_len=1,
+                                 doc="The camera body frame in tf (x ahead, z up), parent of the optical frames")
 
 
 @dataclass(frozen=True)

@@ -43,8 +43,13 @@ class BaseSection:
     stop_decel: float = setting(4.0, gt=0.0, le=50.0, unit="m/s²", doc="Braking of the kinematic/sim base in a safety stop")
     rate_hz: float = setting(50.0, ge=5.0, le=1000.0, unit="Hz", doc="Control loop rate of the base")
     odom_rate_hz: float = setting(20.0, gt=0.0, le=200.0, unit="Hz", doc="Odometry publishing rate")
-    odom_frame: str = setting("odom", min_len=1, doc="header.frame_id of odometry")
-    base_frame: str = setting("base_link", min_len=1, doc="child_frame_id of odometry")
+    odom_frame: str = setting("odom", min_len=1, doc="header.frame_id of odometry and parent of base_frame in tf")
+    base_frame: str = setting("base_link", min_len=1,
+                              doc="child_frame_id of odometry; its origin is on the floor under the wheel axle's middle")
+    odom_wheel_sigma_m: float = setting(
+        0.01, gt=0.0, le=1.0, unit="m",
+        doc="Standard deviation of a wheel's travelled distance after 1 m (slip, tyre wear; it grows with the square "
+            "root of the distance): with roboclaw.wheel_base_m and the encoder resolution, the odometry covariance")
 
 
 @dataclass(frozen=True)
@@ -91,6 +96,9 @@ class LidarSection:
     mount_y_m: float = setting(0.0, ge=-5.0, le=5.0, unit="m", doc="LiDAR position left of the base origin")
     mount_yaw_deg: float = setting(0.0, ge=-360.0, le=360.0, unit="deg",
                                    doc="Yaw of the LiDAR's 0° direction in the base frame (counter-clockwise)")
+    mount_height_m: float = setting(0.20, ge=0.0, le=5.0, unit="m",
+                                    doc="Height of the scan plane above the floor (tf z of the laser frame; the "
+                                        "simulator's is sim.lidar_height_m)")
     sector_deg: float = setting(30.0, ge=1.0, le=360.0, unit="deg",
                                 doc="Hand each arc this wide to the safety layer as soon as it is decoded (not once per revolution)")
     read_timeout_s: float = setting(0.02, gt=0.0, le=1.0, unit="s", doc="Serial read timeout of the driver loop")

@@ -53,7 +53,7 @@ def _run_record(args: argparse.Namespace) -> int:
     parse_types(cfg.recording.types)
     wire = Wire.open(cfg, "recorder")
     try:
-        recorder = Recorder(wire, args.output, cfg.recording, patterns=args.keys)
+        recorder = Recorder(wire, args.output, cfg.recording, patterns=args.keys, namespaces=cfg.robot.served)
         recorder.start()
         wire.announce("recorder")  # after start: a process that sees it alive knows it is subscribed
         status = StatusReporter(wire, period_s=cfg.status.period_s)

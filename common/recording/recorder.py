@@ -24,7 +24,7 @@ from common import messages as m
 from common.config.recording import RecordingSection
 from common.errors import ConfigError
 from common.recording.bagwriter import BagTopic, BagWriter
-from common.recording.topics import LATCHED, RecordedTopic, TopicResolver, key_patterns, offered_qos, overlapping, \
+from common.recording.topics import FETCHED, RecordedTopic, TopicResolver, key_patterns, offered_qos, overlapping, \
     parse_types
 from common.status import OK, WARN
 from common.transport import BadInput, SampleInfo, Subscription, Wire
@@ -60,21 +60,25 @@ class RecordingSummary:
 
 
 class Recorder:
-    """Records the keys ``patterns`` (relative to the wire's namespace) of a robot into ``out``."""
+    """Records the keys ``patterns`` (relative to each namespace) of a robot, or of several robots
+    (``namespaces``, default the wire's), into ``out``: each robot's topics under its own ROS names,
+    its tf tree under its own frame prefix."""
 
     def __init__(self, wire: Wire, out: Path | str, cfg: RecordingSection, *,
-                 patterns: Sequence[str] = ("**",)) -> None:
+                 patterns: Sequence[str] = ("**",), namespaces: Sequence[str] = ()) -> None:
         self.wire = wire
         self.cfg = cfg
-        self.resolver = TopicResolver(wire.namespace, parse_types(cfg.types))
-        self.key_exprs = key_patterns(wire.namespace, patterns)
+        self.namespaces = tuple(namespaces) or (wire.namespace,)
+        self.resolver = TopicResolver(self.namespaces[0], parse_types(cfg.types), style=wire.keys,
+                                      also=self.namespaces[1:])
+        self.key_exprs = list(dict.fromkeys(e for ns in self.namespaces for e in key_patterns(wire.keys, ns, patterns)))
         clash = overlapping(self.key_exprs)
         if clash:
             raise ConfigError("--keys", " ".join(patterns), f"{clash[0]} and {clash[1]} overlap; "
                               "each sample would be recorded twice")
         self.writer = BagWriter(out, chunk_bytes=int(cfg.chunk_size_mb * _MB), split_bytes=int(cfg.split_size_mb * _MB),
                                 split_ns=int(cfg.split_duration_s * 1e9), compression=cfg.compression)
-        self.writer.set_custom_data("heeler.namespace", wire.namespace)
+        self.writer.set_custom_data("heeler.namespace", " ".join(self.namespaces))
         self.writer.set_custom_data("heeler.keys", " ".join(self.key_exprs))
         self.skipped = BadInput(log_period_s=30.0, logger=log)
         self.dropped = BadInput(log_period_s=5.0, logger=log)
@@ -118,17 +122,26 @@ class Recorder:
             self._wake.notify()
 
     def _fetch_latched(self) -> None:
-        """Latched topics are answered, not published: ask for each one until it answers."""
-        wanted = [t for t in LATCHED if self._wanted(self.wire.key(t))]
-        while wanted and not self._stop.is_set():
-            for topic in list(wanted):
-                k = self.wire.key(topic)
-                for reply in self.wire.session.get(k, timeout=2.0):
-                    if reply.ok is not None and topic in wanted:
-                        payload = reply.ok.payload.to_bytes()
-                        self._on_sample(payload, SampleInfo(k, time.time_ns(), len(payload)))
-                        wanted.remove(topic)
-            self._stop.wait(1.0)
+        """Latched topics published once (tf_static) went out before the recorder started: ask for each
+        until it answers, unless it came in meanwhile. With rmw_zenoh keys the subscription's history has them."""
+        if self.wire.rmw_zenoh:
+            return
+        wires = {ns: self.wire if ns == self.wire.namespace else self.wire.sharing(ns) for ns in self.namespaces}
+        wanted = [(w, t) for w in wires.values() for t in FETCHED if self._wanted(w.key(t))]
+        try:
+            while wanted and not self._stop.is_set():
+                for w, topic in list(wanted):
+                    payload = w.fetch_raw(topic, timeout_s=2.0)
+                    if topic.ros_name(w.namespace) in self.summary.per_topic:
+                        wanted.remove((w, topic))  # published while we were asking
+                    elif payload is not None:
+                        self._on_sample(payload, SampleInfo(w.key(topic), time.time_ns(), len(payload)))
+                        wanted.remove((w, topic))
+                self._stop.wait(1.0)
+        finally:
+            for w in wires.values():
+                if w is not self.wire:
+                    w.close()
 
     def _wanted(self, key_expr: str) -> bool:
         k = zenoh.KeyExpr(key_expr)

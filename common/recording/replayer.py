@@ -18,7 +18,7 @@ from typing import Any, Iterable, Iterator
 from common import keys
 from common.config.recording import RecordingSection
 from common.errors import BagError
-from common.keys import Topic
+from common.keys import BridgeKeys, Topic
 from common.recording.bag import Bag, BagMessage, header_stamp_ns
 from common.recording.lockstep import AckGate
 from common.recording.topics import LATCHED, KeyFilter, TopicResolver, key_patterns, lockstep_topic
@@ -63,11 +63,12 @@ class Replayer:
         if options.rate <= 0:
             raise BagError(f"--rate must be positive, not {options.rate}")
         self.wire, self.bag, self.cfg, self.options = wire, bag, cfg, options
-        include = key_patterns(wire.namespace, options.keys) if options.keys else ["**"]
-        self._wanted = KeyFilter(include, key_patterns(wire.namespace, options.exclude))
+        bridge = BridgeKeys()  # selections are matched against recorded ROS names, whatever the keys on the wire
+        include = key_patterns(bridge, wire.namespace, options.keys) if options.keys else ["**"]
+        self._wanted = KeyFilter(include, key_patterns(bridge, wire.namespace, options.exclude))
         self._resolver = TopicResolver(wire.namespace)
-        self._color = "/" + wire.key(keys.COLOR)
-        self._images = {"/" + wire.key(t): t.name for t in (keys.COLOR, keys.DEPTH)}  # ROS name -> acked name
+        self._color = keys.COLOR.ros_name(wire.namespace)
+        self._images = {t.ros_name(wire.namespace): t.name for t in (keys.COLOR, keys.DEPTH)}  # ROS name -> acked name
         self._publishers: dict[str, TopicPublisher] = {}
         self._latched: dict[str, bytes] = {}
         self._others: list[Any] = []
@@ -106,7 +107,7 @@ class Replayer:
             topic: Topic = self._resolver.for_replay(ros_name, typename)
             if self.options.lockstep:
                 topic = lockstep_topic(topic)
-            pub = TopicPublisher(self.wire.session, ros_name.lstrip("/"), topic)
+            pub = self.wire.publisher_as(ros_name, topic)
             self._publishers[ros_name] = pub
         return pub
 
@@ -120,8 +121,9 @@ class Replayer:
         self._span = (msg.log_ns, msg.log_ns) if self._span is None else (self._span[0], msg.log_ns)
 
     def _serve_latched(self) -> None:
-        """Answer queries on the latched topics with their first recorded value (before anything is sent)."""
-        for topic in LATCHED:
+        """Answer queries on the latched topics with their first recorded value (before anything is sent);
+        with rmw_zenoh keys the latched publishers' caches serve what was sent."""
+        for topic in LATCHED if not self.wire.rmw_zenoh else ():
             k = self.wire.key(topic)
             recorded = self.bag.topic_names()
             if not self._selected(k) or (recorded is not None and "/" + k not in recorded):

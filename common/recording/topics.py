@@ -3,6 +3,7 @@
 A key under the robot's namespace is recorded when its type is known: from the topic
 table (:data:`common.keys.TOPICS`) or from ``[recording] types`` (``name=pkg/msg/Type``).
 Any other key is skipped, since bytes whose type is unknown cannot be given a schema.
+Keys are those of ``[ros] keys`` (a :class:`common.keys.KeyStyle`); the bag holds ROS names.
 """
 
 from __future__ import annotations
@@ -17,10 +18,12 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from common import keys
 from common import messages as m
 from common.errors import ConfigError
-from common.keys import Delivery, Topic
+from common.keys import BridgeKeys, Delivery, KeyStyle, Topic
 
-# Topics that are latched (answered by a queryable) rather than published.
-LATCHED: tuple[Topic, ...] = (keys.CAMERA_INFO,)
+# Topics whose last message is kept for late joiners (ROS: transient local).
+LATCHED: tuple[Topic, ...] = tuple(t for t in keys.TOPICS if t.latched)
+# Latched topics published once, not with a stream: a recorder that starts later asks for them.
+FETCHED: tuple[Topic, ...] = (keys.TF_STATIC,)
 
 _ZERO = QosTime(0, 0)
 
@@ -28,7 +31,7 @@ _ZERO = QosTime(0, 0)
 def offered_qos(topic: Topic) -> Qos:
     """The ROS 2 QoS a rosbag2 player should offer for ``topic`` (mirrors its Zenoh delivery)."""
     best_effort = topic.delivery is Delivery.IMAGE
-    latched = topic in LATCHED
+    latched = topic.latched
     return Qos(history=QosHistory.KEEP_LAST, depth=1 if best_effort or latched else 10,
                reliability=QosReliability.BEST_EFFORT if best_effort else QosReliability.RELIABLE,
                durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
@@ -51,9 +54,9 @@ def parse_types(entries: Iterable[str], *, source: str = "recording.types") -> d
     return out
 
 
-def key_patterns(namespace: str, patterns: Iterable[str]) -> list[str]:
+def key_patterns(style: KeyStyle, namespace: str, patterns: Iterable[str]) -> list[str]:
     """Key expressions of ``patterns`` (relative to the namespace; a leading "/" makes one absolute)."""
-    return [p.lstrip("/") if p.startswith("/") else keys.key(namespace, p) for p in patterns]
+    return [style.pattern("" if p.startswith("/") else namespace, p.lstrip("/")) for p in patterns]
 
 
 def overlapping(patterns: list[str]) -> tuple[str, str] | None:
@@ -84,10 +87,11 @@ class RecordedTopic:
 
     key: str
     topic: Topic
+    namespace: str
 
     @property
     def ros_name(self) -> str:
-        return "/" + self.key
+        return self.topic.ros_name(self.namespace)
 
     @property
     def type(self) -> str:
@@ -95,10 +99,14 @@ class RecordedTopic:
 
 
 class TopicResolver:
-    """Maps keys of one namespace to :class:`RecordedTopic` (None for a key whose type is unknown)."""
+    """Maps keys of a robot's namespace (or several: ``also``) to :class:`RecordedTopic`; None for a key
+    whose type is unknown. Replay resolves ROS names of the first namespace."""
 
-    def __init__(self, namespace: str, extra_types: dict[str, str] | None = None) -> None:
+    def __init__(self, namespace: str, extra_types: dict[str, str] | None = None, *,
+                 style: KeyStyle = BridgeKeys(), also: tuple[str, ...] = ()) -> None:
         self.namespace = namespace
+        self.namespaces = (namespace, *[n for n in also if n != namespace])
+        self.style = style
         self._by_name = {t.name: t for t in keys.TOPICS if t.delivery is not Delivery.LOCAL}
         for name, typename in (extra_types or {}).items():
             self._by_name.setdefault(name, Topic(name, typename, Delivery.STATE, "recorded ([recording] types)"))
@@ -110,20 +118,24 @@ class TopicResolver:
         return self._cache[key_expr]
 
     def _resolve(self, key_expr: str) -> RecordedTopic | None:
-        try:
-            name = keys.split_key(self.namespace, key_expr)
-        except ValueError:
-            return None
-        topic = self._by_name.get(name)
-        return RecordedTopic(key_expr, topic) if topic is not None else None
+        for namespace in self.namespaces:
+            try:
+                name = self.style.topic_name(namespace, key_expr)
+            except ValueError:
+                continue
+            topic = self._by_name.get(name)
+            return RecordedTopic(key_expr, topic, namespace) if topic is not None else None
+        return None
 
     def for_replay(self, ros_name: str, typename: str) -> Topic:
         """The topic to publish a recorded ROS name as (its own delivery, or STATE for unknown ones)."""
-        key_expr = ros_name.lstrip("/")
-        found = self.resolve(key_expr)
-        if found is not None and found.type == typename:
-            return found.topic
-        return Topic(key_expr, typename, Delivery.STATE, "replayed")
+        try:
+            topic = self._by_name.get(keys.split_key(self.namespace, ros_name.lstrip("/")))
+        except ValueError:
+            topic = None
+        if topic is not None and topic.type == typename:
+            return topic
+        return Topic(ros_name.lstrip("/"), typename, Delivery.STATE, "replayed")
 
 
 def lockstep_topic(topic: Topic) -> Topic:

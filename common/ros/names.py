@@ -37,7 +37,7 @@ class EntityKind(Enum):
     CLIENT = "SC"
 
 
-class NameError_(ValueError):
+class RosNameError(ValueError):
     """A name or key that is not rmw_zenoh's."""
 
 
@@ -60,14 +60,14 @@ def ros_type_name(dds_name: str) -> str:
     """The inverse of :func:`dds_type_name`."""
     parts = dds_name.split("::")
     if len(parts) != 4 or parts[2] != "dds_" or not parts[3].endswith("_"):
-        raise NameError_(f"{dds_name!r} is not a DDS type name like pkg::msg::dds_::Type_")
+        raise RosNameError(f"{dds_name!r} is not a DDS type name like pkg::msg::dds_::Type_")
     return f"{parts[0]}/{parts[1]}/{parts[3][:-1]}"
 
 
 def _split_type(typename: str) -> tuple[str, str, str]:
     parts = typename.split("/")
     if len(parts) != 3 or not all(parts):
-        raise NameError_(f"{typename!r} is not a ROS type name like pkg/msg/Type")
+        raise RosNameError(f"{typename!r} is not a ROS type name like pkg/msg/Type")
     return parts[0], parts[1], parts[2]
 
 
@@ -95,7 +95,7 @@ class Qos:
     def parse(cls, text: str) -> "Qos":
         parts = text.split(":")
         if len(parts) != 6 or len(parts[2].split(",")) != 2:
-            raise NameError_(f"{text!r} is not an rmw_zenoh QoS string")
+            raise RosNameError(f"{text!r} is not an rmw_zenoh QoS string")
         depth = parts[2].split(",")[1]
         return cls(reliable=parts[0] in ("", "1"), transient_local=parts[1] == "1",
                    depth=int(depth) if depth else DEFAULT_DEPTH)
@@ -141,19 +141,19 @@ class Entity:
 
     @classmethod
     def parse(cls, key: str) -> "Entity":
-        """The entity of a liveliness token key; NameError_ when it is not one."""
+        """The entity of a liveliness token key; RosNameError when it is not one."""
         parts = key.split("/")
         if len(parts) < 9 or parts[0] != ADMIN_SPACE or not all(parts):
-            raise NameError_(f"{key!r} is not an rmw_zenoh liveliness token")
+            raise RosNameError(f"{key!r} is not an rmw_zenoh liveliness token")
         try:
             kind = EntityKind(parts[5])
             domain, node_id, entity_id = int(parts[1]), int(parts[3]), int(parts[4])
         except ValueError as exc:
-            raise NameError_(f"{key!r}: {exc}") from None
+            raise RosNameError(f"{key!r}: {exc}") from None
         topic = None
         if kind is not EntityKind.NODE:
             if len(parts) != 13:
-                raise NameError_(f"{key!r}: a {kind.name.lower()} token has 13 parts, not {len(parts)}")
+                raise RosNameError(f"{key!r}: a {kind.name.lower()} token has 13 parts, not {len(parts)}")
             topic = TopicInfo(demangle(parts[9]), ros_type_name(demangle(parts[10])), demangle(parts[11]),
                               Qos.parse(parts[12]))
         return cls(domain, parts[2], node_id, entity_id, kind, demangle(parts[7]), demangle(parts[8]),

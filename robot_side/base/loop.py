@@ -1,4 +1,4 @@
-"""The base loop: at a fixed rate, ask safety what to do, drive the base, publish odometry."""
+"""The base loop: at a fixed rate, ask safety what to do, drive the base, publish odometry and tf."""
 
 from __future__ import annotations
 
@@ -10,19 +10,28 @@ from typing import Any
 from common import keys
 from common import messages as m
 from common.config.robot import BaseSection
+from common.ros.frames import RobotFrames, odom_transform
 from common.status import OK, WARN
 from common.transport import Wire
 from robot_side.base import Base, OdomState
+from robot_side.base.covariance import OdometryCovariance
 from robot_side.safety.layer import Decision, SafetyLayer
 
 log = logging.getLogger(__name__)
 
 
 class BaseLoop:
-    """Runs the base at ``rate_hz`` on the monotonic clock and publishes ``odom``."""
+    """Runs the base at ``rate_hz`` on the monotonic clock and publishes ``odom`` and ``tf`` (odom → base_link).
 
-    def __init__(self, wire: Wire, base: Base, safety: SafetyLayer, cfg: BaseSection) -> None:
+    ``frames`` names them (default: ``base.odom_frame``/``base.base_frame`` unprefixed); ``covariance``
+    follows the base's dead-reckoning uncertainty (default: zero covariances, unknown).
+    """
+
+    def __init__(self, wire: Wire, base: Base, safety: SafetyLayer, cfg: BaseSection, *,
+                 frames: RobotFrames | None = None, covariance: OdometryCovariance | None = None) -> None:
         self._wire, self._base, self._safety, self._cfg = wire, base, safety, cfg
+        self._frames = frames or RobotFrames(cfg.odom_frame, cfg.base_frame, "", "", "", "")
+        self.covariance = covariance
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="base", daemon=True)
         self.state = OdomState()
@@ -53,8 +62,19 @@ class BaseLoop:
             else:
                 log.info("base driving")
             self._logged_reason = d.stop_reason
-        self.state = self._base.update(dt)
+        before, self.state = self.state, self._base.update(dt)
+        if self.covariance is not None:
+            self.covariance.step(before, self.state)
         return self.state
+
+    def publish_odometry(self, stamp_ns: int) -> None:
+        """``odom`` and the matching ``tf`` (odom → base_link), both stamped ``stamp_ns``."""
+        s, f, cov = self.state, self._frames, self.covariance
+        self._wire.publish(keys.ODOM, m.odometry(
+            stamp_ns, f.odom, f.base, s.x, s.y, s.yaw, s.vx, s.wz,
+            pose_covariance=cov.pose_covariance() if cov is not None else None,
+            twist_covariance=cov.twist_covariance(s.vx, s.wz) if cov is not None else None))
+        self._wire.publish(keys.TF, m.tf_message([odom_transform(f, stamp_ns, s.x, s.y, s.yaw)]))
 
     def _run(self) -> None:
         period = 1.0 / self._cfg.rate_hz
@@ -63,12 +83,11 @@ class BaseLoop:
         n = 0
         while not self._stop.is_set():
             now = time.monotonic()
-            s = self.tick(now, now - last)
+            self.tick(now, now - last)
             last = now
             n += 1
             if n % odom_every == 0:
-                self._wire.publish(keys.ODOM, m.odometry(m.now_ns(), self._cfg.odom_frame, self._cfg.base_frame,
-                                                         s.x, s.y, s.yaw, s.vx, s.wz))
+                self.publish_odometry(m.now_ns())
             self._stop.wait(max(0.0, period - (time.monotonic() - now)))
 
     def status(self) -> Any:

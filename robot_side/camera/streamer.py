@@ -22,19 +22,22 @@ log = logging.getLogger(__name__)
 class CameraStreamer:
     """Publishes ``color`` and ``depth`` at ``fps`` with a shared stamp and frame counter.
 
-    ``camera_info`` is answered on query (latched) and also published once a second.
+    Each image goes with its ``camera_info`` (colour, depth) at the image's stamp and in its frame
+    (``frame_id``; ``depth_frame_id``, registered to colour so the same intrinsics); both are latched,
+    so a late joiner gets the last one.
     A frame whose size differs from the configured camera stops the stream with an error
     naming the setting, since every angle and height downstream depends on it.
     """
 
     def __init__(self, wire: Wire, source: FrameSource, intrinsics: Intrinsics, codec: ImageCodec, *,
-                 fps: float, frame_id: str, max_frames: int = 0) -> None:
+                 fps: float, frame_id: str, depth_frame_id: str | None = None, max_frames: int = 0) -> None:
         self._wire = wire
         self._source = source
         self._intr = intrinsics
         self._codec = codec
         self._period = 1.0 / fps
         self._frame_id = frame_id
+        self._depth_frame_id = depth_frame_id or frame_id
         self._max_frames = max_frames
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="camera", daemon=True)
@@ -42,7 +45,6 @@ class CameraStreamer:
         self.encode_s = 0.0
         self.error: Exception | None = None
         self.finished = threading.Event()
-        wire.latch(keys.CAMERA_INFO, lambda: camera_info(self._intr, m.now_ns(), self._frame_id))
 
     def start(self) -> "CameraStreamer":
         self._thread.start()
@@ -61,27 +63,24 @@ class CameraStreamer:
                               f"= {self._intr.width}x{self._intr.height} but the source delivers {w}x{h} frames")
         t0 = time.perf_counter()
         color_msg = self._codec.color_message(color, stamp_ns, self._frame_id)
-        depth_msg = self._codec.depth_message(depth, stamp_ns, self._frame_id) if depth is not None else None
+        depth_msg = self._codec.depth_message(depth, stamp_ns, self._depth_frame_id) if depth is not None else None
         self.encode_s += time.perf_counter() - t0
+        self._wire.publish(keys.CAMERA_INFO, camera_info(self._intr, stamp_ns, self._frame_id))
         self._wire.publish(keys.COLOR, color_msg, frame=frame)
         if depth_msg is not None:
+            self._wire.publish(keys.DEPTH_CAMERA_INFO, camera_info(self._intr, stamp_ns, self._depth_frame_id))
             self._wire.publish(keys.DEPTH, depth_msg, frame=frame)
         self.frames_sent += 1
 
     def _run(self) -> None:
         frames: Iterator[Frame] = iter(self._source.frames())
         next_t = time.monotonic()
-        last_info = 0.0
         try:
             for item in frames:
                 if self._stop.is_set():
                     break
                 color, depth = item[0], item[1]
                 stamp = item[2] if len(item) > 2 else m.now_ns()
-                now = time.monotonic()
-                if now - last_info >= 1.0:
-                    self._wire.publish(keys.CAMERA_INFO, camera_info(self._intr, m.now_ns(), self._frame_id))
-                    last_info = now
                 self.publish_frame(color, depth, stamp, self.frames_sent + 1)
                 if self._max_frames and self.frames_sent >= self._max_frames:
                     break
