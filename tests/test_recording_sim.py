@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -146,20 +147,21 @@ def test_a_recorded_sim_run_holds_the_published_bytes_and_every_message_decodes_
     assert "messages" in sim_run["record_out"]
     with Reader(bag) as reader:  # SIGINT closed it: metadata.yaml and summaries are there
         recorded = {c.topic: c.msgcount for c in reader.connections}
-    for topic in (keys.COLOR, keys.DEPTH, keys.CAMERA_INFO, keys.SCAN, keys.ODOM, keys.SIM_TRUTH, keys.STATUS):
+    for topic in (keys.COLOR, keys.DEPTH, keys.CAMERA_INFO, keys.DEPTH_CAMERA_INFO, keys.SCAN, keys.ODOM, keys.TF,
+                  keys.TF_STATIC, keys.SIM_TRUTH, keys.STATUS):
         assert recorded.get(topic.ros_name("robot1"), 0) > 0, topic.name
     ours = list(Bag(bag).messages())
     published = {k: set(v) for k, v in sim_run["published"].items()}
-    # Every message is byte for byte one that was published on its key, but the latched camera_info the
-    # recorder asked for at its start (a query reply, never published) and images the probe did not get
-    # (best effort: each subscriber may lose its own), which the probe then has no other bytes for.
+    # Every message is byte for byte one that was published on its key, but images the probe did not get
+    # (best effort: each subscriber may lose its own), which the probe then has no other bytes for, and
+    # tf_static if the probe missed its one publication (the recorder asked for it: latched).
     image_stamps = {k: {header_stamp_ns(d) for d in v} for k, v in sim_run["published"].items()
                     if k.endswith(("compressed", "compressedDepth"))}
     unpublished = [msg for msg in ours if msg.data not in published.get(msg.key, ())]
     for msg in unpublished:
         if msg.key in image_stamps:
             assert header_stamp_ns(msg.data) not in image_stamps[msg.key], f"{msg.topic}: other bytes than sent"
-    assert [x.topic for x in unpublished if x.key not in image_stamps] in ([], [keys.CAMERA_INFO.ros_name("robot1")])
+    assert [x.topic for x in unpublished if x.key not in image_stamps] in ([], [keys.TF_STATIC.ros_name("robot1")])
     assert len(unpublished) <= 3
     n = 0
     for path in sorted(bag.glob("*.mcap")):
@@ -176,6 +178,73 @@ def test_a_recorded_sim_run_holds_the_published_bytes_and_every_message_decodes_
                     assert to_plain(decoded, schema.name) == to_plain(m.decode(mine.data, schema.name), schema.name)
                 n += 1
     assert n == len(ours) == sum(recorded.values())
+
+
+def _read_with_rosbags(bag: Path) -> dict[str, list[Any]]:
+    """Every message of the bag, deserialised by rosbags' AnyReader, per topic in bag order."""
+    from rosbags.highlevel import AnyReader
+
+    out: dict[str, list[Any]] = {}
+    with AnyReader([bag], default_typestore=m.typestore()) as reader:
+        for conn, _t, raw in reader.messages():
+            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    return out
+
+
+def test_the_recorded_sim_run_has_the_tf_tree_and_a_camera_info_with_every_image(sim_run) -> None:
+    """Issue 19: tf (odom → base_link) with every odometry message, tf_static with every sensor frame,
+    a camera_info with each colour and each depth image at its stamp, all read back through rosbags."""
+    got = _read_with_rosbags(sim_run["bag"])
+    ns = "robot1"
+    odoms, tfs = got[f"/{ns}/odom"], got[f"/{ns}/tf"]
+    odom_at = {m.stamp_ns(o.header.stamp): o for o in odoms}
+    assert len(odoms) >= 10 and abs(len(tfs) - len(odoms)) <= 1  # the recorder may start or stop between the two
+    for msg in tfs:
+        (t,) = msg.transforms
+        assert (t.header.frame_id, t.child_frame_id) == (f"{ns}/odom", f"{ns}/base_link")
+        o = odom_at.get(m.stamp_ns(t.header.stamp))
+        if o is None:  # the odometry of the recorder's very first or last instant
+            continue
+        p = o.pose.pose
+        assert (t.transform.translation.x, t.transform.translation.y) == (p.position.x, p.position.y)
+        assert (t.transform.rotation.z, t.transform.rotation.w) == (p.orientation.z, p.orientation.w)
+    assert sum(m.stamp_ns(t.transforms[0].header.stamp) in odom_at for t in tfs) >= len(tfs) - 2
+
+    (static,) = {tuple((t.header.frame_id, t.child_frame_id) for t in x.transforms) for x in got[f"/{ns}/tf_static"]}
+    parents = dict((child, parent) for parent, child in static)
+    sensor_frames = {f"{ns}/laser", f"{ns}/camera_link", f"{ns}/camera_color_optical_frame",
+                     f"{ns}/camera_depth_optical_frame"}
+    assert set(parents) == sensor_frames
+
+    def root(frame: str) -> str:
+        while frame in parents:
+            frame = parents[frame]
+        return frame
+
+    color, depth = got[keys.COLOR.ros_name(ns)], got[keys.DEPTH.ros_name(ns)]
+    scan_frames = {x.header.frame_id for x in got[keys.SCAN.ros_name(ns)]}
+    for frame in {x.header.frame_id for x in color + depth} | scan_frames:
+        assert root(frame) == f"{ns}/base_link", f"{frame} is not in the robot's tree"
+    camera_link = next(x for x in got[f"/{ns}/tf_static"][0].transforms if x.child_frame_id == f"{ns}/camera_link")
+    assert camera_link.transform.translation.z == pytest.approx(sim_run["cfg"].camera.mount_height_m)
+
+    for images, info_topic in ((color, keys.CAMERA_INFO), (depth, keys.DEPTH_CAMERA_INFO)):
+        infos = got[info_topic.ros_name(ns)]
+        info_stamps = [m.stamp_ns(i.header.stamp) for i in infos]
+        assert len(set(info_stamps)) == len(info_stamps), f"{info_topic.name}: one per image, not more"
+        frame_of = {m.stamp_ns(i.header.stamp): i.header.frame_id for i in infos}
+        for image in images:  # every recorded image has its camera_info, at its stamp, in its frame
+            assert frame_of.get(m.stamp_ns(image.header.stamp)) == image.header.frame_id
+        # camera_info is reliable, images best effort: a few images may be lost on the way, no info
+        assert len(images) <= len(infos) <= len(images) + 3
+    assert {x.header.frame_id for x in depth} == {f"{ns}/camera_depth_optical_frame"}
+
+    first, last = (np.array(o.pose.covariance).reshape(6, 6) for o in (odoms[0], odoms[-1]))
+    assert np.allclose(last, last.T) and np.all(np.linalg.eigvalsh(last) > 0)
+    moved = math.hypot(odoms[-1].pose.pose.position.x - odoms[0].pose.pose.position.x,
+                       odoms[-1].pose.pose.position.y - odoms[0].pose.pose.position.y)
+    if moved > 0.1:  # the robot drove: dead reckoning has grown less certain
+        assert last[0, 0] + last[1, 1] > first[0, 0] + first[1, 1]
 
 
 def test_bag_info_shows_every_topic_with_its_count(sim_run) -> None:

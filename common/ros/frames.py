@@ -54,17 +54,21 @@ class RobotFrames:
 
 
 def static_transforms(cfg: HeelerConfig, frames: RobotFrames, stamp_ns: int) -> list[Any]:
-    """Every fixed transform of the robot: base_link → laser, camera_link → both optical frames."""
+    """Every fixed transform of the robot: base_link → laser (when it has one), base_link → camera_link,
+    camera_link → both optical frames."""
     lidar = cfg.lidar
+    lasers = []
     if lidar.kind == "sim":  # the simulator casts from the robot's centre, in its heading
-        laser = m.transform(stamp_ns, frames.base, frames.laser, (0.0, 0.0, cfg.sim.lidar_height_m), m.yaw_quaternion(0.0))
-    else:
-        laser = m.transform(stamp_ns, frames.base, frames.laser, (lidar.mount_x_m, lidar.mount_y_m, lidar.mount_height_m),
-                            m.yaw_quaternion(math.radians(lidar.mount_yaw_deg)))
+        lasers.append(m.transform(stamp_ns, frames.base, frames.laser, (0.0, 0.0, cfg.sim.lidar_height_m),
+                                  m.yaw_quaternion(0.0)))
+    elif lidar.kind != "none":
+        lasers.append(m.transform(stamp_ns, frames.base, frames.laser,
+                                  (lidar.mount_x_m, lidar.mount_y_m, lidar.mount_height_m),
+                                  m.yaw_quaternion(math.radians(lidar.mount_yaw_deg))))
     cam = cfg.camera
     optical = m.quaternion(*OPTICAL_ROTATION)
     return [
-        laser,
+        *lasers,
         m.transform(stamp_ns, frames.base, frames.camera_link, (cam.mount_x_m, cam.mount_y_m, cam.mount_height_m),
                     m.quaternion()),
         m.transform(stamp_ns, frames.camera_link, frames.color_optical, (0.0, 0.0, 0.0), optical),
