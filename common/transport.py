@@ -404,6 +404,9 @@ class Wire:
 
     @classmethod
     def open(cls, cfg: HeelerConfig, role: str, *, namespace: str | None = None) -> "Wire":
+        if cfg.ros.keys == "rmw_zenoh" and cfg.access_control.enabled:
+            raise ConfigError("config", "ros.keys", '= "rmw_zenoh" is not covered by [access_control] grants (they name '
+                                                    '"<namespace>/**" keys); use "bridge" with access control')
         session = open_session(cfg, role)
         graph = None
         if cfg.ros.keys == "rmw_zenoh":

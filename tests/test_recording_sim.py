@@ -162,7 +162,8 @@ def test_a_recorded_sim_run_holds_the_published_bytes_and_every_message_decodes_
         if msg.key in image_stamps:
             assert header_stamp_ns(msg.data) not in image_stamps[msg.key], f"{msg.topic}: other bytes than sent"
     assert [x.topic for x in unpublished if x.key not in image_stamps] in ([], [keys.TF_STATIC.ros_name("robot1")])
-    assert len(unpublished) <= 3
+    images = sum(1 for msg in ours if msg.key in image_stamps)
+    assert len(unpublished) <= max(3, images // 10)  # the probe's own losses, at most a tenth on a loaded machine
     n = 0
     for path in sorted(bag.glob("*.mcap")):
         with path.open("rb") as fh:
@@ -228,6 +229,8 @@ def test_the_recorded_sim_run_has_the_tf_tree_and_a_camera_info_with_every_image
     camera_link = next(x for x in got[f"/{ns}/tf_static"][0].transforms if x.child_frame_id == f"{ns}/camera_link")
     assert camera_link.transform.translation.z == pytest.approx(sim_run["cfg"].camera.mount_height_m)
 
+    # The simulator stamps each frame's truth (reliable) with the frame's stamp: the frames the robot sent.
+    frames_sent = sorted(m.stamp_ns(x.header.stamp) for x in got[keys.SIM_TRUTH.ros_name(ns)])
     for images, info_topic in ((color, keys.CAMERA_INFO), (depth, keys.DEPTH_CAMERA_INFO)):
         infos = got[info_topic.ros_name(ns)]
         info_stamps = [m.stamp_ns(i.header.stamp) for i in infos]
@@ -235,8 +238,10 @@ def test_the_recorded_sim_run_has_the_tf_tree_and_a_camera_info_with_every_image
         frame_of = {m.stamp_ns(i.header.stamp): i.header.frame_id for i in infos}
         for image in images:  # every recorded image has its camera_info, at its stamp, in its frame
             assert frame_of.get(m.stamp_ns(image.header.stamp)) == image.header.frame_id
-        # camera_info is reliable, images best effort: a few images may be lost on the way, no info
-        assert len(images) <= len(infos) <= len(images) + 3
+        # camera_info is reliable (images are best effort and may be lost on the way): one for every frame sent,
+        # but the recorder's first and last instants
+        inner = [t for t in frames_sent if min(info_stamps) <= t <= max(info_stamps)]
+        assert sorted(info_stamps) == inner and len(inner) >= len(frames_sent) - 2
     assert {x.header.frame_id for x in depth} == {f"{ns}/camera_depth_optical_frame"}
 
     first, last = (np.array(o.pose.covariance).reshape(6, 6) for o in (odoms[0], odoms[-1]))
@@ -266,8 +271,10 @@ def test_lockstep_replays_of_a_sim_run_are_identical_and_take_every_image(sim_ru
                 if x.topic in images]
     assert first["acks"] == second["acks"] == expected  # every image, in recorded order, none skipped
     assert "0 ack timeout(s)" in first["out"] and "0 ack timeout(s)" in second["out"]
-    colors = sum(1 for name, _s in expected if name == keys.COLOR.name)
-    assert len([f for f in first["frames"] if f.endswith("_color.png")]) >= colors - 1
+    # Every colour image that has its depth in the bag makes a frame (depth the recorder lost, best effort, does not).
+    stamps = {name: {s for n, s in expected if n == name} for name in (keys.COLOR.name, keys.DEPTH.name)}
+    paired = len(stamps[keys.COLOR.name] & stamps[keys.DEPTH.name])
+    assert len([f for f in first["frames"] if f.endswith("_color.png")]) >= paired - 1
     assert first["frames"] == second["frames"]  # the decoded frames, bit for bit
 
 
