@@ -239,9 +239,10 @@ def test_the_recorded_sim_run_has_the_tf_tree_and_a_camera_info_with_every_image
         for image in images:  # every recorded image has its camera_info, at its stamp, in its frame
             assert frame_of.get(m.stamp_ns(image.header.stamp)) == image.header.frame_id
         # camera_info is reliable (images are best effort and may be lost on the way): one for every frame sent,
-        # but the recorder's first and last instants
-        inner = [t for t in frames_sent if min(info_stamps) <= t <= max(info_stamps)]
-        assert sorted(info_stamps) == inner and len(inner) >= len(frames_sent) - 2
+        # but at the recorder's first and last instants (it may start or stop between a frame's truth and info)
+        lo, hi = max(min(info_stamps), frames_sent[0]), min(max(info_stamps), frames_sent[-1])
+        assert sorted(t for t in info_stamps if lo <= t <= hi) == [t for t in frames_sent if lo <= t <= hi]
+        assert len([t for t in frames_sent if lo <= t <= hi]) >= len(frames_sent) - 2
     assert {x.header.frame_id for x in depth} == {f"{ns}/camera_depth_optical_frame"}
 
     first, last = (np.array(o.pose.covariance).reshape(6, 6) for o in (odoms[0], odoms[-1]))
