@@ -66,7 +66,14 @@ def robot_streams(frames: int) -> list[Stream]:
     cfg = load_config(None, overrides=['sim.scenario="corridor_blue"'])
     world = SimWorld.from_config(cfg)
     codec = ImageCodec.from_config(cfg.codecs)
-    color, depth, truth, scans, odom = [], [], [], [], []
+    from common.camera import Intrinsics, camera_info
+    from common.ros.frames import RobotFrames, odom_transform
+    from robot_side.base.covariance import OdometryCovariance
+
+    frames_of = RobotFrames.from_config(cfg)
+    intrinsics = Intrinsics.from_config(cfg.camera)
+    cov = OdometryCovariance(cfg.base, cfg.roboclaw)
+    color, depth, truth, scans, odom, tf, infos = [], [], [], [], [], [], []
     for i in range(frames):
         world.advance(1.0 / cfg.camera.fps)
         stamp = 1_000_000_000_000 + i * 33_333_333
@@ -75,12 +82,17 @@ def robot_streams(frames: int) -> list[Stream]:
         depth.append(m.encode(codec.depth_message(f.depth_mm, stamp, cfg.camera.frame_id)))
         truth.append(m.encode(f.truth))
         scans.append(m.encode(world.scan(stamp)))
-        odom.append(m.encode(m.odometry(stamp, "odom", "base_link", i * 0.01, 0.0, 0.0, 0.3, 0.0)))
+        odom.append(m.encode(m.odometry(stamp, frames_of.odom, frames_of.base, i * 0.01, 0.0, 0.0, 0.3, 0.0,
+                                        pose_covariance=cov.pose_covariance(),
+                                        twist_covariance=cov.twist_covariance(0.3, 0.0))))
+        tf.append(m.encode(m.tf_message([odom_transform(frames_of, stamp, i * 0.01, 0.0, 0.0)])))
+        infos.append(m.encode(camera_info(intrinsics, stamp, frames_of.color_optical)))
     status = [m.encode(m.diagnostic_array(1, [m.diagnostic_status("robot/base", 0, "ok", {"a": 1, "b": 2.5})]))]
     fps = cfg.camera.fps
     return [Stream(keys.COLOR, fps, color), Stream(keys.DEPTH, fps, depth), Stream(keys.SIM_TRUTH, fps, truth),
             Stream(keys.SCAN, cfg.sim.lidar_rate_hz, scans), Stream(keys.ODOM, cfg.base.odom_rate_hz, odom),
-            Stream(keys.STATUS, 1.0, status)]
+            Stream(keys.TF, cfg.base.odom_rate_hz, tf), Stream(keys.CAMERA_INFO, fps, infos),
+            Stream(keys.DEPTH_CAMERA_INFO, fps, infos), Stream(keys.STATUS, 1.0, status)]
 
 
 def schedule(streams: list[Stream], seconds: float) -> list[tuple[int, Stream, bytes]]:
