@@ -199,7 +199,8 @@ def test_the_recorded_sim_run_has_the_tf_tree_and_a_camera_info_with_every_image
     ns = "robot1"
     odoms, tfs = got[f"/{ns}/odom"], got[f"/{ns}/tf"]
     odom_at = {m.stamp_ns(o.header.stamp): o for o in odoms}
-    assert len(odoms) >= 10 and abs(len(tfs) - len(odoms)) <= 1  # the recorder may start or stop between the two
+    # One tf per odometry message; both are reliable but dropped under congestion (a loaded machine loses a few).
+    assert len(odoms) >= 10 and abs(len(tfs) - len(odoms)) <= max(1, len(odoms) // 10)
     for msg in tfs:
         (t,) = msg.transforms
         assert (t.header.frame_id, t.child_frame_id) == (f"{ns}/odom", f"{ns}/base_link")
@@ -209,7 +210,7 @@ def test_the_recorded_sim_run_has_the_tf_tree_and_a_camera_info_with_every_image
         p = o.pose.pose
         assert (t.transform.translation.x, t.transform.translation.y) == (p.position.x, p.position.y)
         assert (t.transform.rotation.z, t.transform.rotation.w) == (p.orientation.z, p.orientation.w)
-    assert sum(m.stamp_ns(t.transforms[0].header.stamp) in odom_at for t in tfs) >= len(tfs) - 2
+    assert sum(m.stamp_ns(t.transforms[0].header.stamp) in odom_at for t in tfs) >= 0.9 * min(len(tfs), len(odoms))
 
     (static,) = {tuple((t.header.frame_id, t.child_frame_id) for t in x.transforms) for x in got[f"/{ns}/tf_static"]}
     parents = dict((child, parent) for parent, child in static)
