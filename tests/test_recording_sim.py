@@ -237,8 +237,12 @@ def test_the_recorded_sim_run_has_the_tf_tree_and_a_camera_info_with_every_image
         info_stamps = [m.stamp_ns(i.header.stamp) for i in infos]
         assert len(set(info_stamps)) == len(info_stamps), f"{info_topic.name}: one per image, not more"
         frame_of = {m.stamp_ns(i.header.stamp): i.header.frame_id for i in infos}
-        for image in images:  # every recorded image has its camera_info, at its stamp, in its frame
-            assert frame_of.get(m.stamp_ns(image.header.stamp)) == image.header.frame_id
+        # Every recorded image has its camera_info, at its stamp, in its frame (the info goes first: an image
+        # of the recorder's first instant may have come without it).
+        for image in images:
+            if m.stamp_ns(image.header.stamp) >= min(info_stamps):
+                assert frame_of.get(m.stamp_ns(image.header.stamp)) == image.header.frame_id
+        assert sum(m.stamp_ns(x.header.stamp) < min(info_stamps) for x in images) <= 1
         # camera_info is reliable (images are best effort and may be lost on the way): one for every frame sent,
         # but at the recorder's first and last instants (it may start or stop between a frame's truth and info)
         lo, hi = max(min(info_stamps), frames_sent[0]), min(max(info_stamps), frames_sent[-1])
