@@ -77,7 +77,7 @@ class RobotProcess:
         if cfg.access_control.enabled:  # who is connected, and what each identity's grant lets it do here
             self.status.add(AccessStatus(self.wire.session, cfg.robot.namespace, grants_by_identity(cfg.access_control)))
         if self.devices.sim is not None:  # the simulator is the robot: publish its truth with every frame
-            self.devices.sim.on_truth = lambda truth: self.wire.publish(keys.SIM_TRUTH, truth)
+            self.devices.sim.on_truth = self._on_truth
             self.bus.produces(keys.SIM_TRUTH)
             self.status.add(self.devices.sim.status)
         self.cmd_vel_received = 0
@@ -91,6 +91,10 @@ class RobotProcess:
 
     def _on_estop(self, msg: Any, info: SampleInfo) -> None:
         self.safety.on_estop(bool(msg.data), time.monotonic(), "topic")
+
+    def _on_truth(self, truth: Any) -> None:
+        truth.header.frame_id = self.frames.color_optical  # its boxes are in the colour image
+        self.wire.publish(keys.SIM_TRUTH, truth)
 
     def _on_scan(self, scan: Any) -> None:
         scan.header.frame_id = self.frames.laser  # the driver's own name, with the robot's prefix (tf)

@@ -225,7 +225,8 @@ def test_the_recorded_sim_run_has_the_tf_tree_and_a_camera_info_with_every_image
 
     color, depth = got[keys.COLOR.ros_name(ns)], got[keys.DEPTH.ros_name(ns)]
     scan_frames = {x.header.frame_id for x in got[keys.SCAN.ros_name(ns)]}
-    for frame in {x.header.frame_id for x in color + depth} | scan_frames:
+    truth_frames = {x.header.frame_id for x in got[keys.SIM_TRUTH.ros_name(ns)]}
+    for frame in {x.header.frame_id for x in color + depth} | scan_frames | truth_frames:
         assert root(frame) == f"{ns}/base_link", f"{frame} is not in the robot's tree"
     camera_link = next(x for x in got[f"/{ns}/tf_static"][0].transforms if x.child_frame_id == f"{ns}/camera_link")
     assert camera_link.transform.translation.z == pytest.approx(sim_run["cfg"].camera.mount_height_m)
