@@ -14,12 +14,13 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Protocol, Sequence
 
 from common import messages as m
 from common.errors import WireError
-from common.keys import Delivery, Topic, key
+from common.keys import Delivery, Topic
 from common.transport import SampleInfo, Wire
 
 log = logging.getLogger(__name__)
@@ -122,7 +123,7 @@ class Bus:
             if route is not None:  # a DecodeError is counted as bad input by the subscription
                 route[1](m.decode(payload, route[0].type), info)
 
-        self.wire.subscribe_raw(key(self.wire.namespace, "**"), on_sample)
+        self.wire.subscribe_raw(self.wire.pattern("**"), on_sample)
 
     def _from_wire(self, topic: Topic) -> Any:
         def deliver(msg: Any, info: SampleInfo) -> None:
@@ -147,7 +148,9 @@ class Bus:
         for slot in self._slots:
             if not any(t.name == topic.name for t in slot.stage.inputs):
                 continue
-            with slot.lock:
+            # A stage that says it is ``concurrent`` locks what it shares itself (the FramePairer
+            # decodes color and depth at once on their two delivering threads).
+            with nullcontext() if getattr(slot.stage, "concurrent", False) else slot.lock:
                 try:
                     outputs = list(slot.stage.handle(topic, msg, now) or ())
                 except WireError as exc:
