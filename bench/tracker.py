@@ -35,7 +35,8 @@ sys.path.insert(0, str(REPO))
 from bench.mot_metrics import Frames, read_mot, track_sequence, tracking_score  # noqa: E402
 from common.camera import CameraModel, FloorPlane, Intrinsics  # noqa: E402
 from common.config import HeelerConfig, load_config  # noqa: E402
-from workstation_side.appearance import AppearanceDistance, AppearanceExtractor, Descriptors  # noqa: E402
+from workstation_side.appearance import AppearanceDistance, AppearanceExtractor, Descriptors, HsvBinning  # noqa: E402
+from workstation_side.appearance.sampling import resized_pixels  # noqa: E402
 from workstation_side.detection.types import Detections  # noqa: E402
 from workstation_side.tracking import FloorTracker, FrameContext, Tracker  # noqa: E402
 
@@ -254,12 +255,13 @@ def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
 
     print(f"\nper-frame CPU time, medians of {rounds} interleaved rounds of 30 frames (thread_time):")
     print(f"{'people':>6} {'old depth+colour+tracker':>26} {'new depth+descriptor+floor tracker':>36} {'ratio':>6}"
-          f" | {'depth old/new':>14} {'colour+descriptor old/new':>26}")
+          f" | {'depth old/new':>14} {'colour/descriptor':>18} {'colour per box/gathered':>24}")
     stride = cfg.identifier.depth_stride
     for n in (5, 10):
         color, depth, frames = cost_scene(n)
         model = HsvColorModel.from_config(cfg.identifier)
         extractor = AppearanceExtractor.from_config(cfg)
+        binning = HsvBinning.of(cfg.identifier)
         from common.camera import box_depth_m
 
         def old() -> None:
@@ -279,6 +281,8 @@ def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
             "depth_new": lambda: [box_depth_m(depth[::stride, ::stride], d.boxes / stride) for d in frames],
             "colour_old": lambda: [model.bins(color, d.boxes) for d in frames],
             "descriptor_new": lambda: [extractor.describe(color, d.boxes) for d in frames],
+            "colour_gathered": lambda: [binning.of_bgr(resized_pixels(color, model.roi_boxes(d.boxes), model.roi_size)[0])
+                                        for d in frames],
         }
         times: dict[str, list[float]] = {k: [] for k in ("old", "new", *parts)}
         for _ in range(rounds):
@@ -288,9 +292,11 @@ def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
                 times[name].append((time.thread_time() - t0) / len(frames) * 1e3)
         med = {k: float(np.median(v)) for k, v in times.items()}
         print(f"{n:>6} {med['old']:23.2f} ms {med['new']:33.2f} ms {med['old'] / med['new']:6.2f}"
-              f" | {med['depth_old'] / med['depth_new']:14.2f} {med['colour_old'] / med['descriptor_new']:26.2f}")
+              f" | {med['depth_old'] / med['depth_new']:14.2f} {med['colour_old'] / med['descriptor_new']:18.2f}"
+              f" {med['colour_old'] / med['colour_gathered']:24.2f}")
     print("(new = the floor tracker's whole update: depth, floor positions, descriptors and association; "
-          "old = per-box depth medians, the identifier's per-box colour resizing and the image tracker)")
+          "old = per-box depth medians, the identifier's per-box colour resizing and the image tracker; "
+          "colour gathered = the identifier's colour bins, exactly, from one gather and one LUT pass)")
 
 
 def main() -> int:
