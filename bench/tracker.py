@@ -228,11 +228,20 @@ def old_box_depth_m(depth_mm: np.ndarray, boxes: np.ndarray) -> np.ndarray:
         vals = roi[(roi >= 150) & (roi <= 12000)]
         if vals.size == 0 or vals.size < 0.1 * roi.size:
             continue
-        first = float(np.median(vals))
+        first = _partition_median(vals)
         near = vals[np.abs(vals.astype(np.float64) - first) <= 300.0]
         if near.size:
-            out[i] = float(np.median(near)) / 1000.0
+            out[i] = _partition_median(near) / 1000.0
     return out
+
+
+def _partition_median(v: np.ndarray) -> float:
+    """The old code's median by np.partition (np.median's overhead is about 10x this)."""
+    half = v.size // 2
+    if v.size % 2:
+        return float(np.partition(v, half)[half])
+    part = np.partition(v, (half - 1, half))
+    return (float(part[half - 1]) + float(part[half])) / 2.0
 
 
 def cost_scene(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, list[Detections]]:
