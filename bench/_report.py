@@ -11,15 +11,23 @@ from typing import Callable, Sequence
 log = logging.getLogger("bench")
 
 
-def best_time_us(fn: Callable[[], object], *, number: int, repeat: int = 3) -> float:
-    """Best-of-``repeat`` mean time of ``number`` calls, in microseconds (best-of damps a busy machine)."""
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(number):
-            fn()
-        best = min(best, (time.perf_counter() - t0) / number)
-    return best * 1e6
+def side_by_side_cpu_us(cases: dict[str, tuple[Callable[[], object], int]], *, rounds: int = 5) -> dict[str, float]:
+    """Process CPU µs per call of each case ``name: (fn, calls per round)``, the best round of ``rounds``.
+
+    The cases take turns round by round (in alternating order), so a change in the machine's load between
+    them hits all of them alike; CPU time of the whole process (all its threads), not wall time, so other
+    engineers' jobs on the machine do not count as ours.
+    """
+    best = {name: float("inf") for name in cases}
+    names = list(cases)
+    for r in range(rounds):
+        for name in names if r % 2 == 0 else names[::-1]:
+            fn, number = cases[name]
+            t0 = time.process_time()
+            for _ in range(number):
+                fn()
+            best[name] = min(best[name], (time.process_time() - t0) / number)
+    return {name: t * 1e6 for name, t in best.items()}
 
 
 def table(headers: Sequence[str], rows: Sequence[Sequence[object]]) -> str:

@@ -56,6 +56,8 @@ class Bench:
 BENCHES = [
     Bench("wire", "wire.py", "--frames 2000 --rounds 9"),
     Bench("detector", "detector.py", "--frames 20 --rounds 3 --perception-frames 40"),
+    Bench("boosting", "boosting.py", "--quick --rounds 7"),
+    Bench("identifier", "identifier.py", "--frames 20 --learners 40 --repeat 5"),
 ]
 
 #: Figures of the run itself.

@@ -17,8 +17,13 @@ one of them all 45 test samples are scored (4725 tests). Prints and writes:
   over the three classes (their micro averages equal the accuracy, which is what makes the
   paper's three figures identical, 0.978 = 44/45);
 * river's ``AdaBoostClassifier`` (Oza's algorithm) over depth-1 Hoeffding trees on the same
-  stream: accuracy and time per learn+predict, and the per-frame speed of both on 5 people of
-  identifier features, as a ratio measured side by side in this run.
+  stream: accuracy and time per learn+predict;
+* speed, heeler's OzaBoost and river's side by side (their turns interleaved, process CPU time, the best
+  of ``--rounds``): one identifier frame of 5 people and 40 learners (score everyone, then learn that frame),
+  learning one sample, and the paper's 200 initial samples (§4.1).
+
+``--quick`` is the smoke run (learner sweep 1 and 5, fewer frames); ``bench/all.py`` runs
+``--quick --rounds 7`` and reads the figures of ``FIGURES``.
 """
 
 from __future__ import annotations
@@ -32,11 +37,28 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from bench._report import best_time_us, line_plot, pyplot, table, write_json  # noqa: E402
+import os  # noqa: E402
+
+from bench._report import line_plot, pyplot, side_by_side_cpu_us, table, write_json  # noqa: E402
 from workstation_side.identifier.boosting import (OneVsRest, OnlineGradientBoost, OnlineSmoothBoost,  # noqa: E402
                                                   OzaBoost)
 from workstation_side.identifier.learners import (DecisionStump, GaussianNB, HoeffdingTree,  # noqa: E402
                                                   OnlineClassifier, Perceptron)
+
+#: Figures this bench reports (bench/all.py checks them; README figures name these keys).
+FIGURES = {
+    "boosting.load_avg": "{:.1f}",
+    "boosting.frame.heeler_us": "{:.0f} µs",
+    "boosting.frame.river_us": "{:.0f} µs",
+    "boosting.frame.ratio": "{:.0f}×",
+    "boosting.learn_one.heeler_us": "{:.0f} µs",
+    "boosting.learn_one.river_us": "{:.0f} µs",
+    "boosting.initial.heeler_ms": "{:.1f} ms",
+    "boosting.initial.river_ms": "{:.0f} ms",
+    "boosting.iris.ozaboost_mean_acc": "{:.3f}",
+    "boosting.iris.river_mean_acc": "{:.3f}",
+    "boosting.iris.ozaboost_f1": "{:.3f}",
+}
 
 N_FEATURES, N_CLASSES = 4, 3
 LEARNER_COUNTS = [1, 5] + list(range(10, 151, 10))
@@ -71,17 +93,17 @@ def iris_split(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
 
 
 def prequential(model: OnlineClassifier, data: tuple) -> dict:
-    """Feed the training samples one by one, scoring the whole test set after each."""
+    """Feed the training samples one by one, scoring the whole test set after each (process CPU time)."""
     import time
 
     Xtr, ytr, Xte, yte = data
     correct, learn_s, predict_s, per_sample = [], 0.0, 0.0, []
     for x, y in zip(Xtr, ytr):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         model.learn_one(x, int(y))
-        t1 = time.perf_counter()
+        t1 = time.process_time()
         pred = model.predict_many(Xte)
-        t2 = time.perf_counter()
+        t2 = time.process_time()
         learn_s += t1 - t0
         predict_s += t2 - t1
         per_sample.append((t2 - t0) * 1e6)
@@ -130,13 +152,13 @@ def river_prequential(data: tuple, n_models: int, seed: int) -> dict:
     test = [dict(zip(names, x.tolist())) for x in Xte]
     correct, learn_s, predict_s = [], 0.0, 0.0
     for x, y in zip(Xtr, ytr):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         model.learn_one(dict(zip(names, x.tolist())), int(y))
-        t1 = time.perf_counter()
-        pred = np.array([model.predict_one(d) if model.predict_one(d) is not None else -1 for d in test])
-        t2 = time.perf_counter()
+        t1 = time.process_time()
+        pred = np.array([-1 if p is None else p for p in (model.predict_one(d) for d in test)])
+        t2 = time.process_time()
         learn_s += t1 - t0
-        predict_s += (t2 - t1) / 2.0  # predict_one is called twice above
+        predict_s += t2 - t1
         correct.append(float(np.mean(pred == yte)))
     acc = np.array(correct)
     return {"mean_accuracy": float(acc.mean()), "final_accuracy": float(acc[-1]),
@@ -155,36 +177,75 @@ def identifier_frames(n_frames: int, people: int, seed: int) -> tuple[np.ndarray
     return X, Y
 
 
-def speed_per_frame(people: int, learners: int, seed: int, *, frames: int = 60) -> dict:
-    """µs per frame (score everyone, then learn everyone) for heeler's OzaBoost and river's."""
+NAMES = ["color", "height", "location", "iou"]
+
+
+def _river(learners: int, seed: int):
     from river import ensemble, tree
 
+    return ensemble.AdaBoostClassifier(tree.HoeffdingTreeClassifier(max_depth=1), n_models=learners, seed=seed)
+
+
+def speed(people: int, learners: int, seed: int, *, frames: int, rounds: int) -> dict:
+    """CPU µs, heeler against river side by side: a frame (score everyone, then learn the frame, as the identifier
+    does), learning one sample, and the paper's initial training (200 random samples, §4.1)."""
     X, Y = identifier_frames(frames + 100, people, seed)
-    ours = OzaBoost(4, 2, n_models=learners, seed=seed)
-    names = ["color", "height", "location", "iou"]
-    theirs = ensemble.AdaBoostClassifier(tree.HoeffdingTreeClassifier(max_depth=1), n_models=learners, seed=seed)
-    for t in range(100):  # warm both up on the same frames
+    ours, theirs = OzaBoost(4, 2, n_models=learners, seed=seed), _river(learners, seed)
+    for t in range(100):  # both warmed up on the same frames
         ours.learn_many(X[t], Y[t])
         for x, y in zip(X[t], Y[t]):
-            theirs.learn_one(dict(zip(names, x.tolist())), int(y))
-    state = {"t": 100}
+            theirs.learn_one(dict(zip(NAMES, x.tolist())), int(y))
+    frame = {"heeler": 0, "river": 0}
 
     def heeler_frame() -> None:
-        t = state["t"] = 100 + (state["t"] - 99) % frames
-        ours.predict_proba_many(X[t])
-        ours.learn_many(X[t], Y[t])
+        t = 100 + frame["heeler"] % frames
+        frame["heeler"] += 1
+        x = X[t]                       # the identifier scores a frame's feature array, then learns that array
+        ours.predict_proba_many(x)
+        ours.learn_many(x, Y[t])
 
     def river_frame() -> None:
-        t = state["t"] = 100 + (state["t"] - 99) % frames
-        rows = [dict(zip(names, x.tolist())) for x in X[t]]
+        t = 100 + frame["river"] % frames
+        frame["river"] += 1
+        rows = [dict(zip(NAMES, x.tolist())) for x in X[t]]
         for r in rows:
             theirs.predict_proba_one(r)
         for r, y in zip(rows, Y[t]):
             theirs.learn_one(r, int(y))
 
-    a = best_time_us(heeler_frame, number=frames)
-    b = best_time_us(river_frame, number=max(frames // 4, 5))
-    return {"people": people, "learners": learners, "heeler_us_per_frame": a, "river_us_per_frame": b, "ratio": b / a}
+    one = {"heeler": 0, "river": 0}
+
+    def heeler_one() -> None:
+        s = one["heeler"] = (one["heeler"] + 1) % (frames * people)
+        ours.learn_one(X[100 + s // people, s % people], int(Y[100 + s // people, s % people]))
+
+    def river_one() -> None:
+        s = one["river"] = (one["river"] + 1) % (frames * people)
+        theirs.learn_one(dict(zip(NAMES, X[100 + s // people, s % people].tolist())), int(Y[100 + s // people,
+                                                                                           s % people]))
+
+    from workstation_side.identifier.identifier import initial_samples
+
+    Xi, Yi = initial_samples(np.array([0.3, 0.7, 0.85, 0.5]), 100, 100, np.random.default_rng(seed))
+    rows_i = [dict(zip(NAMES, x.tolist())) for x in Xi]
+
+    def heeler_initial() -> None:
+        OzaBoost(4, 2, n_models=learners, seed=seed).learn_stream(Xi, Yi)
+
+    def river_initial() -> None:
+        model = _river(learners, seed)
+        for r, y in zip(rows_i, Yi.tolist()):
+            model.learn_one(r, y)
+
+    us = side_by_side_cpu_us({"heeler_frame": (heeler_frame, frames), "river_frame": (river_frame, max(frames // 4, 5)),
+                              "heeler_one": (heeler_one, 4 * frames), "river_one": (river_one, frames),
+                              "heeler_initial": (heeler_initial, 3), "river_initial": (river_initial, 1)},
+                             rounds=rounds)
+    return {"people": people, "learners": learners, "rounds": rounds,
+            "heeler_us_per_frame": us["heeler_frame"], "river_us_per_frame": us["river_frame"],
+            "ratio": us["river_frame"] / us["heeler_frame"],
+            "heeler_learn_one_us": us["heeler_one"], "river_learn_one_us": us["river_one"],
+            "heeler_initial_ms": us["heeler_initial"] / 1e3, "river_initial_ms": us["river_initial"] / 1e3}
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -193,8 +254,10 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--plots", help="write PNG plots into this folder (needs matplotlib)")
     ap.add_argument("--seed", type=int, default=0, help="train/test split and Poisson seed")
     ap.add_argument("--quick", action="store_true",
-                    help="smoke run: learner counts 1 and 5, 10 learners instead of 40 (not for the frame speed)")
+                    help="smoke run: learner counts 1 and 5 only, 20 timed frames")
+    ap.add_argument("--rounds", type=int, default=5, help="speed: best of this many interleaved rounds")
     args = ap.parse_args(argv)
+    load0 = os.getloadavg()[0]
     data = iris_split(args.seed)
     counts = [1, 5] if args.quick else LEARNER_COUNTS
     out: dict = {"dataset": {"name": "iris", "train": len(data[0]), "test": len(data[2]),
@@ -221,7 +284,7 @@ def main(argv: list[str] | None = None) -> dict:
                 [[n] + [f"{sweep[a]['mean_accuracy'][i]:.3f} | {sweep[a]['us_per_training_sample'][i]:.0f}"
                         for a in sweep] for i, n in enumerate(counts)]))
 
-    n_fixed = 10 if args.quick else 40
+    n_fixed = 40
     at40 = {name: prequential(make(), data) for name, make in boosters(n_fixed, args.seed).items()}
     out["boosting_fixed"] = {"learners": n_fixed, "results": {
         k: {kk: v[kk] for kk in ("cumulative_accuracy", "mean_accuracy", "final_accuracy", "learn_us",
@@ -240,17 +303,34 @@ def main(argv: list[str] | None = None) -> dict:
     ours = at40["OzaBoost"]
     keep = ("mean_accuracy", "final_accuracy", "learn_us", "predict_us_per_test", "cumulative_accuracy")
     out["river_adaboost"] = {"learners": n_fixed} | {k: riv[k] for k in keep}
-    speed = speed_per_frame(5, 40, args.seed, frames=20 if args.quick else 60)
-    out["identifier_speed"] = speed
+    fast = speed(5, 40, args.seed, frames=20 if args.quick else 60, rounds=args.rounds)
+    out["speed"] = fast
     print(f"\nPeer comparison, same iris stream, {n_fixed} weak learners")
     print(table(["model", "mean acc", "final acc", "learn us", "predict us/test"],
                 [["heeler OzaBoost", ours["mean_accuracy"], ours["final_accuracy"], ours["learn_us"],
                   ours["predict_us_per_test"]],
                  ["river AdaBoost", riv["mean_accuracy"], riv["final_accuracy"], riv["learn_us"],
                   riv["predict_us_per_test"]]]))
-    print(f"one identifier frame of {speed['people']} people ({speed['learners']} learners, score + learn): heeler "
-          f"{speed['heeler_us_per_frame']:.0f} µs, river {speed['river_us_per_frame']:.0f} µs, ratio "
-          f"{speed['ratio']:.1f}x")
+    load = (load0 + os.getloadavg()[0]) / 2
+    print(f"\nSpeed, side by side, process CPU time, best of {args.rounds} interleaved rounds (load average {load:.1f}):")
+    print(table(["", "heeler", "river", "river / heeler"],
+                [[f"frame of {fast['people']} people, {fast['learners']} learners (score + learn), µs",
+                  fast["heeler_us_per_frame"], fast["river_us_per_frame"], fast["ratio"]],
+                 ["learn one sample, µs", fast["heeler_learn_one_us"], fast["river_learn_one_us"],
+                  fast["river_learn_one_us"] / fast["heeler_learn_one_us"]],
+                 ["the 200 initial samples (paper §4.1), ms", fast["heeler_initial_ms"], fast["river_initial_ms"],
+                  fast["river_initial_ms"] / fast["heeler_initial_ms"]]]))
+    out["load_avg"] = load
+    out["figures"] = {
+        "boosting.load_avg": load,
+        "boosting.frame.heeler_us": fast["heeler_us_per_frame"], "boosting.frame.river_us": fast["river_us_per_frame"],
+        "boosting.frame.ratio": fast["ratio"],
+        "boosting.learn_one.heeler_us": fast["heeler_learn_one_us"],
+        "boosting.learn_one.river_us": fast["river_learn_one_us"],
+        "boosting.initial.heeler_ms": fast["heeler_initial_ms"], "boosting.initial.river_ms": fast["river_initial_ms"],
+        "boosting.iris.ozaboost_mean_acc": ours["mean_accuracy"], "boosting.iris.river_mean_acc": riv["mean_accuracy"],
+        "boosting.iris.ozaboost_f1": prf["f1"],
+    }
 
     write_json(args.json, out)
     if args.plots:

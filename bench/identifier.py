@@ -2,12 +2,14 @@
 
     python bench/identifier.py [--json out.json] [--frames N]
 
-For 1, 5 and 10 people and 40 and 100 weak learners: microseconds per frame of heeler's
+For 1, 5 and 10 people and 40 (and ``--learners``) weak learners: process CPU µs per frame of heeler's
 ``TargetIdentifier.update`` (features from a 640 × 480 RGB-D frame + OzaBoost scoring + the
-online update + the decision), and of the same work with river's ``AdaBoostClassifier`` (Oza's
+decision + the online update), and of the same work with river's ``AdaBoostClassifier`` (Oza's
 algorithm over depth-1 Hoeffding trees) in place of heeler's classifier: heeler's feature
-extraction, then ``predict_proba_one`` and ``learn_one`` for every person. Both are measured
-in this run on the same synthetic frames; the ratio is river / heeler.
+extraction, then ``predict_proba_one`` and ``learn_one`` for every person. Also the classifiers
+alone on the same feature frames: heeler's ``predict_proba_many`` + ``learn_many`` against river's
+per-person calls. All on the same synthetic frames, their turns interleaved (the best of ``--repeat``
+rounds); the ratios are river / heeler.
 
 ``--corridor RUNS`` also follows the target through ``synthetic.Corridor`` RUNS times per shirt color
 (blue, white, black; 450 frames each, seeds 0..RUNS-1): same-shirt look-alikes of 185 and 173 cm, a
@@ -26,7 +28,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from bench._report import best_time_us, table, write_json  # noqa: E402
+import os  # noqa: E402
+
+from bench._report import side_by_side_cpu_us, table, write_json  # noqa: E402
+from workstation_side.identifier.boosting import OzaBoost  # noqa: E402
 from common.camera import CameraModel  # noqa: E402
 from common.config import load_config  # noqa: E402
 from workstation_side.identifier import Observation, TargetIdentifier  # noqa: E402
@@ -34,6 +39,13 @@ from workstation_side.identifier.features import feature_matrix, measure  # noqa
 from workstation_side.identifier.synthetic import BLACK, BLUE, WHITE, Corridor, Person, Scene  # noqa: E402
 
 NAMES = ["color", "height", "location", "iou"]
+PEOPLE = (1, 5, 10)
+
+#: Figures this bench reports at 40 learners (bench/all.py checks them; README figures name these keys).
+FIGURES = {"identifier.load_avg": "{:.1f}"} | {
+    f"identifier.p{n}.{k}": fmt for n in PEOPLE for k, fmt in (
+        ("heeler_us", "{:.0f} µs"), ("features_us", "{:.0f} µs"), ("river_us", "{:.0f} µs"), ("ratio", "{:.1f}×"),
+        ("model_heeler_us", "{:.0f} µs"), ("model_river_us", "{:.0f} µs"), ("model_ratio", "{:.0f}×"))}
 
 
 def frames_of(people: int, n: int, camera: CameraModel, seed: int) -> list[Observation]:
@@ -59,13 +71,11 @@ def measure_case(people: int, learners: int, frames: list[Observation], cfg, cam
     ident.select(frames[0], track_id=1)
     for obs in frames[1:]:
         ident.update(obs)                         # past training, into tracking
-    state = {"i": 0}
+    turn = {"update": 0, "features": 0, "heeler": 0, "river": 0}
 
-    def next_frame() -> Observation:
-        state["i"] = (state["i"] + 1) % len(frames)
-        return frames[state["i"]]
-
-    heeler = best_time_us(lambda: ident.update(next_frame()), number=len(frames), repeat=repeat)
+    def next_index(who: str) -> int:
+        turn[who] = (turn[who] + 1) % len(frames)
+        return turn[who]
 
     def features(obs: Observation) -> np.ndarray:
         m = measure(camera, obs.boxes, obs.depth, depth_stride=icfg.depth_stride)
@@ -74,25 +84,38 @@ def measure_case(people: int, learners: int, frames: list[Observation], cfg, cam
         return feature_matrix(f1, m, obs.boxes, ref, height_bound_m=icfg.height_bound_m,
                               angle_bound_deg=icfg.angle_bound_deg)
 
-    feature_us = best_time_us(lambda: features(next_frame()), number=len(frames), repeat=repeat)
-    model = ensemble.AdaBoostClassifier(tree.HoeffdingTreeClassifier(max_depth=1), n_models=learners, seed=icfg.seed)
     feats = [features(obs) for obs in frames]
+    labels = [(np.arange(len(f)) == 0).astype(int) for f in feats]
+    ours = OzaBoost(feats[0].shape[1], 2, n_models=learners, seed=icfg.seed)
+    theirs = ensemble.AdaBoostClassifier(tree.HoeffdingTreeClassifier(max_depth=1), n_models=learners, seed=icfg.seed)
+
+    def heeler_model() -> None:
+        i = next_index("heeler")
+        ours.predict_proba_many(feats[i])
+        ours.learn_many(feats[i], labels[i])
 
     def river_model() -> None:
-        f = feats[state["i"]]
-        state["i"] = (state["i"] + 1) % len(frames)
-        rows = [dict(zip(NAMES, np.nan_to_num(r, nan=0.0).tolist())) for r in f]
+        i = next_index("river")
+        rows = [dict(zip(NAMES, np.nan_to_num(r, nan=0.0).tolist())) for r in feats[i]]
         for r in rows:
-            model.predict_proba_one(r)
-        for k, r in enumerate(rows):
-            model.learn_one(r, int(k == 0))
+            theirs.predict_proba_one(r)
+        for r, y in zip(rows, labels[i].tolist()):
+            theirs.learn_one(r, y)
 
-    for _ in range(2):                            # warm river up on the same frames
+    for _ in range(2):                            # both classifiers warmed up on the same frames
         for _ in frames:
+            heeler_model()
             river_model()
-    river = feature_us + best_time_us(river_model, number=max(len(frames) // 4, 4), repeat=repeat)
-    return {"people": people, "learners": learners, "heeler_us_per_frame": heeler, "features_us": feature_us,
-            "river_us_per_frame": river, "ratio": river / heeler, "state": ident.state_name}
+    n = len(frames)
+    us = side_by_side_cpu_us({"update": (lambda: ident.update(frames[next_index("update")]), n),
+                              "features": (lambda: features(frames[next_index("features")]), n),
+                              "heeler_model": (heeler_model, n), "river_model": (river_model, max(n // 4, 4))},
+                             rounds=repeat)
+    river = us["features"] + us["river_model"]
+    return {"people": people, "learners": learners, "heeler_us_per_frame": us["update"], "features_us": us["features"],
+            "river_us_per_frame": river, "ratio": river / us["update"], "model_heeler_us": us["heeler_model"],
+            "model_river_us": us["river_model"], "model_ratio": us["river_model"] / us["heeler_model"],
+            "state": ident.state_name}
 
 
 def corridor_runs(runs: int, cfg, camera: CameraModel) -> dict:
@@ -121,24 +144,34 @@ def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", help="write the figures to this JSON file")
     ap.add_argument("--frames", type=int, default=40, help="distinct frames per case (timed in a loop)")
-    ap.add_argument("--people", type=int, nargs="+", default=[1, 5, 10])
+    ap.add_argument("--people", type=int, nargs="+", default=list(PEOPLE))
     ap.add_argument("--learners", type=int, nargs="+", default=[40, 100])
-    ap.add_argument("--repeat", type=int, default=3, help="best of this many timing runs")
+    ap.add_argument("--repeat", type=int, default=5, help="best of this many interleaved timing rounds")
     ap.add_argument("--corridor", type=int, default=0, metavar="RUNS",
                     help="also follow through the synthetic corridor RUNS times per shirt color")
     args = ap.parse_args(argv)
     cfg = load_config(None)
     camera = CameraModel.from_config(cfg.camera)
+    load0 = os.getloadavg()[0]
     rows = []
     for people in args.people:
         frames = frames_of(people, args.frames, camera, seed=people)
         for learners in args.learners:
             rows.append(measure_case(people, learners, frames, cfg, camera, args.repeat))
-    print("µs per frame: features + predict + update (+ decision for heeler), same frames, this run")
-    print(table(["people", "learners", "heeler us", "of which features", "river us", "river / heeler"],
+    load = (load0 + os.getloadavg()[0]) / 2
+    print(f"CPU µs per frame, same frames, turns interleaved, best of {args.repeat} rounds (load average {load:.1f})")
+    print("identifier: features + predict + update (+ decision for heeler); classifier: predict + learn alone")
+    print(table(["people", "learners", "heeler us", "of which features", "river us", "river / heeler",
+                 "classifier: heeler us", "river us", "river / heeler"],
                 [[r["people"], r["learners"], r["heeler_us_per_frame"], r["features_us"], r["river_us_per_frame"],
-                  r["ratio"]] for r in rows]))
-    out: dict = {"cases": rows}
+                  r["ratio"], r["model_heeler_us"], r["model_river_us"], r["model_ratio"]] for r in rows]))
+    out: dict = {"cases": rows, "load_avg": load, "figures": {"identifier.load_avg": load}}
+    for r in rows:
+        if r["learners"] == 40:
+            out["figures"].update({f"identifier.p{r['people']}.{k}": r[v] for k, v in (
+                ("heeler_us", "heeler_us_per_frame"), ("features_us", "features_us"), ("river_us", "river_us_per_frame"),
+                ("ratio", "ratio"), ("model_heeler_us", "model_heeler_us"), ("model_river_us", "model_river_us"),
+                ("model_ratio", "model_ratio"))})
     if args.corridor:
         out["corridor"] = corridor_runs(args.corridor, cfg, camera)
         print("\nsynthetic corridor: successful runs (rate ≥ 0.99, no wrong pick), mean and lowest tracking rate")

@@ -102,7 +102,8 @@ def test_simplex_projection():
 
 
 def test_iris_bench_smoke(tmp_path):
-    """``python bench/boosting.py --quick`` runs and writes the figures the issue asks for."""
+    """``python bench/boosting.py --quick`` runs and writes the figures the issue asks for (not their values: timings
+    are the bench's business)."""
     pytest.importorskip("sklearn")
     pytest.importorskip("river")
     import json
@@ -119,10 +120,12 @@ def test_iris_bench_smoke(tmp_path):
     assert data["dataset"]["tests"] == 105 * 45 == 4725
     assert set(data["boosting_vs_learners"]) == {"OzaBoost", "OGB", "OSB", "OSB.OCP", "OSB.EXP"}
     assert data["ozaboost"]["f1"] >= 0.95 and data["ozaboost"]["precision"] >= 0.95
-    speed = data["identifier_speed"]
+    speed = data["speed"]
     assert speed["people"] == 5 and speed["learners"] == 40
     assert speed["ratio"] == pytest.approx(speed["river_us_per_frame"] / speed["heeler_us_per_frame"])
     fixed = data["boosting_fixed"]
-    assert data["river_adaboost"]["learners"] == fixed["learners"] == data["ozaboost"]["learners"] == 10
+    assert data["river_adaboost"]["learners"] == fixed["learners"] == data["ozaboost"]["learners"] == 40
     assert data["river_adaboost"]["mean_accuracy"] <= fixed["results"]["OzaBoost"]["mean_accuracy"]
-    assert "OzaBoost (10 stumps)" in run.stdout
+    assert "OzaBoost (40 stumps)" in run.stdout
+    from bench.boosting import FIGURES
+    assert set(data["figures"]) == set(FIGURES)

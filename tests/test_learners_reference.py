@@ -82,12 +82,15 @@ def test_learn_stream_is_learn_one_row_by_row(n_classes):
     assert batch.rng.random() == stepped.rng.random()   # the same uniforms were used up
 
 
-def test_compiled_poisson_is_the_python_one():
+def test_poisson_draws_are_the_python_ones():
+    """The compiled inversion (and its transcription of CPython's normal inverse CDF above λ = 50) gives what
+    plain Python gives, the reference's statistics.NormalDist included."""
     rng = np.random.default_rng(2)
-    u = np.concatenate([rng.random(3000), [0.0, 1e-300, 1 - 1e-16, 0.36787944117144233]])
+    u = np.concatenate([rng.random(2000), [0.0, 1e-300, 1e-13, 1 - 1e-16, 0.36787944117144233]])
     for lam in [0.0, 1e-9, 0.3, 1.0, 2.5, 17.0, 49.9, 50.0, 50.1, 80.0, 1e4]:
-        assert [oza_kernels.poisson(v, lam) for v in u] == [poisson_from_uniform(v, lam) for v in u], lam
-        assert [oza_kernels.poisson(v, lam) for v in u[:200]] == [ref.poisson(v, lam) for v in u[:200]], lam
+        drawn = [poisson_from_uniform(v, lam) for v in u]
+        assert drawn == [poisson_from_uniform.py_func(v, lam) for v in u], lam
+        assert drawn == [ref.poisson(v, lam) for v in u], lam
 
 
 def test_compiled_chains_are_the_python_ones():

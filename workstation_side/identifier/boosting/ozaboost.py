@@ -18,18 +18,18 @@ rule) lets a learner's weight grow with the evidence for it.
 Three ways to learn, all seeded by one uniform per (sample, learner) drawn in sample order:
 
 * :meth:`OzaBoost.learn_one` — Oza's step: learner m's answer is the one *after* it learnt its k
-  copies, and the next learner's k depends on it. With stumps :meth:`StumpBank.lookahead` gives
-  every learner's answer for k ≤ ``lookahead`` in one vectorised call, so the chain over the
-  learners is a handful of float operations per learner.
-* :meth:`OzaBoost.learn_stream` — exactly ``learn_one`` on each row in turn, bit for bit, computed
-  learner by learner instead of sample by sample: learner m's λ for every sample is known once
-  learner m − 1 is done, so its Poisson draws are one array, its answers after each sample one
-  cumulative sum (:meth:`StumpBank.stream`) and its λ bookkeeping another. L vectorised steps
-  instead of S × L small ones: the paper's 200 initial samples in one batch.
+  copies, and the next learner's k depends on it;
+* :meth:`OzaBoost.learn_stream` — ``learn_one`` on each row in turn, in one call (the paper's 200
+  initial samples, §4.1);
 * :meth:`OzaBoost.learn_many` — a frame, frame-synchronously: every learner's answer on every sample
   is the one it gave before the frame (the people of one frame are simultaneous observations; the
-  answers are the ones the frame was scored with). The λ chain runs sample after sample over plain
-  floats, the Poisson draws of the whole frame are one array, and the stumps learn them in one update.
+  answers are the ones the frame was scored with, reused when the same array was just scored). The
+  chains then run sample after sample, and the stumps learn the frame's k's in one update.
+
+With decision stumps (``base=None``) the chains run compiled over the stumps' arrays
+(:mod:`.oza_kernels`, :mod:`..learners.stump_kernels`): a chain is L steps that each depend on the step
+before, a few float operations each, which no array operation can do at once. Any other weak learners
+(``base=``) run the same chains in Python, one learner object at a time.
 """
 
 from __future__ import annotations
@@ -52,13 +52,12 @@ class OzaBoost(OnlineClassifier):
     """Online boosting by Poisson resampling, seeded and reproducible."""
 
     def __init__(self, n_features: int, n_classes: int = 2, *, n_models: int = 40, base: LearnerFactory | None = None,
-                 seed: int | None = 0, lookahead: int = 4, error_prior: float = 1.0) -> None:
+                 seed: int | None = 0, error_prior: float = 1.0) -> None:
         super().__init__(n_features, n_classes)
         self.weak = WeakEnsemble(n_models, n_features, n_classes, base)
         self.rng = np.random.default_rng(seed)
         self.lam_sc = np.zeros(n_models)
         self.lam_sw = np.zeros(n_models)
-        self._ks = np.arange(lookahead + 1, dtype=np.float64)
         self.error_prior = error_prior
         self._alpha: np.ndarray | None = None
         self._scores: BinaryScores | None = None   # the last frame scored, for learn_many on the same array
