@@ -42,7 +42,7 @@ class Stump:
 
     def learn(self, x, c: int, k: float) -> None:
         for f, v in enumerate(x):
-            if not math.isnan(v):
+            if math.isfinite(v):
                 s = self.sums[f][c]
                 s[0] += k
                 s[1] += k * v
@@ -69,7 +69,7 @@ class Stump:
     def logits(self, x) -> list[float] | None:
         """log w_c − (x − μ_c)²/(2σ²) at the stump's feature; None when it cannot answer."""
         f, var, total = self._feature()
-        if total <= 0 or math.isnan(x[f]):
+        if total <= 0 or not math.isfinite(x[f]):
             return None
         return [(math.log(w) if w > 0 else -math.inf) - (x[f] - (s1 / w if w > 0 else 0.0)) ** 2 / (2 * var)
                 for w, s1, _ in self.sums[f]]

@@ -56,6 +56,23 @@ def test_frames_are_learnt_frame_synchronously(n_classes):
     assert_same(ours, theirs, X[:30])
 
 
+def test_values_that_are_not_finite_are_unknown():
+    """±inf is no measurement: learnt and answered as NaN is, so it cannot poison the stumps' sums."""
+    X, y = random_stream(80, 3, 2, seed=8, unknown=0.0)
+    bad = X.copy()
+    bad[::3, 1], bad[1::3, 2] = np.inf, -np.inf
+    nan = np.where(np.isfinite(bad), bad, np.nan)
+    a, b = OzaBoost(3, 2, n_models=10, seed=2), OzaBoost(3, 2, n_models=10, seed=2)
+    a.learn_stream(bad[:40], y[:40])
+    b.learn_stream(nan[:40], y[:40])
+    a.predict_proba_many(bad[40:])
+    a.learn_many(bad[40:], y[40:])
+    b.learn_many(nan[40:], y[40:])
+    assert np.isfinite(a.weak.bank.sums).all()
+    np.testing.assert_array_equal(a.weak.bank.sums, b.weak.bank.sums)
+    np.testing.assert_array_equal(a.predict_proba_many(bad), b.predict_proba_many(nan))
+
+
 def test_a_frame_not_scored_first_learns_the_same():
     X, y = random_stream(100, 3, 2, seed=6)
     scored, unscored = OzaBoost(3, 2, n_models=20, seed=4), OzaBoost(3, 2, n_models=20, seed=4)

@@ -92,7 +92,7 @@ class StumpBank:
                 self._general = (np.log(w).T, (s1 / np.maximum(w, kernels.TINY)).T, 0.5 / self._var_f)
         logw, mu, inv2var = self._general
         xm = X[:, self._f]                                                   # (N, L)
-        valid = (self._params[3] > 0) & ~np.isnan(xm)
+        valid = (self._params[3] > 0) & np.isfinite(xm)
         d = np.where(valid, xm, 0.0)[..., None] - mu
         p = softmax(logw - d * d * inv2var[:, None])
         return np.where(valid[..., None], p, 1.0 / self.shape[2]), valid

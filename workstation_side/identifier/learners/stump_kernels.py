@@ -8,7 +8,8 @@ not computing. These loops do the arithmetic in one call each. Compiled once and
 
 Sums are laid out as in :class:`.stump.StumpBank`: ``stats[t, c, f, l]``, t = Σ weight, Σ w·x, Σ w·x² of
 class c on feature f seen by stump l. Where a class has no weight its sums are 0, so dividing by
-max(w, TINY) gives its mean as 0 without a test.
+max(w, TINY) gives its mean as 0 without a test. A feature value that is not finite (NaN: unknown; ±inf:
+no measurement either) is neither learnt nor answered on.
 """
 
 from __future__ import annotations
@@ -55,11 +56,11 @@ def best_feature(stats: np.ndarray, lrn: int, var_floor: float) -> tuple[int, fl
 
 @njit(cache=True)
 def answer(stats: np.ndarray, lrn: int, x: np.ndarray, c: int, var_floor: float) -> int:
-    """RIGHT (1) / WRONG (−1) / ABSTAIN (0: its feature unknown, or nothing learnt) of stump ``lrn`` on sample
+    """RIGHT (1) / WRONG (−1) / ABSTAIN (0: its feature not finite, or nothing learnt) of stump ``lrn`` on sample
     ``x`` (F,) of class ``c``: at its best feature, the class of largest log w_c − (x − μ_c)²/(2σ²)."""
     at, var, wtot = best_feature(stats, lrn, var_floor)
     v = x[at]
-    if not (v == v and wtot > 0.0):
+    if not (math.isfinite(v) and wtot > 0.0):
         return 0
     top, guess = -math.inf, 0
     for k in range(stats.shape[1]):
@@ -110,7 +111,7 @@ def score_two_class(X: np.ndarray, f: np.ndarray, params: np.ndarray, alpha: np.
             x = X[n, f[lrn]]
             v = params[0, lrn] + params[1, lrn] * (x - params[2, lrn])
             log_odds[n, lrn] = v
-            ok = params[3, lrn] > 0.0 and x == x
+            ok = params[3, lrn] > 0.0 and math.isfinite(x)
             able[n, lrn] = ok
             if ok:
                 num += alpha[lrn] * _expit(v)
@@ -136,10 +137,11 @@ def answers_two_class(log_odds: np.ndarray, able: np.ndarray, y: np.ndarray, out
 
 @njit(cache=True)
 def learn_sample(stats: np.ndarray, lrn: int, x: np.ndarray, c: int, k: float) -> None:
-    """Stump ``lrn`` learns sample ``x`` (F,) of class ``c`` with weight ``k``; unknown (NaN) features are not learnt."""
+    """Stump ``lrn`` learns sample ``x`` (F,) of class ``c`` with weight ``k``; unknown features (NaN, or not finite:
+    no measurement) are not learnt."""
     for j in range(x.shape[0]):
         v = x[j]
-        if v == v:
+        if math.isfinite(v):
             stats[0, c, j, lrn] += k
             stats[1, c, j, lrn] += k * v
             stats[2, c, j, lrn] += k * (v * v)
