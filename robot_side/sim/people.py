@@ -4,7 +4,7 @@ A walk is piecewise linear in time (stand until ``start_s``, walk each leg at ``
 pause where a waypoint says so), then smoothed over a short window so corners are cut
 and turns take a fraction of a second, as people do. While walking the upper body moves
 up and down once per step (paper Fig. 10) and the legs and arms swing. The body is a set
-of vertical elliptic cylinders in height bands; the renderer and the LiDAR both use it.
+of ellipsoids on an articulated skeleton (robot_side.sim.body); the renderer and the LiDAR both use it.
 """
 
 from __future__ import annotations
@@ -15,45 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from robot_side.sim import colors
+from robot_side.sim.body import Bodies, Build, Pose, bodies, shin_circles
 from robot_side.sim.scenario import PersonSpec
 
 STEP_LENGTH_M = 0.62
 SMOOTH_S = np.linspace(-0.35, 0.35, 5)  # smoothing window of the walk
 BODY_RADIUS_M = 0.22  # for collisions with the robot
-
-# Color slots of a person's palette.
-SHIRT, TROUSERS, SKIN, HAIR, SHOES = range(5)
-
-# Height bands as fractions of the standing height; bands from ``UPPER_BAND`` up ride on the sway.
-BAND_EDGES = np.array([0.0, 0.045, 0.29, 0.42, 0.48, 0.54, 0.66, 0.80, 0.86, 0.955, 1.0])
-UPPER_BAND = 4
-SHOULDER_BAND, NECK_BAND, HEAD_BAND = 6, 7, 8
-N_BANDS = len(BAND_EDGES) - 1
-
-# Parts: (band, slot, side along the shoulder axis [m], semi-axis across a, semi-axis along b, swing gain).
-# side/a scale with the build; "swing" moves the part along the heading with the stride.
-_PARTS = (
-    (0, SHOES, -0.09, 0.055, 0.10, 1.0), (0, SHOES, 0.09, 0.055, 0.10, -1.0),
-    (1, TROUSERS, -0.09, 0.060, 0.065, 0.8), (1, TROUSERS, 0.09, 0.060, 0.065, -0.8),
-    (2, TROUSERS, -0.09, 0.080, 0.085, 0.4), (2, TROUSERS, 0.09, 0.080, 0.085, -0.4),
-    (3, TROUSERS, -0.085, 0.085, 0.09, 0.25), (3, TROUSERS, 0.085, 0.085, 0.09, -0.25),
-    (3, SKIN, -0.215, 0.042, 0.045, -0.5), (3, SKIN, 0.215, 0.042, 0.045, 0.5),
-    (4, TROUSERS, 0.0, 0.170, 0.110, 0.0), (4, SKIN, -0.215, 0.040, 0.042, -0.45), (4, SKIN, 0.215, 0.040, 0.042, 0.45),
-    (5, SHIRT, 0.0, 0.165, 0.110, 0.0), (5, SKIN, -0.215, 0.042, 0.045, -0.3), (5, SKIN, 0.215, 0.042, 0.045, 0.3),
-    (6, SHIRT, 0.0, 0.175, 0.115, 0.0), (6, SHIRT, -0.215, 0.055, 0.055, -0.12), (6, SHIRT, 0.215, 0.055, 0.055, 0.12),
-    (7, SKIN, 0.0, 0.055, 0.060, 0.0),
-    (8, SKIN, 0.0, 0.078, 0.097, 0.0),
-    (9, HAIR, 0.0, 0.062, 0.080, 0.0),
-)
-PART_BAND = np.array([p[0] for p in _PARTS])
-PART_SLOT = np.array([p[1] for p in _PARTS])
-_PART_SIDE = np.array([p[2] for p in _PARTS])
-_PART_A = np.array([p[3] for p in _PARTS])
-_PART_B = np.array([p[4] for p in _PARTS])
-_PART_SWING = np.array([p[5] for p in _PARTS])
-HEAD_PART = 20  # shows hair instead of face when the person faces away
-LEG_PARTS = np.array([2, 3])  # lower legs: what a LiDAR at ~0.25 m sees
-STRIDE_M = 0.16
+FULL_GAIT_MPS = 0.6  # walking this fast or faster swings arms and legs fully
 
 
 class Walk:
@@ -114,6 +82,7 @@ class PersonLook:
     build: float
     palette_bgr: np.ndarray  # (5, 3) float32: shirt, trousers, skin, hair, shoes
     darkness: float  # 1 for black cloth, 0 for white: how much IR the shirt swallows
+    proportions: Build = Build()
 
     @classmethod
     def of(cls, spec: PersonSpec) -> "PersonLook":
@@ -121,7 +90,7 @@ class PersonLook:
         pal = np.stack([colors.bgr(shirt), colors.bgr(colors.resolve(spec.trousers, colors.CLOTHES, "trousers")),
                         colors.bgr(colors.SKIN[spec.skin]), colors.bgr(colors.HAIR[spec.hair]), colors.bgr(colors.SHOES)])
         return cls(spec.name, spec.role, spec.height_cm / 100.0, spec.sway_cm / 100.0, spec.build_scale,
-                   pal.astype(np.float32), float(1.0 - max(shirt)))
+                   pal.astype(np.float32), float(1.0 - max(shirt)), Build.of(spec.name, spec.build_scale))
 
 
 @dataclass(frozen=True)
@@ -134,43 +103,30 @@ class PersonState:
     speed: float
     walked_m: float
     top_m: float  # head top above the floor, with sway
-    stride: float  # -1..1, phase of the legs
+    phase: float  # gait phase, radians: one stride (two steps) is 2π
+    gait: float  # 0 standing .. 1 full arm and leg swing
 
 
 def person_state(walk: Walk, look: PersonLook, t: float) -> PersonState:
     x, y, heading, speed, walked = walk.at(t)
-    phase = 2.0 * math.pi * walked / STEP_LENGTH_M
-    gait = min(1.0, speed / 0.6)
-    sway = -look.sway_m * (1.0 - math.cos(phase)) * gait  # 0 .. -2·sway, once per step
-    return PersonState(x, y, heading, speed, walked, look.height_m + sway, math.sin(phase / 2.0) * gait)
+    phase = math.pi * walked / STEP_LENGTH_M
+    gait = min(1.0, speed / FULL_GAIT_MPS)
+    sway = -look.sway_m * (1.0 - math.cos(2.0 * phase)) * gait  # 0 .. -2·sway, lowest with the legs apart
+    return PersonState(x, y, heading, speed, walked, look.height_m + sway, phase, gait)
 
 
-def band_edges_m(look: PersonLook, state: PersonState) -> np.ndarray:
-    """Heights (m) of the band edges: legs stretch, the upper body rides on the sway."""
-    e = BAND_EDGES * look.height_m
-    e[UPPER_BAND:] += state.top_m - look.height_m
-    return e
+def pose_of(look: PersonLook, state: PersonState) -> Pose:
+    return Pose(state.x, state.y, state.heading, look.height_m, state.top_m - look.height_m, state.phase, state.gait)
 
 
-def parts_world(look: PersonLook, state: PersonState) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """World centres (K, 2), the shoulder axis e_r (2,), the heading e_f (2,), semi-axes a (K,) and b (K,)."""
-    ef = np.array([math.cos(state.heading), math.sin(state.heading)])
-    er = np.array([ef[1], -ef[0]])  # to the person's right
-    side = _PART_SIDE * look.build
-    swing = _PART_SWING * STRIDE_M * state.stride
-    centres = np.array([state.x, state.y]) + side[:, None] * er + swing[:, None] * ef
-    a = _PART_A * np.where(_PART_SIDE == 0.0, look.build, 1.0)
-    return centres, er, ef, a, _PART_B
+def bodies_of(looks: list[PersonLook], states: list[PersonState]) -> Bodies:
+    """Everyone's body parts in the world."""
+    return bodies([pose_of(look, st) for look, st in zip(looks, states)], [look.proportions for look in looks])
 
 
-def leg_circles(looks: list[PersonLook], states: list[PersonState]) -> tuple[np.ndarray, np.ndarray]:
-    """Centres (2P, 2) and radii (2P,) of everyone's lower legs, for the LiDAR."""
+def leg_circles(looks: list[PersonLook], states: list[PersonState], height_m: float = 0.25
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (2P, 2) and radii (2P,) of everyone's shins where they cross ``height_m``, for the LiDAR."""
     if not states:
         return np.zeros((0, 2)), np.zeros(0)
-    cs, rs = [], []
-    for look, st in zip(looks, states):
-        c, _, _, a, b = parts_world(look, st)
-        cs.append(c[LEG_PARTS])
-        rs.append((a[LEG_PARTS] + b[LEG_PARTS]) / 2.0)
-    return np.concatenate(cs), np.concatenate(rs)
-
+    return shin_circles(bodies_of(looks, states), height_m)

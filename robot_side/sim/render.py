@@ -27,8 +27,9 @@ from common.camera import Intrinsics
 from common.config.camera import CameraSection
 from robot_side.sim.floorplan import FloorPlan, Material, ray_segments
 from robot_side.sim.lighting import LightField
-from robot_side.sim.people import (HAIR, HEAD_BAND, HEAD_PART, N_BANDS, NECK_BAND, PART_BAND, PART_SLOT,
-                                   SHOULDER_BAND, PersonLook, PersonState, band_edges_m, parts_world)
+from robot_side.sim.people import PersonLook, PersonState, bodies_of
+from robot_side.sim.people_layer import PeopleLayer, PersonView
+from robot_side.sim.viewpoint import CameraPose
 from robot_side.sim.scenario import SensorSpec
 
 # Albedos of the building, and what the glass shows.
@@ -44,49 +45,6 @@ _RAD_SCALE = 100.0  # background radiance is kept as uint8/16 in hundredths
 _PLANE_CELL_M = 0.025
 _FOLDS = np.array([0.93, 0.98, 1.02, 1.07], dtype=np.float32)  # brightness of cloth folds
 _INV_CELL = 1.0 / _PLANE_CELL_M
-
-
-class _RowLimit:
-    """Half-width (m) allowed at a height: an ellipse for the head, a rounded top of the shoulders."""
-
-    SHOULDER_R = 0.07
-    bands = (SHOULDER_BAND, HEAD_BAND, HEAD_BAND + 1)
-
-    def __init__(self, edges: np.ndarray, head_w: float, shoulder_w: float) -> None:
-        self.chin, self.top = float(edges[HEAD_BAND]), float(edges[-1])
-        self.neck = float(edges[NECK_BAND])
-        self.head_w, self.shoulder_w = head_w * 1.05, shoulder_w
-
-    def __call__(self, h: np.ndarray) -> np.ndarray:
-        out = np.full(h.shape, np.inf)
-        hc, hh = (self.chin + self.top) / 2.0, (self.top - self.chin) / 2.0
-        head = (h >= self.chin) & (h < self.top)
-        out[head] = self.head_w * np.sqrt(np.clip(1.0 - ((h[head] - hc) / hh) ** 2, 0.0, 1.0)) + 0.01
-        r = self.SHOULDER_R
-        sh = (h >= self.neck - r) & (h < self.neck)
-        out[sh] = self.shoulder_w - r + np.sqrt(np.clip(r * r - (h[sh] - (self.neck - r)) ** 2, 0.0, None)) + 0.005
-        return out
-
-
-@dataclass
-class PersonView:
-    """Where one person landed in the image."""
-
-    index: int
-    distance_m: float  # forward distance of the body's centre from the camera
-    full_box: tuple[float, float, float, float]  # unclipped silhouette box (0s when behind the camera)
-    full_px: int  # silhouette pixels if nothing occluded it and the image were unbounded
-    box: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    visible_px: int = 0
-    in_image_px: int = 0  # silhouette pixels inside the image, occluded or not
-
-    @property
-    def in_image(self) -> float:
-        return min(1.0, self.in_image_px / self.full_px) if self.full_px else 0.0
-
-    @property
-    def visibility(self) -> float:
-        return min(1.0, self.visible_px / self.full_px) if self.full_px else 0.0
 
 
 @dataclass
@@ -133,6 +91,7 @@ class Renderer:
         self._col_index = np.broadcast_to(np.arange(self.bw, dtype=np.float32)[None, :], (self.bh, self.bw))
         self._gain = 1.0
         self._exposure_primed = False
+        self.people = PeopleLayer(self.intr, light)
         self._build_plane_raster()
         self._make_noise_tiles(seed)
 
@@ -165,23 +124,27 @@ class Renderer:
         hole_full = np.repeat(hole_col, self.bs)[: self.W]
         veil_full = np.repeat(veil, self.bs)[: self.W]
         hole_p = np.ascontiguousarray(np.broadcast_to(hole_full, (self.H, self.W)))
-        order = sorted(range(len(states)), key=lambda i: -float((np.array([states[i].x, states[i].y]) - cam) @ fwd))
-        views: list[PersonView] = []
-        drawn: list[tuple[PersonView, slice, slice]] = []
-        for i in order:
-            view, rows, cols = self._person(i, looks[i], states[i], cam, fwd, right, color, depth, ids, hole_p,
-                                            veil_full, gain)
-            views.append(view)
-            if rows is not None:
-                drawn.append((view, rows, cols))
-        for view, rows, cols in drawn:
-            self._measure(view, ids[rows, cols], rows, cols)
-        views.sort(key=lambda v: v.index)
+        campose = CameraPose(float(cam[0]), float(cam[1]), self.cam_h, fwd)
+        palettes = np.stack([look.palette_bgr for look in looks]) if looks else np.zeros((0, 5, 3), np.float32)
+        positions = np.array([[st.x, st.y] for st in states]).reshape(-1, 2)
+        crowd = self.people.crowd(bodies_of(looks, states), palettes, positions)
+        zbg = depth.copy()
+        views = self.people.draw(campose, crowd, zbg, color=color, depth=depth, ids=ids, gain=gain, veil=veil_full)
+        drawn = []
+        for v in views:
+            if v.visible_px:
+                u0, v0, u1, v1 = v.box
+                drawn.append((v, slice(int(v0 + 0.5), int(v1 + 0.5)), slice(int(u0 + 0.5), int(u1 + 0.5))))
+                looks_v = looks[v.index]
+                p_hole = self.sensors.depth_dark_holes * looks_v.darkness
+                m = ids[drawn[-1][1], drawn[-1][2]] == v.index
+                np.copyto(hole_p[drawn[-1][1], drawn[-1][2]], np.uint8(min(255, int(255 * (self.sensors.depth_holes + p_hole)))), where=m)
         depth_mm = self._depth_out(depth, ids, hole_p, drawn, rng)
         if self.noise and self.sensors.color_noise > 0:
             dy, dx = rng.integers(0, _PAD, size=2)
             cv2.add(color, self._noise_pos[dy:dy + self.H, dx:dx + self.W], dst=color)
             cv2.subtract(color, self._noise_neg[dy:dy + self.H, dx:dx + self.W], dst=color)
+        color = cv2.GaussianBlur(color, (0, 0), 1.0)
         return Rendered(color, depth_mm, ids, views, gain)
 
     def _expose(self, rad: np.ndarray) -> float:
@@ -278,119 +241,6 @@ class Renderer:
         sens = self.sensors
         hole_col = np.clip(sens.depth_holes + sens.depth_sun_holes * np.minimum(sun_w, 1.0), 0, 1)
         return rad, zb, veil, (hole_col * 255).astype(np.uint8)
-
-    # -- people -------------------------------------------------------------------------------
-    def _person(self, index: int, look: PersonLook, st: PersonState, cam: np.ndarray, fwd: np.ndarray,
-                right: np.ndarray, color: np.ndarray, depth: np.ndarray, ids: np.ndarray, hole_p: np.ndarray,
-                veil: np.ndarray, gain: float) -> tuple[PersonView, slice | None, slice | None]:
-        k = self.intr
-        rel0 = np.array([st.x, st.y]) - cam
-        z0 = float(rel0 @ fwd)
-        none = PersonView(index, z0, (0.0, 0.0, 0.0, 0.0), 0)
-        if z0 < 0.25:
-            return none, None, None
-        centres, er, ef, a, b = parts_world(look, st)
-        rel = centres - cam
-        zc, xc = rel @ fwd, rel @ right
-        if zc.min() < 0.1:
-            return none, None, None
-        dist = np.hypot(rel[:, 0], rel[:, 1])
-        vd = rel / dist[:, None]
-        perp = np.stack([-vd[:, 1], vd[:, 0]], axis=1)
-        w = np.hypot(a * (perp @ er), b * (perp @ ef))
-        half_depth = np.hypot(a * (vd @ er), b * (vd @ ef))
-        u_lo = k.cx + k.fx * (xc - w) / zc
-        u_hi = k.cx + k.fx * (xc + w) / zc
-        c0, c1 = int(math.ceil(u_lo.min() - 0.5)), int(math.floor(u_hi.max() + 0.5))
-        edges = band_edges_m(look, st)
-        v_edges = k.cy + k.fy * (self.cam_h - edges) / z0  # decreasing with height
-        r0, r1 = int(math.ceil(v_edges[-1])), int(math.floor(v_edges[0]))
-        full_box = (c0 - 0.5, v_edges[-1], c1 + 0.5, v_edges[0])
-        if c1 < c0 or r1 < r0:
-            return none, None, None
-        # Column profiles of every part over the unclipped columns.
-        uu = np.arange(c0, c1 + 1)
-        tan = (uu - k.cx) / k.fx
-        q = (tan[None, :] * zc[:, None] - xc[:, None]) / w[:, None]  # (K, C) lateral position in half-widths
-        inside = np.abs(q) < 1.0
-        cosq = np.sqrt(np.clip(1.0 - q * q, 0.0, 1.0))
-        dk = np.where(inside, zc[:, None] - half_depth[:, None] * cosq, np.inf)
-        # Shading: ambient with cylinder falloff, plus the sun on the side that faces it.
-        amb, sun = self.light.at(np.array(st.x), np.array(st.y))
-        to_sun = self.light.to_sun
-        lx, lz = float(to_sun @ right), float(to_sun @ fwd)
-        sun_term = float(sun) * np.maximum(0.0, q * lx - cosq * lz)
-        amb_term = float(amb) * (0.55 + 0.45 * cosq)
-        slots = PART_SLOT.copy()
-        if float(vd[HEAD_PART] @ ef) > 0.2:  # seen from behind: the head is hair
-            slots[HEAD_PART] = HAIR
-        alb = look.palette_bgr[slots]  # (K, 3)
-        part_rad = alb[:, None, :] * (amb_term[..., None] * self.light.artificial_bgr
-                                      + sun_term[..., None] * self.light.sun_bgr)  # (K, C, 3)
-        # Per band, the nearest part in each column.
-        member = PART_BAND[None, :] == np.arange(N_BANDS)[:, None]  # (B, K)
-        db = np.where(member[:, :, None], dk[None, :, :], np.inf)  # (B, K, C)
-        kbest = np.argmin(db, axis=1)  # (B, C)
-        cidx = np.arange(len(uu))[None, :]
-        band_depth = np.concatenate([db[np.arange(N_BANDS)[:, None], kbest, cidx], np.full((1, len(uu)), np.inf)])
-        band_rad = np.concatenate([part_rad[kbest, cidx], np.zeros((1, len(uu), 3))]).astype(np.float32)
-        # Round the head and the shoulders: a half-width limit per row, relative to the body's axis.
-        lat = tan * z0 - float(rel0 @ right)
-        covered = np.isfinite(band_depth[:N_BANDS])
-        shoulder_w = float(np.abs(lat[covered[SHOULDER_BAND]]).max()) if covered[SHOULDER_BAND].any() else 0.0
-        limit = _RowLimit(edges, float(w[HEAD_PART]), shoulder_w)
-        fl = np.floor(v_edges)
-        band_rows = fl[:-1] - fl[1:]  # rows per band, unclipped: i in (v_edges[b+1], v_edges[b]]
-        full_px = int(np.sum(band_rows * covered.sum(axis=1)))
-        for band in limit.bands:
-            rows_b = np.arange(fl[band + 1] + 1, fl[band] + 1)
-            absl = np.sort(np.abs(lat[covered[band]]))
-            inside_n = np.searchsorted(absl, limit(self.cam_h - (rows_b - k.cy) * z0 / k.fy))
-            full_px -= int(len(absl) * len(rows_b) - inside_n.sum())
-        view = PersonView(index, z0, full_box, full_px)
-        # Clip to the image.
-        rr0, rr1, cc0, cc1 = max(r0, 0), min(r1, self.H - 1), max(c0, 0), min(c1, self.W - 1)
-        if rr1 < rr0 or cc1 < cc0:
-            return view, None, None
-        rows_v = np.arange(rr0, rr1 + 1)
-        h_rows = self.cam_h - (rows_v - k.cy) * z0 / k.fy
-        band_of_row = np.searchsorted(edges, h_rows, side="right") - 1
-        band_of_row = np.where((band_of_row >= 0) & (band_of_row < N_BANDS), band_of_row, N_BANDS)
-        cs = slice(cc0 - c0, cc1 - c0 + 1)
-        d_roi = band_depth[:, cs].astype(np.float32)[band_of_row]
-        rows, cols = slice(rr0, rr1 + 1), slice(cc0, cc1 + 1)
-        zview = depth[rows, cols]
-        m = np.abs(lat[cs])[None, :] < limit(h_rows)[:, None]
-        m &= np.isfinite(d_roi)
-        view.in_image_px = int(np.count_nonzero(m))
-        m &= d_roi < zview
-        if not m.any():
-            return view, rows, cols
-        # Colors: one small table per (band, fold level) and column, so the ROI is a single uint8 gather.
-        # Cloth folds shade rows in bands of ~7 cm, fixed to the body, on top of the cylinder shading.
-        fold = 0.5 + 0.5 * np.sin(2.0 * np.pi * (h_rows - edges[0]) / 0.14 + 1.7 * index)
-        sub_of_row = band_of_row * _FOLDS.size + np.minimum((fold * _FOLDS.size).astype(np.intp), _FOLDS.size - 1)
-        table = (band_rad[:, None, cs, :] * _FOLDS[None, :, None, None] + veil[None, None, cols, None]) * (gain * 255.0)
-        table = np.clip(table, 0, 255).astype(np.uint8).reshape(-1, cc1 - cc0 + 1, 3)
-        np.copyto(zview, d_roi, where=m)
-        np.copyto(ids[rows, cols], np.int16(index), where=m)
-        np.copyto(color[rows, cols], table[sub_of_row], where=m[..., None])
-        sens = self.sensors  # IR return of this body: washed out by sun, swallowed by black cloth
-        p_hole = sens.depth_holes + sens.depth_sun_holes * min(float(sun), 1.0) + sens.depth_dark_holes * look.darkness
-        np.copyto(hole_p[rows, cols], np.uint8(min(255, int(255 * p_hole))), where=m)
-        return view, rows, cols
-
-    def _measure(self, view: PersonView, ids_roi: np.ndarray, rows: slice, cols: slice) -> None:
-        """Visible box and pixel count of a person from the final id buffer."""
-        mask = ids_roi == view.index
-        n = int(mask.sum())
-        view.visible_px = n
-        if n == 0:
-            return
-        ry = np.flatnonzero(mask.any(axis=1))
-        cx = np.flatnonzero(mask.any(axis=0))
-        view.box = (cols.start + cx[0] - 0.5, rows.start + ry[0] - 0.5, cols.start + cx[-1] + 0.5,
-                    rows.start + ry[-1] + 0.5)
 
     # -- depth ---------------------------------------------------------------------------------
     def _depth_out(self, z: np.ndarray, ids: np.ndarray, hole_p: np.ndarray,

@@ -1,0 +1,116 @@
+"""Ellipsoids through a pinhole camera: exact outlines in perspective, and per-pixel ray casting.
+
+An ellipsoid x = c + M·s (|s| = 1) seen by a camera K[I|0] has as outline the conic whose dual is
+C* = K (M·Mᵀ − c·cᵀ) Kᵀ, so each part's outline is an ellipse computed in closed form, for all
+parts of a frame at once; OpenCV fills it. Where a part is the one drawn at a pixel, the ray
+d = K⁻¹(u, v, 1) meets it at the depth t of  |t·M⁻¹d − M⁻¹c|² = 1  (d has z = 1, so t is the
+pixel's z-depth), and the point's coordinates s on the unit sphere give its normal (M⁻ᵀ·s) and
+its place for textures.
+
+Camera coordinates: x right, y down, z forward (the optical frame of common.camera).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from common.camera import Intrinsics
+
+SUBPIXEL_BITS = 4  # cv2.ellipse fixed-point precision
+_ONE = 1 << SUBPIXEL_BITS
+_LIMIT = float(1 << (26 - SUBPIXEL_BITS))  # centres farther off than this are not drawn (int32 fixed point)
+RIM_PX = 0.35
+MIN_DEPTH_M = 0.05  # an ellipsoid must be this far in front of the camera plane to be drawn
+
+
+@dataclass(frozen=True)
+class Outlines:
+    """Image ellipses of K ellipsoids."""
+
+    centre: np.ndarray    # (K, 2) u, v
+    semi: np.ndarray      # (K, 2) major, minor semi-axis (px)
+    angle_deg: np.ndarray  # (K,) direction of the major axis, degrees (OpenCV's convention)
+    valid: np.ndarray     # (K,) bool: wholly in front of the camera
+
+    def bounds(self) -> np.ndarray:
+        """(K, 4) axis-aligned boxes u0, v0, u1, v1 of the ellipses."""
+        t = np.radians(self.angle_deg)
+        a, b = self.semi[:, 0], self.semi[:, 1]
+        hw = np.hypot(a * np.cos(t), b * np.sin(t))
+        hh = np.hypot(a * np.sin(t), b * np.cos(t))
+        return np.stack([self.centre[:, 0] - hw, self.centre[:, 1] - hh, self.centre[:, 0] + hw,
+                         self.centre[:, 1] + hh], axis=1)
+
+
+def project(centres: np.ndarray, axes: np.ndarray, intr: Intrinsics) -> Outlines:
+    """Outlines of ellipsoids given in camera coordinates (centres (K, 3), semi-axis columns (K, 3, 3))."""
+    k = np.array([[intr.fx, 0.0, intr.cx], [0.0, intr.fy, intr.cy], [0.0, 0.0, 1.0]])
+    mm = axes @ np.swapaxes(axes, 1, 2) - centres[:, :, None] * centres[:, None, :]
+    dual = k @ mm @ k.T
+    extent = np.sqrt(np.maximum((axes[:, 2, :] ** 2).sum(axis=1), 0.0))  # half-extent along z
+    valid = centres[:, 2] - extent > MIN_DEPTH_M
+    w = np.where(valid, -dual[:, 2, 2], 1.0)
+    n = dual / w[:, None, None]
+    x0 = -n[:, :2, 2]
+    s = n[:, :2, :2] + x0[:, :, None] * x0[:, None, :]
+    p, q, r = s[:, 0, 0], s[:, 0, 1], s[:, 1, 1]
+    mean, dev = (p + r) / 2.0, np.hypot((p - r) / 2.0, q)
+    semi = np.sqrt(np.maximum(np.stack([mean + dev, mean - dev], axis=1), 0.0))
+    angle = np.degrees(0.5 * np.arctan2(2.0 * q, p - r))
+    return Outlines(x0, semi, angle, valid)
+
+
+def fill_one(buffer: np.ndarray, outlines: Outlines, i: int, value: int, offset: tuple[int, int] = (0, 0)) -> None:
+    """Fill outline ``i`` into ``buffer`` with ``value``; ``offset`` is the image position of the buffer's pixel (0, 0).
+
+    The semi-axes lose ``RIM_PX``: OpenCV fills every pixel the outline touches, the exact ellipse holds about
+    half of those."""
+    if not outlines.valid[i]:
+        return
+    cu, cv = outlines.centre[i, 0] - offset[0], outlines.centre[i, 1] - offset[1]
+    if abs(cu) > _LIMIT or abs(cv) > _LIMIT:
+        return
+    a, b = np.maximum(outlines.semi[i] - RIM_PX, 0.0) * _ONE
+    cv2.ellipse(buffer, (int(round(cu * _ONE)), int(round(cv * _ONE))), (int(round(a)), int(round(b))),
+                float(outlines.angle_deg[i]), 0.0, 360.0, int(value), -1, cv2.LINE_8, SUBPIXEL_BITS)
+
+
+def fill_polygon(buffer: np.ndarray, polygon: np.ndarray, value: int, offset: tuple[int, int] = (0, 0)) -> None:
+    """Fill a polygon (N, 2) in image pixels into ``buffer`` (same offset convention as :func:`fill_one`)."""
+    pts = np.round((polygon - np.asarray(offset, dtype=np.float64)) * _ONE).astype(np.int32)
+    cv2.fillPoly(buffer, [pts], int(value), cv2.LINE_8, SUBPIXEL_BITS)
+
+
+@dataclass(frozen=True)
+class Hits:
+    """Where the rays of a set of pixels meet the surface drawn there (components in rows, for speed)."""
+
+    depth: np.ndarray   # (N,) z-depth (m)
+    local: np.ndarray   # (3, N) the point in the part's own coordinates (an ellipsoid's: on its unit sphere)
+    normal: np.ndarray  # (3, N) unit surface normal, camera coordinates
+
+
+def ray_cast(us: np.ndarray, vs: np.ndarray, which: np.ndarray, centres: np.ndarray, inverse: np.ndarray,
+             intr: Intrinsics) -> Hits:
+    """Hit of each pixel (us, vs) with ellipsoid ``which``; ``inverse`` are the (K, 3, 3) inverses of the axes.
+
+    Pixels outside their ellipsoid's exact outline (the rasteriser's rim) take the tangent point."""
+    e = (inverse @ centres[:, :, None])[:, :, 0]  # M⁻¹c
+    table = np.concatenate([inverse.reshape(-1, 9), e, (e * e).sum(axis=1, keepdims=True) - 1.0], axis=1)
+    g = np.take(table.T.astype(np.float32), which, axis=1)  # (13, N): M⁻¹ row-major, M⁻¹c, |M⁻¹c|² - 1
+    a = ((us - intr.cx) * (1.0 / intr.fx)).astype(np.float32)
+    b = ((vs - intr.cy) * (1.0 / intr.fy)).astype(np.float32)
+    d = [g[3 * i] * a + g[3 * i + 1] * b + g[3 * i + 2] for i in range(3)]  # M⁻¹(a, b, 1)
+    dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+    de = d[0] * g[9] + d[1] * g[10] + d[2] * g[11]
+    root = de * de - dd * g[12]
+    np.maximum(root, 0.0, out=root)
+    np.sqrt(root, out=root)
+    t = (de - root) / dd
+    s = np.stack([d[i] * t - g[9 + i] for i in range(3)])
+    n = np.stack([g[i] * s[0] + g[3 + i] * s[1] + g[6 + i] * s[2] for i in range(3)])  # M⁻ᵀ s
+    n *= 1.0 / np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+    return Hits(t, s, n)

@@ -1,0 +1,268 @@
+"""People drawn over the background: articulated bodies in perspective, shaded, with exact depth and ids.
+
+Every body part of every person is projected at once (ellipsoids exactly, the torso row by row).
+Each person is filled into a buffer of its own unclipped box (its silhouette if nothing hid it:
+``full_px``), parts far to near, and composited far person to near person into one part-index
+image: that image *is* the id buffer's geometry. Then one vectorised pass ray-casts the pixels
+against the part drawn there, which gives their z-depth (tested against the walls), normal,
+texture and light — so colour, depth and ids come from the same surface.
+
+Near people cover tens of thousands of pixels whose shading varies slowly, and the camera blurs
+them anyway: a person taller than ``FULL_RATE_PX`` is ray-cast on every second pixel in each
+direction and the others copy their 2 × 2 cell's first pixel — but only when it lies on the same
+part, so the outline, the ids and every depth value still belong to the part drawn at that pixel.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from common.camera import Intrinsics
+from robot_side.sim import body, ellipsoids, sections, surfaces
+from robot_side.sim.lighting import LightField
+from robot_side.sim.viewpoint import CameraPose
+
+FAR_LIMIT = 2  # a person's own buffer spans at most this many image sizes beyond the image on each side
+FULL_RATE_PX = 140  # people taller than n times this many pixels are shaded on n x n cells
+MAX_STEP = 3
+MIN_DEPTH_M = 0.25  # a person's centre must be this far in front of the camera to be drawn
+SUN_RISE = 0.35  # the sunlight comes in slightly from above: this much up per unit horizontal
+
+
+@dataclass
+class PersonView:
+    """Where one person landed in the image."""
+
+    index: int
+    distance_m: float  # forward distance of the body's centre from the camera
+    full_box: tuple[float, float, float, float]  # unclipped silhouette box (0s when not drawn)
+    full_px: int  # silhouette pixels if nothing occluded it and the image were unbounded
+    box: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    visible_px: int = 0
+    in_image_px: int = 0  # silhouette pixels inside the image, occluded or not
+
+    @property
+    def in_image(self) -> float:
+        return min(1.0, self.in_image_px / self.full_px) if self.full_px else 0.0
+
+    @property
+    def visibility(self) -> float:
+        return min(1.0, self.visible_px / self.full_px) if self.full_px else 0.0
+
+
+@dataclass(frozen=True)
+class Crowd:
+    """The people of one frame: bodies, clothes and the light where each one stands."""
+
+    bodies: body.Bodies
+    palettes: np.ndarray     # (P, 5, 3) BGR albedos (robot_side.sim.surfaces slots)
+    ambient: np.ndarray      # (P,)
+    sun: np.ndarray          # (P,)
+    positions: np.ndarray    # (P, 2) floor positions (x, y)
+
+    def __len__(self) -> int:
+        return len(self.positions)
+
+
+@dataclass(frozen=True)
+class _Projected:
+    centres: np.ndarray      # (P·K, 3) camera frame
+    axes: np.ndarray         # (P·K, 3, 3)
+    outlines: ellipsoids.Outlines
+
+
+class PeopleLayer:
+    """Draws bodies into the color, depth and id images of a frame."""
+
+    def __init__(self, intr: Intrinsics, light: LightField) -> None:
+        self.intr, self.light = intr, light
+        self.W, self.H = intr.width, intr.height
+
+    def crowd(self, bodies: body.Bodies, palettes: np.ndarray, positions: np.ndarray) -> Crowd:
+        amb, sun = self.light.at(positions[:, 0], positions[:, 1])
+        return Crowd(bodies, palettes, np.asarray(amb, np.float32).reshape(-1), np.asarray(sun, np.float32).reshape(-1),
+                     positions)
+
+    def draw(self, cam: CameraPose, crowd: Crowd, zbuf: np.ndarray, *, color: np.ndarray | None,
+             depth: np.ndarray | None, ids: np.ndarray, gain: float, veil: np.ndarray) -> list[PersonView]:
+        """Draw everyone over the background whose z-buffer (m) is ``zbuf``; writes ``ids`` and, when given,
+        ``depth`` (float32 m) and ``color`` (BGR uint8)."""
+        views = [PersonView(i, cam.depth_of(*crowd.positions[i]), (0.0, 0.0, 0.0, 0.0), 0) for i in range(len(crowd))]
+        if not len(crowd):
+            return views
+        proj = self._project(cam, crowd.bodies)
+        part_index = np.full((self.H, self.W), -1, dtype=np.int16)
+        self._fill(cam, crowd.bodies, proj, views, part_index)
+        self._shade(cam, crowd, proj, part_index, views, zbuf, color, depth, ids, gain, veil)
+        for v in views:
+            if v.full_px:
+                _measure(v, ids)
+        return views
+
+    # -- geometry ------------------------------------------------------------------------------
+    def _project(self, cam: CameraPose, bodies: body.Bodies) -> _Projected:
+        rot = cam.rotation
+        origin = np.array([cam.x, cam.y, cam.height])
+        c = bodies.centres.reshape(-1, 3)
+        cc = (c - origin) @ rot.T
+        ac = rot @ bodies.axes.reshape(-1, 3, 3)
+        return _Projected(cc, ac, ellipsoids.project(cc, ac, self.intr))
+
+    def _fill(self, cam: CameraPose, bodies: body.Bodies, proj: _Projected, views: list[PersonView],
+              part_index: np.ndarray) -> None:
+        """Fill everyone's parts, far to near, into ``part_index``; set the views' silhouette figures."""
+        K = body.N_PARTS
+        bounds = proj.outlines.bounds()
+        for i in sorted(range(len(views)), key=lambda j: -views[j].distance_m):
+            rows = slice(i * K, (i + 1) * K)
+            valid = proj.outlines.valid[rows]
+            if views[i].distance_m < MIN_DEPTH_M or not valid.any():
+                continue
+            b = bounds[rows][valid]
+            u0 = int(max(math.floor(b[:, 0].min()), -FAR_LIMIT * self.W))
+            v0 = int(max(math.floor(b[:, 1].min()), -FAR_LIMIT * self.H))
+            u1 = int(min(math.ceil(b[:, 2].max()), (FAR_LIMIT + 1) * self.W))
+            v1 = int(min(math.ceil(b[:, 3].max()), (FAR_LIMIT + 1) * self.H))
+            if u1 <= u0 or v1 <= v0:
+                continue
+            own = np.full((v1 - v0 + 1, u1 - u0 + 1), -1, dtype=np.int16)
+            torso = sections.outline(bodies.torsos[i], cam, self.intr)
+            for k in np.argsort(-proj.centres[rows, 2], kind="stable"):
+                if k != body.TORSO_PART:
+                    ellipsoids.fill_one(own, proj.outlines, i * K + k, i * K + k, (u0, v0))
+                elif torso is not None:
+                    ellipsoids.fill_polygon(own, torso, i * K + k, (u0, v0))
+            drawn = own >= 0
+            rows_any, cols_any = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
+            if not len(rows_any):
+                continue
+            view = views[i]
+            view.full_px = int(np.count_nonzero(drawn))
+            view.full_box = (u0 + cols_any[0] - 0.5, v0 + rows_any[0] - 0.5, u0 + cols_any[-1] + 0.5,
+                             v0 + rows_any[-1] + 0.5)
+            cu0, cv0, cu1, cv1 = max(u0, 0), max(v0, 0), min(u1, self.W - 1), min(v1, self.H - 1)
+            if cu1 < cu0 or cv1 < cv0:
+                continue
+            sub = own[cv0 - v0:cv1 - v0 + 1, cu0 - u0:cu1 - u0 + 1]
+            inside = drawn[cv0 - v0:cv1 - v0 + 1, cu0 - u0:cu1 - u0 + 1]
+            view.in_image_px = int(np.count_nonzero(inside))
+            if view.in_image_px:
+                np.copyto(part_index[cv0:cv1 + 1, cu0:cu1 + 1], sub, where=inside)
+
+    # -- surfaces ------------------------------------------------------------------------------
+    def _shade(self, cam: CameraPose, crowd: Crowd, proj: _Projected, part_index: np.ndarray,
+               views: list[PersonView], zbuf: np.ndarray, color: np.ndarray | None, depth: np.ndarray | None,
+               ids: np.ndarray, gain: float, veil: np.ndarray) -> None:
+        """Ray-cast and shade each person's pixels within its own box; all people's samples in one pass."""
+        K = body.N_PARTS
+        plans = []
+        for v in views:
+            if not v.in_image_px:
+                continue
+            u0, v0, u1, v1 = _clip_box(v.full_box, self.W, self.H)
+            win = (slice(v0, v1), slice(u0, u1))
+            pidx = part_index[win]
+            mine = (pidx >= v.index * K) & (pidx < (v.index + 1) * K)
+            copies = None
+            r = shading_step(v.full_box[3] - v.full_box[1])
+            if r > 1:  # a pixel on the same part as its r x r cell's first pixel copies that pixel
+                copies = (_upsample(pidx[::r, ::r], r, pidx.shape) == pidx) & mine
+                copies[::r, ::r] = False
+            sy, sx = np.nonzero(mine if copies is None else mine & ~copies)
+            plans.append((v.index, win, mine, copies, r, sy, sx))
+        if not plans:
+            return
+        sy = np.concatenate([p[5] + p[1][0].start for p in plans])
+        sx = np.concatenate([p[6] + p[1][1].start for p in plans])
+        sw = part_index[sy, sx].astype(np.intp)
+        hits = self._ray_cast(cam, crowd.bodies, proj, sx, sy, sw)
+        rgb = None
+        if color is not None:
+            rad = self._radiance(cam, crowd, sw, hits)
+            rad *= np.float32(gain * 255.0)
+            rad += veil[sx, None]
+            rgb = cv2.convertScaleAbs(rad)
+        start = 0
+        for index, win, mine, copies, r, py, px in plans:
+            n = len(py)
+            part = slice(start, start + n)
+            start += n
+            z = np.full(mine.shape, np.inf, dtype=np.float32)
+            z[py, px] = hits.depth[part]
+            if copies is not None:
+                np.copyto(z, _upsample(z[::r, ::r], r, z.shape), where=copies)
+            front = z < zbuf[win]
+            ids[win][front] = index
+            if depth is not None:
+                np.copyto(depth[win], z, where=front)
+            if rgb is not None:
+                c = np.zeros((*mine.shape, 3), dtype=np.uint8)
+                c[py, px] = rgb[part]
+                if copies is not None:
+                    np.copyto(c, _upsample(c[::r, ::r], r, z.shape), where=copies[..., None])
+                np.copyto(color[win], c, where=front[..., None])
+
+    def _ray_cast(self, cam: CameraPose, bodies: body.Bodies, proj: _Projected, xs: np.ndarray, ys: np.ndarray,
+                  which: np.ndarray) -> ellipsoids.Hits:
+        """Depth, local point and normal of each pixel on the part drawn there."""
+        K = body.N_PARTS
+        is_torso = which % K == body.TORSO_PART
+        ell = np.flatnonzero(~is_torso)
+        depth = np.empty(len(which), dtype=np.float32)
+        local = np.empty((3, len(which)), dtype=np.float32)
+        normal = np.empty((3, len(which)), dtype=np.float32)
+        h = ellipsoids.ray_cast(xs[ell], ys[ell], which[ell], proj.centres, np.linalg.inv(proj.axes), self.intr)
+        depth[ell], local[:, ell], normal[:, ell] = h.depth, h.local, h.normal
+        tor = np.flatnonzero(is_torso)
+        person = which[tor] // K
+        for p in np.unique(person):
+            idx = tor[person == p]
+            h = sections.ray_cast(xs[idx], ys[idx], bodies.torsos[int(p)], cam, self.intr)
+            depth[idx], local[:, idx], normal[:, idx] = h.depth, h.local, h.normal
+        return ellipsoids.Hits(depth, local, normal)
+
+    def _radiance(self, cam: CameraPose, crowd: Crowd, which: np.ndarray, hits: ellipsoids.Hits) -> np.ndarray:
+        person = which // body.N_PARTS
+        material = body.PART_MATERIAL[which % body.N_PARTS]
+        alb, sheen = surfaces.albedo(material, hits.local, person, crowd.palettes)
+        to_sun = self.light.to_sun
+        sun_c = np.array([to_sun @ cam.right, -SUN_RISE, to_sun @ cam.fwd])
+        sun_c /= np.linalg.norm(sun_c)
+        return surfaces.radiance(alb, sheen, hits.normal, crowd.ambient[person], crowd.sun[person],
+                                 sun_c.astype(np.float32), self.light.artificial_bgr,
+                                 self.light.sun_bgr).astype(np.float32)
+
+
+def _clip_box(box: tuple[float, float, float, float], width: int, height: int) -> tuple[int, int, int, int]:
+    """A box in continuous pixel coordinates as the slice bounds (u0, v0, u1, v1) of its pixels in the image."""
+    return (max(int(box[0] + 0.5), 0), max(int(box[1] + 0.5), 0), min(int(box[2] + 0.5), width),
+            min(int(box[3] + 0.5), height))
+
+
+def shading_step(height_px: float) -> int:
+    """Shade every n-th pixel in each direction of a person this tall (the others copy their cell's first)."""
+    return int(min(MAX_STEP, max(1, height_px // FULL_RATE_PX)))
+
+
+def _upsample(a: np.ndarray, r: int, shape: tuple[int, ...]) -> np.ndarray:
+    """Each element of ``a`` repeated over an r x r cell, cropped to ``shape``."""
+    return cv2.resize(a, (r * a.shape[1], r * a.shape[0]), interpolation=cv2.INTER_NEAREST)[:shape[0], :shape[1]]
+
+
+def _measure(view: PersonView, ids: np.ndarray) -> None:
+    """Visible box and pixel count of a person from the final id buffer (within its full box)."""
+    c0, r0, c1, r1 = _clip_box(view.full_box, ids.shape[1], ids.shape[0])
+    if r1 <= r0 or c1 <= c0:
+        return
+    mask = ids[r0:r1, c0:c1] == view.index
+    n = int(np.count_nonzero(mask))
+    view.visible_px = n
+    if n == 0:
+        return
+    ry = np.flatnonzero(mask.any(axis=1))
+    cx = np.flatnonzero(mask.any(axis=0))
+    view.box = (c0 + cx[0] - 0.5, r0 + ry[0] - 0.5, c0 + cx[-1] + 0.5, r0 + ry[-1] + 0.5)
