@@ -45,7 +45,7 @@ class OracleSection:
 
     jitter: float = setting(0.02, ge=0.0, le=0.5, doc="Std of each box edge as a fraction of the box height")
     miss_rate: float = setting(0.01, ge=0.0, le=1.0, doc="Probability of missing a fully visible, near person")
-    miss_occlusion: float = setting(0.6, ge=0.0, le=1.0,
+    miss_occlusion: float = setting(0.6, ge=0.0, le=4.0,
                                     doc="Extra miss probability as occlusion grows: + miss_occlusion·(1 - unoccluded share)²")
     min_visibility: float = setting(0.15, ge=0.0, le=1.0, doc="People whose unoccluded share (of the part inside the image) is below this are never detected")
     miss_per_m: float = setting(0.02, ge=0.0, le=1.0, unit="1/m",

@@ -28,7 +28,7 @@ from robot_side.sim.viewpoint import CameraPose
 
 FAR_LIMIT = 2  # a person's own buffer spans at most this many image sizes beyond the image on each side
 FULL_RATE_PX = 140  # people taller than n times this many pixels are shaded on n x n cells
-MAX_STEP = 3
+MAX_STEP = 2
 MIN_DEPTH_M = 0.25  # a person's centre must be this far in front of the camera to be drawn
 SUN_RISE = 0.35  # the sunlight comes in slightly from above: this much up per unit horizontal
 

@@ -28,7 +28,8 @@ from common.config.camera import CameraSection
 from robot_side.sim.floorplan import FloorPlan, Material, ray_segments
 from robot_side.sim.lighting import LightField
 from robot_side.sim.people import PersonLook, PersonState, bodies_of
-from robot_side.sim.people_layer import PeopleLayer, PersonView
+from robot_side.sim.depth_sensor import NO_DEPTH_M, StructuredLight
+from robot_side.sim.people_layer import Crowd, PeopleLayer, PersonView
 from robot_side.sim.viewpoint import CameraPose
 from robot_side.sim.scenario import SensorSpec
 
@@ -39,20 +40,29 @@ _FLOOR_ALBEDO, _CEILING_ALBEDO = (0.46, 0.44, 0.40), (0.78, 0.78, 0.76)
 _EXPOSURE_TARGET = 0.42  # mean radiance that maps to a well-exposed image
 _EXPOSURE_SMOOTH = 0.25
 _PAD = 48  # margin of the noise tiles, so each frame takes a random window
-_BASELINE_M = 0.075  # Astra IR projector to camera
-_NO_DEPTH = 1000.0  # depth given to glass in the z-buffer (behind everything, beyond the valid range)
 _RAD_SCALE = 100.0  # background radiance is kept as uint8/16 in hundredths
 _PLANE_CELL_M = 0.025
 _FOLDS = np.array([0.93, 0.98, 1.02, 1.07], dtype=np.float32)  # brightness of cloth folds
 _INV_CELL = 1.0 / _PLANE_CELL_M
 
 
+@dataclass(frozen=True)
+class _Background:
+    """Walls, floor and ceiling from one pose, at 1/background_scale resolution."""
+
+    radiance: np.ndarray  # (bh, bw, 3) uint8, radiance x _RAD_SCALE
+    z: np.ndarray         # (bh, bw) float32 m (NO_DEPTH_M: glass)
+    veil: np.ndarray      # (bw,) glare per column
+    hole: np.ndarray      # (bw,) uint8 depth hole probability x 255 per column
+    mean_radiance: float  # what the auto exposure sees
+
+
 @dataclass
 class Rendered:
-    """One rendered frame."""
+    """One rendered frame (``color`` / ``depth_mm`` are None when they were not asked for)."""
 
-    color: np.ndarray  # (H, W, 3) uint8 BGR
-    depth_mm: np.ndarray  # (H, W) uint16, 0 = invalid
+    color: np.ndarray | None  # (H, W, 3) uint8 BGR
+    depth_mm: np.ndarray | None  # (H, W) uint16, 0 = invalid
     ids: np.ndarray  # (H, W) int16 person index, -1 = no person
     views: list[PersonView]
     exposure: float
@@ -81,7 +91,6 @@ class Renderer:
         self._row_z = np.minimum(np.minimum(z_floor, z_ceil), 200.0).astype(np.float32)
         self._row_floor = btan_v > 0
         self._btan_v = btan_v.astype(np.float32)
-        self._tan_u = ((np.arange(self.W) - k.cx) / k.fx)
         self._wall_albedo = np.zeros((len(Material), 3), dtype=np.float32)
         for mat, rgb in _WALL_ALBEDO.items():
             self._wall_albedo[mat] = rgb[::-1]
@@ -94,6 +103,8 @@ class Renderer:
         self.people = PeopleLayer(self.intr, light)
         self._build_plane_raster()
         self._make_noise_tiles(seed)
+        self.depth_sensor = StructuredLight(self.intr, sensors, seed=seed, noise=noise)
+        self._cached: tuple[tuple[float, float, float], _Background] | None = None
 
     # -- noise tiles ------------------------------------------------------------------------
     def _make_noise_tiles(self, seed: int) -> None:
@@ -103,54 +114,62 @@ class Renderer:
         n = rng.normal(0.0, self.sensors.color_noise, size=(*shape, 3)).round()
         self._noise_pos = np.clip(n, 0, 255).astype(np.uint8)
         self._noise_neg = np.clip(-n, 0, 255).astype(np.uint8)
-        dn = cv2.blur(rng.normal(size=shape).astype(np.float32), (3, 3)) * 3.0  # ~unit std, 3-px blobs
-        self._depth_noise = (dn * self.sensors.depth_sigma_k).astype(np.float32)
-        self._uniform = rng.integers(0, 256, size=shape, dtype=np.uint8)
 
     # -- the frame ----------------------------------------------------------------------------
     def render(self, pose: tuple[float, float, float], looks: list[PersonLook], states: list[PersonState],
-               frame: int) -> Rendered:
-        """Render the view from the robot pose (x, y, yaw) with people in the given states."""
+               frame: int, *, color: bool = True, depth: bool = True) -> Rendered:
+        """Render the view from the robot pose (x, y, yaw) with people in the given states.
+
+        The id buffer and the people's views (the truth) are always made; ``color`` and ``depth`` say whether
+        to make those images too (None in the result when not). What is made does not depend on what else
+        is asked for: the same frame gives the same images either way."""
         rng = np.random.default_rng([self.seed, frame, 0xF4A3E])
+        noise_at = rng.integers(0, _PAD, size=2)  # drawn first, whatever is rendered, so frames stay the same
         cam = np.array(pose[:2], dtype=np.float64)
         fwd = np.array([math.cos(pose[2]), math.sin(pose[2])])
-        right = np.array([fwd[1], -fwd[0]])
-        rad, zb, veil, hole_col = self._background(cam, fwd, right)
-        gain = self._expose(rad)
-        color = cv2.resize(cv2.convertScaleAbs(rad, alpha=gain * 255.0 / _RAD_SCALE), (self.W, self.H),
-                           interpolation=cv2.INTER_LINEAR)
-        depth = cv2.resize(zb, (self.W, self.H), interpolation=cv2.INTER_NEAREST)
+        bg = self._background_of(pose)
+        gain = self._expose(bg.mean_radiance)
+        zb = cv2.resize(bg.z, (self.W, self.H), interpolation=cv2.INTER_NEAREST)
+        img = None
+        if color:
+            img = cv2.resize(cv2.convertScaleAbs(bg.radiance, alpha=gain * 255.0 / _RAD_SCALE), (self.W, self.H),
+                             interpolation=cv2.INTER_LINEAR)
         ids = np.full((self.H, self.W), -1, dtype=np.int16)
-        hole_full = np.repeat(hole_col, self.bs)[: self.W]
-        veil_full = np.repeat(veil, self.bs)[: self.W]
-        hole_p = np.ascontiguousarray(np.broadcast_to(hole_full, (self.H, self.W)))
+        veil_full = np.repeat(bg.veil, self.bs)[: self.W]
         campose = CameraPose(float(cam[0]), float(cam[1]), self.cam_h, fwd)
         palettes = np.stack([look.palette_bgr for look in looks]) if looks else np.zeros((0, 5, 3), np.float32)
         positions = np.array([[st.x, st.y] for st in states]).reshape(-1, 2)
         crowd = self.people.crowd(bodies_of(looks, states), palettes, positions)
-        zbg = depth.copy()
-        views = self.people.draw(campose, crowd, zbg, color=color, depth=depth, ids=ids, gain=gain, veil=veil_full)
-        drawn = []
-        for v in views:
-            if v.visible_px:
-                u0, v0, u1, v1 = v.box
-                drawn.append((v, slice(int(v0 + 0.5), int(v1 + 0.5)), slice(int(u0 + 0.5), int(u1 + 0.5))))
-                looks_v = looks[v.index]
-                p_hole = self.sensors.depth_dark_holes * looks_v.darkness
-                m = ids[drawn[-1][1], drawn[-1][2]] == v.index
-                np.copyto(hole_p[drawn[-1][1], drawn[-1][2]], np.uint8(min(255, int(255 * (self.sensors.depth_holes + p_hole)))), where=m)
-        depth_mm = self._depth_out(depth, ids, hole_p, drawn, rng)
-        if self.noise and self.sensors.color_noise > 0:
-            dy, dx = rng.integers(0, _PAD, size=2)
-            cv2.add(color, self._noise_pos[dy:dy + self.H, dx:dx + self.W], dst=color)
-            cv2.subtract(color, self._noise_neg[dy:dy + self.H, dx:dx + self.W], dst=color)
-        color = cv2.GaussianBlur(color, (0, 0), 1.0)
-        return Rendered(color, depth_mm, ids, views, gain)
+        z = zb.copy() if depth else None
+        views = self.people.draw(campose, crowd, zb, color=img, depth=z, ids=ids, gain=gain, veil=veil_full)
+        depth_mm = None
+        if depth:
+            depth_mm = self.depth_sensor.measure(z, self._hole_probability(bg, ids, looks, crowd), rng)
+        if img is not None:
+            if self.noise and self.sensors.color_noise > 0:
+                dy, dx = noise_at
+                cv2.add(img, self._noise_pos[dy:dy + self.H, dx:dx + self.W], dst=img)
+                cv2.subtract(img, self._noise_neg[dy:dy + self.H, dx:dx + self.W], dst=img)
+            if self.sensors.color_blur_px > 0:
+                img = cv2.GaussianBlur(img, (0, 0), self.sensors.color_blur_px)
+        return Rendered(img, depth_mm, ids, views, gain)
 
-    def _expose(self, rad: np.ndarray) -> float:
+    def _hole_probability(self, bg: "_Background", ids: np.ndarray, looks: list[PersonLook], crowd: Crowd) -> np.ndarray:
+        """Per pixel, ×255, the chance that too little IR comes back: the background's per column, and each
+        person's by the darkness of their clothes and the sun where they stand."""
+        sens = self.sensors
+        hole = np.ascontiguousarray(np.broadcast_to(np.repeat(bg.hole, self.bs)[: self.W], (self.H, self.W)))
+        if looks:
+            p = sens.depth_holes + sens.depth_sun_holes * np.minimum(crowd.sun, 1.0) \
+                + sens.depth_dark_holes * np.array([look.darkness for look in looks])
+            lut = np.append(np.clip(p * 255.0, 0, 255).astype(np.uint8), np.uint8(0))
+            np.copyto(hole, lut[ids], where=ids >= 0)
+        return hole
+
+    def _expose(self, mean: float) -> float:
+        """The camera's gain for a view of this mean radiance: auto exposure, smoothed over frames."""
         if not self.light.levels.auto_exposure:
             return 1.0
-        mean = float(rad[::2, ::2].mean()) / _RAD_SCALE
         want = float(np.clip(_EXPOSURE_TARGET / max(mean, 1e-3), 0.35, 2.5))
         if not self._exposure_primed:
             self._gain, self._exposure_primed = want, True
@@ -184,6 +203,16 @@ class Renderer:
         atlas[ny:2 * ny, :nx] = np.clip(ceiling * _RAD_SCALE, 0, 255)
         self._atlas = atlas
         self._atlas_n = (nx, ny)
+
+    def _background_of(self, pose: tuple[float, float, float]) -> "_Background":
+        """The background of a pose; the last one is kept, as the walls do not move (exact, not approximate)."""
+        key = (float(pose[0]), float(pose[1]), float(pose[2]))
+        if self._cached is None or self._cached[0] != key:
+            cam = np.array(key[:2])
+            fwd = np.array([math.cos(key[2]), math.sin(key[2])])
+            rad, zb, veil, hole = self._background(cam, fwd, np.array([fwd[1], -fwd[0]]))
+            self._cached = (key, _Background(rad, zb, veil, hole, float(rad[::2, ::2].mean()) / _RAD_SCALE))
+        return self._cached[1]
 
     def _background(self, cam: np.ndarray, fwd: np.ndarray, right: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -236,49 +265,8 @@ class Renderer:
         if veil.any():  # glare over the floor and ceiling too
             v8 = np.clip(veil * _RAD_SCALE, 0, 255).astype(np.uint8)
             cv2.add(rad, np.ascontiguousarray(np.broadcast_to(v8[None, :, None], rad.shape)), dst=rad)
-        zb = np.where(is_wall, np.where(glass, _NO_DEPTH, t32)[None, :], self._row_z[:, None]).astype(np.float32)
+        zb = np.where(is_wall, np.where(glass, NO_DEPTH_M, t32)[None, :], self._row_z[:, None]).astype(np.float32)
         # Depth holes per column: base rate plus IR washed out where the sun is strong.
         sens = self.sensors
         hole_col = np.clip(sens.depth_holes + sens.depth_sun_holes * np.minimum(sun_w, 1.0), 0, 1)
         return rad, zb, veil, (hole_col * 255).astype(np.uint8)
-
-    # -- depth ---------------------------------------------------------------------------------
-    def _depth_out(self, z: np.ndarray, ids: np.ndarray, hole_p: np.ndarray,
-                   drawn: list[tuple[PersonView, slice, slice]], rng: np.random.Generator) -> np.ndarray:
-        sens = self.sensors
-        if not self.noise:
-            z = np.where(z >= _NO_DEPTH, 0.0, z)
-            return np.clip(z * 1000.0 + 0.5, 0, 65535).astype(np.uint16)
-        dy, dx = rng.integers(0, _PAD, size=2)
-        noisy = z * z
-        noisy *= self._depth_noise[dy:dy + self.H, dx:dx + self.W]
-        z = noisy.__iadd__(z)
-        invalid = (z < sens.depth_min_m) | (z > sens.depth_max_m)
-        dy, dx = rng.integers(0, _PAD, size=2)
-        invalid |= self._uniform[dy:dy + self.H, dx:dx + self.W] < hole_p
-        if sens.depth_shadow:
-            self._shadows(z, ids, drawn, invalid)
-        if rng.random() < sens.depth_dropout:
-            h, w = int(self.H * rng.uniform(0.3, 0.8)), int(self.W * rng.uniform(0.3, 0.8))
-            y0, x0 = int(rng.integers(0, self.H - h + 1)), int(rng.integers(0, self.W - w + 1))
-            invalid[y0:y0 + h, x0:x0 + w] = True
-        np.copyto(z, 0.0, where=invalid)
-        return (z * 1000.0 + 0.5).astype(np.uint16)
-
-    def _shadows(self, z: np.ndarray, ids: np.ndarray, drawn: list[tuple[PersonView, slice, slice]],
-                 invalid: np.ndarray) -> None:
-        """The projector, 7.5 cm to the side, casts an IR shadow on the background right of a person."""
-        for view, rows, cols in drawn:
-            if view.visible_px == 0:
-                continue
-            far = view.distance_m + 1.0
-            width = int(self.intr.fx * _BASELINE_M * (1.0 / view.distance_m - 1.0 / far))
-            if width < 1:
-                continue
-            c1 = min(self.W, cols.stop + width)
-            mask = (ids[rows, cols.start:c1] == view.index).astype(np.uint8)
-            kernel = np.ones((1, 2 * width + 1), dtype=np.uint8)
-            kernel[0, width + 1:] = 0  # extend to the right only
-            grown = cv2.dilate(mask, kernel, anchor=(width, 0)).astype(bool)
-            shadow = grown & (mask == 0) & (z[rows, cols.start:c1] > view.distance_m + 0.3)
-            invalid[rows, cols.start:c1] |= shadow

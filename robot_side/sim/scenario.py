@@ -109,7 +109,14 @@ class SensorSpec:
     """Sensor noise of this scenario (the [sim] noise switch turns all of it off)."""
 
     depth_sigma_k: float = setting(0.0015, ge=0.0, le=0.05, unit="1/m",
-                                   doc="Depth noise std = k·z² (Astra-like: 1.5 mm at 1 m, 13.5 mm at 3 m)")
+                                   doc="Depth noise std = k·z² (Astra-like: 1.5 mm at 1 m, 13.5 mm at 3 m), "
+                                       "as disparity noise of std k in 1/z")
+    depth_disparity_step: float = setting(0.00285, ge=0.0, le=0.05, unit="1/m",
+                                          doc="Quantisation of 1/z: depth comes in steps of this·z² (the Kinect frame "
+                                              "of pcl_five_people: 11 mm at 2 m, 46 mm at 4 m); 0 = none")
+    depth_noise_px: float = setting(2.5, ge=0.0, le=50.0, unit="px",
+                                    doc="Correlation length of the depth noise and of the holes (the sensor's "
+                                        "matching window); 0 = independent pixels")
     depth_min_m: float = setting(0.6, ge=0.0, le=5.0, unit="m", doc="Depth below this is invalid (0)")
     depth_max_m: float = setting(8.0, gt=0.5, le=20.0, unit="m", doc="Depth beyond this is invalid (0)")
     depth_holes: float = setting(0.01, ge=0.0, le=1.0, doc="Probability of a random hole per pixel")
@@ -119,6 +126,8 @@ class SensorSpec:
     depth_dropout: float = setting(0.02, ge=0.0, le=1.0,
                                    doc="Probability per frame of a large invalid region (sensor glitch)")
     color_noise: float = setting(3.0, ge=0.0, le=40.0, doc="Std of additive color noise (8-bit levels)")
+    color_blur_px: float = setting(1.0, ge=0.0, le=10.0, unit="px",
+                                   doc="Std of the Gaussian blur of the color camera's optics and demosaicing; 0 = sharp")
     lidar_sigma: float = setting(0.006, ge=0.0, le=0.2, doc="LiDAR range noise std as a fraction of the range")
     lidar_dropout: float = setting(0.01, ge=0.0, le=1.0, doc="Probability that a LiDAR beam returns nothing")
     lidar_glass_pass: float = setting(0.8, ge=0.0, le=1.0, doc="Probability that a LiDAR beam passes through glass")

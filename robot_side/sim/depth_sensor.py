@@ -1,0 +1,117 @@
+"""Depth as a structured-light sensor (Kinect, Astra) measures it, from the renderer's exact z-buffer.
+
+Such a sensor triangulates a projected speckle pattern: it measures disparity d = f·B/z by
+correlating windows of the pattern, then reports z. So:
+
+* **steps**: disparity is quantised (sub-pixel steps), so depth comes in steps of
+  ``depth_disparity_step``·z² (≈ 11 mm at 2 m, 46 mm at 4 m on the Kinect frame of
+  ../shared/data/pcl_five_people);
+* **noise**: disparity noise of constant std (so depth noise grows as z², std ``depth_sigma_k``·z²),
+  spatially correlated over the correlation window (``depth_noise_px``), which — with the steps —
+  leaves flat patches of one value, not independent pixels;
+* **shadows**: the projector sits ``BASELINE_M`` to the camera's left, so a near object hides the
+  pattern from the background just right of it; a pixel is in that shadow when a pixel to its left
+  reaches the same projector column from nearer (a running maximum along each row — exact geometry);
+* **edges**: the correlation window straddling a depth edge finds no match: a pixel or two on both
+  sides of a jump is invalid;
+* **holes**: where the surface returns too little IR (black cloth, sunlight washing out the pattern,
+  glass), as blobs of a correlation window's size, with a per-pixel probability from the renderer;
+* **range**: nothing nearer than ``depth_min_m`` or farther than ``depth_max_m``; and now and then a
+  large dropout (a sensor glitch).
+
+Every random field is drawn once per seed; a frame reads windows of them at offsets drawn from its
+own seeded generator, so the same scenario and seed give the same depth.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from common.camera import Intrinsics
+from robot_side.sim.scenario import SensorSpec
+
+BASELINE_M = 0.075   # IR projector to IR camera (Astra, Kinect)
+NO_DEPTH_M = 1000.0  # z-buffer value of surfaces that return nothing (glass): beyond any range
+PAD = 48             # margin of the random tiles, so each frame reads a window at a random offset
+EDGE_JUMP = 0.05     # a change of inverse depth (1/m) between neighbours above this is an edge
+SHADOW_TOLERANCE_PX = 0.5
+
+
+class StructuredLight:
+    """Turns an exact z-buffer (m) into the depth image (uint16 mm, 0 = invalid) a structured-light camera gives."""
+
+    def __init__(self, intr: Intrinsics, sensors: SensorSpec, *, seed: int, noise: bool = True) -> None:
+        self.intr, self.sensors, self.noise = intr, sensors, noise
+        self.H, self.W = intr.height, intr.width
+        self.fb = intr.fx * BASELINE_M  # disparity (px) × depth (m)
+        rng = np.random.default_rng([seed, 0xDE97])
+        shape = (self.H + PAD, self.W + PAD)
+        self._noise = _correlated(rng, shape, sensors.depth_noise_px)
+        self._holes = _uniform_ranks(_correlated(rng, shape, sensors.depth_noise_px))
+        self._columns = np.arange(self.W, dtype=np.float32)[None, :]
+
+    def measure(self, z: np.ndarray, hole_p: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Depth in mm of the z-buffer ``z`` (float32 m, ≥ NO_DEPTH_M: no return); ``hole_p`` (uint8) is each
+        pixel's probability ×255 of returning too little IR."""
+        s = self.sensors
+        returned = z < NO_DEPTH_M
+        inv = np.divide(1.0, z, out=np.zeros_like(z), where=returned)
+        if not self.noise:
+            out = np.where(returned & (z >= s.depth_min_m) & (z <= s.depth_max_m), z * 1000.0 + 0.5, 0.0)
+            return out.astype(np.uint16)
+        invalid = ~returned
+        invalid |= self._shadow(inv, returned)
+        invalid |= _edges(inv)
+        dy, dx = rng.integers(0, PAD, size=2)
+        invalid |= self._holes[dy:dy + self.H, dx:dx + self.W] < hole_p
+        dy, dx = rng.integers(0, PAD, size=2)
+        measured = inv + np.float32(s.depth_sigma_k) * self._noise[dy:dy + self.H, dx:dx + self.W]
+        if s.depth_disparity_step > 0:
+            step = np.float32(s.depth_disparity_step)
+            measured = np.rint(measured * (1.0 / step)) * step
+        np.maximum(measured, np.float32(1e-6), out=measured)
+        depth = 1.0 / measured
+        invalid |= (depth < s.depth_min_m) | (depth > s.depth_max_m)
+        if rng.random() < s.depth_dropout:
+            h, w = int(self.H * rng.uniform(0.3, 0.8)), int(self.W * rng.uniform(0.3, 0.8))
+            y0, x0 = int(rng.integers(0, self.H - h + 1)), int(rng.integers(0, self.W - w + 1))
+            invalid[y0:y0 + h, x0:x0 + w] = True
+        mm = depth * 1000.0 + 0.5
+        mm[invalid] = 0.0
+        return mm.astype(np.uint16)
+
+    def _shadow(self, inv: np.ndarray, returned: np.ndarray) -> np.ndarray:
+        """Pixels the projector (to the camera's left) cannot light: a pixel to the left reaches a projector
+        column at or beyond this one's."""
+        if not self.sensors.depth_shadow:
+            return np.zeros(inv.shape, dtype=bool)
+        proj = np.where(returned, self._columns + self.fb * inv, -np.inf).astype(np.float32)
+        reach = np.maximum.accumulate(proj, axis=1)
+        shadow = np.zeros(inv.shape, dtype=bool)
+        shadow[:, 1:] = reach[:, :-1] > proj[:, 1:] + SHADOW_TOLERANCE_PX
+        return shadow
+
+
+def _correlated(rng: np.random.Generator, shape: tuple[int, int], scale_px: float) -> np.ndarray:
+    """A Gaussian random field of unit std, correlated over about ``scale_px`` pixels."""
+    field = rng.normal(size=shape).astype(np.float32)
+    if scale_px > 0:
+        field = cv2.GaussianBlur(field, (0, 0), scale_px)
+        field /= field.std()
+    return field
+
+
+def _uniform_ranks(field: np.ndarray) -> np.ndarray:
+    """The field's values replaced by their rank as uint8 (0..255, uniform): P(value < k) = k/256, with the
+    field's spatial structure."""
+    ranks = np.empty(field.size, dtype=np.int64)
+    ranks[np.argsort(field, axis=None)] = np.arange(field.size)
+    return (ranks * 256 // field.size).astype(np.uint8).reshape(field.shape)
+
+
+def _edges(inv: np.ndarray) -> np.ndarray:
+    """Pixels within one pixel of a jump in inverse depth: the correlation window straddles two surfaces."""
+    kernel = np.ones((3, 3), dtype=np.uint8)
+    spread = cv2.dilate(inv, kernel) - cv2.erode(inv, kernel)
+    return spread > EDGE_JUMP
