@@ -11,6 +11,7 @@ from bench.lockstep import LockstepRunner
 from common import keys
 from common import messages as m
 from common.frames import FRAME
+from robot_side.sim.people import leg_circles
 
 
 def _beam(scan, angle_deg: float) -> float:
@@ -37,8 +38,9 @@ def test_lidar_sees_the_two_legs_of_a_person_and_the_gap_between_them():
     r = np.asarray(scan.ranges)[near]
     hit = np.isfinite(r)
     assert hit.sum() >= 2 and not hit.all()  # two legs, a gap between them (and around them)
-    leg_r = (0.060 + 0.065) / 2
-    assert abs(r[hit].min() - (2.0 - leg_r)) < 0.01  # the front of a lower leg, 2 m ahead
+    _, radii = leg_circles(world.looks, world.states(), world.cfg.sim.lidar_height_m)  # the shins at that height
+    assert abs(r[hit].min() - (2.0 - radii.max())) < 0.01  # the front of a lower leg, 2 m ahead
+    assert 0.04 < radii.min() and radii.max() < 0.07
     # Noise on: the same seed gives the same scans; ranges scatter by about a percent.
     a = world_of(scenario_dict([standing("A", 25.0, 7.3)]), seed=4).scan(9)
     b = world_of(scenario_dict([standing("A", 25.0, 7.3)]), seed=4).scan(9)

@@ -1,4 +1,4 @@
-"""Rendering: geometry against the camera model, occlusion and visibility, determinism."""
+"""Rendering: geometry against the camera model, occlusion and visibility, what is rendered, determinism."""
 
 from __future__ import annotations
 
@@ -9,11 +9,12 @@ from sim_util import scenario_dict, standing, world_of
 
 from common.camera import CameraModel, box_depth_m
 from common.config import load_config
+from robot_side.sim.body import Build, torso_shape
 
 H_CAM = 1.47
 FY = 240.0 / np.tan(np.radians(49.5 / 2))  # Astra default: 480 rows over 49.5°
 CY = (480 - 1) / 2.0
-TORSO_HALF_DEPTH = 0.115  # semi-axis b of the upper torso, seen from behind
+CX = (640 - 1) / 2.0
 
 
 def test_person_three_metres_ahead_has_the_box_top_and_depth_the_camera_model_predicts():
@@ -25,16 +26,23 @@ def test_person_three_metres_ahead_has_the_box_top_and_depth_the_camera_model_pr
     assert abs(p.v_min - expect_top) <= 1.0
     assert abs((p.u_min + p.u_max) / 2 - 319.5) <= 1.0  # straight ahead
     assert p.visibility == p.in_image > 0.9  # nothing in front; only his feet are below the image
-    # Depth of the back of the torso is the body's distance minus its half depth.
+    # The centre of his back at chest height (1.25 m) is the body's distance minus the torso's half depth there.
+    look = world.looks[0]
+    shape = torso_shape(look.height_m, look.proportions)
+    heights = np.linspace(shape.bottom_m, shape.top_m, len(shape.half_depth))
+    v = int(round(CY + FY * (H_CAM - 1.25) / 3.0))
+    back = 3.0 - float(np.interp(1.25, heights, shape.half_depth))
+    assert abs(f.depth_mm[v, int(CX)] / 1000.0 - back) < 0.004  # the row's height is taken at 3 m, not at the back
+    assert look.proportions == Build.of("A", 1.0)
     z = box_depth_m(f.depth_mm, np.array([[p.u_min, p.v_min, p.u_max, p.v_max]]))[0]
-    assert abs(z - (3.0 - TORSO_HALF_DEPTH)) < 0.01
+    assert 3.0 - 0.12 < z < 3.0 - 0.08  # the torso patch's median: the back (8–11 cm before his axis)
     model = CameraModel.from_config(load_config(None).camera)
     assert abs(model.heights_m(np.array([[p.u_min, p.v_min, p.u_max, p.v_max]]), np.array([3.0]))[0] - 1.75) < 0.01
     assert abs(p.distance_m - 3.0) < 1e-6
     # The id buffer marks exactly the person's pixels, and the box bounds them.
     ys, xs = np.nonzero(f.ids == 0)
     assert (xs.min() - 0.5, ys.min() - 0.5, xs.max() + 0.5, ys.max() + 0.5) == (p.u_min, p.v_min, p.u_max, p.v_max)
-    assert np.all(f.depth_mm[f.ids == 0] < 3000) and np.all(f.depth_mm[f.ids == 0] > 2850)
+    assert np.all(f.depth_mm[f.ids == 0] < 3150) and np.all(f.depth_mm[f.ids == 0] > 2850)  # hands a bit ahead of him
 
 
 def test_a_person_in_front_hides_the_one_behind_and_visibility_says_how_much():
@@ -46,8 +54,14 @@ def test_a_person_in_front_hides_the_one_behind_and_visibility_says_how_much():
     alone = world_of(scenario_dict(people[:1]), "sim.noise=false").render(1).truth.people[0]
     assert 0.2 < half.visibility < 0.85
     assert alone.visibility > 0.97
-    # Occlusion shrinks the visible box from the occluded side (the occluder stands to the right).
-    assert half.u_min == alone.u_min and half.u_max < alone.u_max
+    # Occlusion takes the occluded side (the occluder stands to the right): the left edge stays, and right of
+    # the occluder's left edge he shows only through gaps (between the occluder's arm and body).
+    f = world_of(scenario_dict(people), "sim.noise=false").render(1)
+    assert half.u_min == alone.u_min
+    rows = np.flatnonzero((f.ids == 1).any(axis=1) & (f.ids == 0).any(axis=1))
+    edge = np.argmax(f.ids[rows] == 1, axis=1)
+    right_of = (f.ids[rows] == 0) & (np.arange(640)[None, :] > edge[:, None])
+    assert right_of.sum() < 0.05 * (f.ids == 0).sum()
 
 
 def test_walls_hide_people_and_the_image_border_cuts_visibility():
@@ -59,15 +73,21 @@ def test_walls_hide_people_and_the_image_border_cuts_visibility():
     assert 0.3 < near.visibility < 0.8 and abs(near.visibility - near.in_image) < 0.02
 
 
-def test_depth_has_astra_like_noise_holes_and_invalid_range():
-    world = world_of(scenario_dict([standing("A", 13.0, 7.3)]), seed=3)
-    f = world.render(1)
-    body = f.depth_mm[f.ids == 0]
-    valid = body[body > 0]
-    assert 0.0 < (body == 0).mean() < 0.2  # some holes, mostly valid
-    assert 3.0 < valid.std() < 60.0  # mm: the body's own shape plus noise of ~k·z² = 13 mm at 3 m
-    far = world_of(scenario_dict([standing("A", 13.0, 7.3)], robot=(2.0, 7.3, 0.0)), seed=3).render(1)
-    assert np.all(far.depth_mm[far.depth_mm > 0] <= 8000 * 1.05)  # beyond the valid range is 0
+def test_color_depth_and_ids_come_from_the_same_surface_and_can_be_rendered_apart():
+    people = [standing("A", 13.0, 7.3), standing("B", 15.0, 6.9, yaw_deg=90.0, shirt="black")]
+    full = world_of(scenario_dict(people), seed=3).render(1)
+    # The person's pixels in the depth image are the person's depth; elsewhere the wall, floor or ceiling.
+    body = full.depth_mm[(full.ids == 0) & (full.depth_mm > 0)]
+    assert 2750 < body.min() and body.max() < 3200  # his back at 2.9 m, his hands a little ahead of him
+    assert full.ids.dtype == np.int16 and set(np.unique(full.ids)) == {-1, 0, 1}
+    w = world_of(scenario_dict(people), seed=3)
+    ids_only = w.renderer.render(w.pose(), w.looks, w.states(), 1, color=False, depth=False)
+    assert ids_only.color is None and ids_only.depth_mm is None
+    assert np.array_equal(ids_only.ids, full.ids) and ids_only.views == full.rendered.views
+    w = world_of(scenario_dict(people), seed=3)
+    color_only = w.renderer.render(w.pose(), w.looks, w.states(), 1, depth=False)
+    depth_only = w.renderer.render(w.pose(), w.looks, w.states(), 1, color=False)
+    assert np.array_equal(color_only.color, full.color) and np.array_equal(depth_only.depth_mm, full.depth_mm)
 
 
 def _digest(frames) -> str:

@@ -109,7 +109,7 @@ class SimWorld:
     def scan(self, stamp_ns: int) -> Any:
         """One LiDAR revolution at the current time, as a LaserScan."""
         _, pose, states = self._snapshot()
-        legs, radii = leg_circles(self.looks, states)
+        legs, radii = leg_circles(self.looks, states, self.cfg.sim.lidar_height_m)
         self.scans += 1
         return self.lidar.message(self.lidar.ranges(pose, legs, radii, self.scans), stamp_ns)
 
