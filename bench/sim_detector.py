@@ -163,17 +163,18 @@ def print_table(title: str, names: Sequence[str], rows: list[list[str]]) -> None
         print("  ".join(c.rjust(w) for c, w in zip(r, widths)))
 
 
-FIT_BOUNDS = ((0.0, 1.0), (0.0, 4.0), (0.0, 1.0), (0.0, 1.0), (0.0, 9.0))  # as common/config/sim.py allows
+# miss_rate, miss_occlusion, miss_per_m, border_miss, distance_ref_m, miss_near_per_m, near_ref_m: as the config allows
+FIT_BOUNDS = ((0.0, 1.0), (0.0, 4.0), (0.0, 1.0), (0.0, 1.0), (0.0, 9.0), (0.0, 1.0), (0.0, 4.0))
 
 
 def miss_model(params: np.ndarray, people: list[Person], base: OracleSection) -> np.ndarray:
-    """The oracle's probability of finding each person under ``params`` (miss_rate, miss_occlusion, miss_per_m,
-    border_miss, distance_ref_m)."""
-    rate, occ, per_m, border, ref = params
+    """The oracle's probability of finding each person under ``params`` (as FIT_BOUNDS names them)."""
+    rate, occ, per_m, border, ref, near_per_m, near_ref = params
     u = np.array([p.unoccluded for p in people])
-    far = np.maximum(0.0, np.array([p.distance_m for p in people]) - ref)
+    d = np.array([p.distance_m for p in people])
+    far, near = np.maximum(0.0, d - ref), np.maximum(0.0, near_ref - d)
     trunc = np.array([p.truncated for p in people], dtype=float)
-    p_miss = np.clip(rate + occ * (1.0 - u) ** 2 + per_m * far + border * trunc, 0.0, 1.0)
+    p_miss = np.clip(rate + occ * (1.0 - u) ** 2 + per_m * far + near_per_m * near + border * trunc, 0.0, 1.0)
     side = np.array([side_cut_recall(p.width_share, base) for p in people])
     return (1.0 - p_miss) * side
 
@@ -190,16 +191,19 @@ def fit_oracle(tally: Tally, base: OracleSection) -> OracleSection:
         return float(-(found * np.log(q) + (1 - found) * np.log(1 - q)).sum())
 
     best = None
-    for ref in (2.0, 3.0, 4.0, 5.0, 6.0):  # the likelihood is not convex in the reference distance: start from several
-        x0 = np.array([base.miss_rate, base.miss_occlusion, base.miss_per_m, base.border_miss, ref])
-        res = minimize(nll, x0, method="L-BFGS-B", bounds=FIT_BOUNDS)
-        best = res if best is None or res.fun < best.fun else best
+    for ref in (3.0, 4.0, 5.0, 6.0):  # the likelihood is not convex in the reference distances: start from several
+        for near_ref in (1.5, 2.0, 2.5):
+            x0 = np.array([base.miss_rate, base.miss_occlusion, base.miss_per_m, base.border_miss, ref,
+                           base.miss_near_per_m, near_ref])
+            res = minimize(nll, x0, method="L-BFGS-B", bounds=FIT_BOUNDS)
+            best = res if best is None or res.fun < best.fun else best
     res = best
     errors = np.array([p.edge_error for p in people if p.edge_error is not None])
     jitter = float(np.clip(errors.std(), 0.0, 0.5)) if len(errors) > 10 else base.jitter
     fp_rate = tally.false_positives / max(tally.frames, 1)
-    rate, occ, per_m, border, ref = (float(round(v, 4)) for v in res.x)
+    rate, occ, per_m, border, ref, near_per_m, near_ref = (float(round(v, 4)) for v in res.x)
     return replace(base, miss_rate=rate, miss_occlusion=occ, miss_per_m=per_m, border_miss=border, distance_ref_m=ref,
+                   miss_near_per_m=near_per_m, near_ref_m=near_ref,
                    jitter=round(jitter, 4), false_positive_rate=round(min(fp_rate, 5.0), 4))
 
 
@@ -310,7 +314,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         picture(tiles, Path(args.picture))
     if args.json:
         out["people"] = {name: [asdict(p) for p in t.people] for name, t in tallies.items()}
-        Path(args.json).write_text(json.dumps(out, indent=1))
+        Path(args.json).write_text(json.dumps(out, indent=1, default=lambda o: o.item()))
         print(f"wrote {args.json}")
     return 0
 

@@ -51,6 +51,9 @@ class OracleSection:
     miss_per_m: float = setting(0.02, ge=0.0, le=1.0, unit="1/m",
                                 doc="Extra miss probability per metre beyond distance_ref_m")
     distance_ref_m: float = setting(4.0, ge=0.0, le=50.0, unit="m", doc="Distance up to which distance adds no misses")
+    miss_near_per_m: float = setting(0.0, ge=0.0, le=1.0, unit="1/m",
+                                     doc="Extra miss probability per metre nearer than near_ref_m (a person filling the view)")
+    near_ref_m: float = setting(2.0, ge=0.0, le=10.0, unit="m", doc="Distance below which nearness adds misses")
     max_distance_m: float = setting(9.0, gt=0.0, le=50.0, unit="m", doc="People farther than this are never detected")
     min_box_height_px: float = setting(24.0, ge=0.0, le=1000.0, unit="px", doc="Boxes shorter than this are never detected")
     false_positive_rate: float = setting(0.02, ge=0.0, le=5.0, doc="Mean false-positive boxes per frame (Poisson)")

@@ -2,8 +2,9 @@
 
 A COCO detector does not see rendered figures, so in the simulator perception takes its
 boxes from ``sim/truth`` instead — with the faults of a real detector, seeded so a run is
-repeatable: edge jitter proportional to the box size, misses that grow with occlusion and
-distance, people cut by the image's left or right side found as often as the real detector finds
+repeatable: edge jitter proportional to the box size, misses that grow with occlusion, with
+distance beyond ``distance_ref_m`` and nearer than ``near_ref_m`` (a person filling the view, cut
+below the waist, is harder for a detector trained on whole people), people cut by the image's left or right side found as often as the real detector finds
 them with that share of their width in view (a logistic calibrated on SSDLite by bench/truncation.py:
 none below a fifth, half at about half, nearly all above 0.8), boxes cut at the top (or most of the
 person out of view below) missed more often, and occasional false positives. ``truth_ids`` says which person each box came from (-1 for a false
@@ -68,8 +69,9 @@ class OracleDetector:
             # A cut at the left or right side costs what it costs the real detector (side_cut_recall).
             truncated = box[1] <= c.border_px or (box[3] >= self.height - c.border_px and p.in_image < 0.5)
             far = max(0.0, p.distance_m - c.distance_ref_m)
+            near = max(0.0, c.near_ref_m - p.distance_m)
             p_miss = c.miss_rate + c.miss_occlusion * (1.0 - unoccluded) ** 2 + c.miss_per_m * far \
-                + c.border_miss * truncated
+                + c.miss_near_per_m * near + c.border_miss * truncated
             draws = rng.random(6)
             if draws[0] >= (1.0 - p_miss) * side_cut_recall(width_share(p, self.width), c):
                 continue
