@@ -1,95 +1,142 @@
-"""Simulator speed: ms per rendered 640x480 frame (color + depth + ids), ms per LiDAR scan, lockstep real-time factor.
+"""Simulator speed: ms per rendered 640x480 frame (color + depth + ids, and each alone), ms per LiDAR scan, lockstep.
 
-    python bench/sim.py [--frames 300] [--threads 1]
+    python bench/sim.py [--frames 200] [--threads 1] [--ref DIR] [--rounds 2]
 
-Rendering is measured with the robot trailing the target through corridor_blue (so the
-frames are the benchmark's frames: up to seven people, the lab, the corridor, the glass),
-with and without sensor noise; the lockstep factor runs the oracle detector as a stage.
+Rendering is measured with the robot trailing the target by 2 m through corridor_blue (the
+benchmark's frames: up to seven people, the lab, the corridor, the glass). Each pose is rendered
+``--repeat`` times and the fastest counts, in CPU time of the rendering thread: on a machine shared
+with other jobs that is the least disturbed figure. ``--ref DIR`` times another checkout's renderer
+(e.g. ``git worktree add /tmp/main main``) on the same poses, alternating with this one ``--rounds``
+times, and prints the ratio. The lockstep factor runs the oracle detector as a stage.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-import cv2  # noqa: E402
-
-from bench.lockstep import LockstepRunner  # noqa: E402
-from common import keys  # noqa: E402
-from common.config import load_config  # noqa: E402
-from robot_side.sim.rig import TrailRig  # noqa: E402
-from robot_side.sim.world import SimWorld  # noqa: E402
-from workstation_side.detection.oracle import OracleDetector  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
 
 
-def render_ms(cfg, frames: int) -> list[float]:
+def render_cpu_ms(frames: int, repeat: int, overrides: list[str], outputs: dict[str, bool] | None = None) -> list[float]:
+    """Fastest-of-``repeat`` CPU ms per pose of ``frames`` poses along the target's walk (this process's code)."""
+    from common.config import load_config
+    from robot_side.sim.rig import TrailRig
+    from robot_side.sim.world import SimWorld
+
+    cfg = load_config(None, overrides=overrides)
     world = SimWorld.from_config(cfg)
-    rig = TrailRig(world)
+    rig = TrailRig(world, distance_m=2.0)
     step = world.walks[world.scenario.target_index].end_s / frames
     out = []
-    for _ in range(frames):
+    for i in range(frames):
         world.advance(step)
         rig.place()
-        t = time.perf_counter()
-        world.render(0)
-        out.append(1000 * (time.perf_counter() - t))
+        best = float("inf")
+        for _ in range(repeat):
+            t = time.thread_time()
+            if outputs is None:
+                world.render(0)
+            else:
+                world.renderer.render(world.pose(), world.looks, world.states(), i, **outputs)
+            best = min(best, time.thread_time() - t)
+        out.append(1000.0 * best)
     return out
 
 
 def scan_ms(cfg, scans: int) -> list[float]:
+    from robot_side.sim.world import SimWorld
+
     world = SimWorld.from_config(cfg)
     world.advance(20.0)
     out = []
     for _ in range(scans):
-        t = time.perf_counter()
+        t = time.thread_time()
         world.scan(0)
-        out.append(1000 * (time.perf_counter() - t))
+        out.append(1000 * (time.thread_time() - t))
     return out
 
 
-class OracleStage:
-    name, inputs, outputs = "oracle", (keys.SIM_TRUTH,), ()
+def _summary(ms: list[float]) -> str:
+    p95 = sorted(ms)[int(0.95 * (len(ms) - 1))]
+    return f"median {statistics.median(ms):6.2f} ms  mean {statistics.mean(ms):6.2f} ms  p95 {p95:6.2f} ms"
 
-    def __init__(self, cfg) -> None:
-        self.oracle, self.boxes = OracleDetector(cfg.oracle), 0
 
-    def handle(self, topic, msg, now_ns):
-        self.boxes += len(self.oracle.detect(msg))
-        return ()
+def _in_checkout(repo: Path, frames: int, repeat: int) -> list[float]:
+    """The render timing run by a child process whose imports come from ``repo``."""
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(repo), "--frames", str(frames),
+           "--repeat", str(repeat)]
+    return json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.splitlines()[-1])
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=300)
+    ap.add_argument("--frames", type=int, default=200)
+    ap.add_argument("--repeat", type=int, default=3, help="renders per pose; the fastest counts")
     ap.add_argument("--threads", type=int, default=1, help="OpenCV threads (1 = the one-core figure)")
+    ap.add_argument("--ref", type=Path, help="another checkout whose renderer to time beside this one")
+    ap.add_argument("--rounds", type=int, default=2, help="with --ref: alternating rounds of both")
+    ap.add_argument("--child", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    import cv2
+
     cv2.setNumThreads(args.threads)
+    if args.child:
+        sys.path.insert(0, str(args.child))
+        print(json.dumps(render_cpu_ms(args.frames, args.repeat, [])))
+        return
+    sys.path.insert(0, str(REPO))
+    if args.ref:
+        mine, ref = [], []
+        for _ in range(args.rounds):
+            ref += _in_checkout(args.ref, args.frames, args.repeat)
+            mine += _in_checkout(REPO, args.frames, args.repeat)
+        print(f"render, color + depth + ids, corridor_blue, robot 2 m behind, fastest of {args.repeat} per pose, "
+              f"{args.rounds} alternating rounds:")
+        print(f"  {str(args.ref):30s} {_summary(ref)}")
+        print(f"  {str(REPO):30s} {_summary(mine)}")
+        print(f"  this / ref: {statistics.median(mine) / statistics.median(ref):.2f} (medians), "
+              f"{statistics.mean(mine) / statistics.mean(ref):.2f} (means)")
+        return
+    from bench.lockstep import LockstepRunner
+    from common import keys
+    from common.config import load_config
+    from workstation_side.detection.oracle import OracleDetector
+
+    class OracleStage:
+        name, inputs, outputs = "oracle", (keys.SIM_TRUTH,), ()
+
+        def __init__(self, cfg) -> None:
+            self.oracle, self.boxes = OracleDetector(cfg.oracle), 0
+
+        def handle(self, topic, msg, now_ns):
+            self.boxes += len(self.oracle.detect(msg))
+            return ()
+
     cfg = load_config(None)
-    quiet = load_config(None, overrides=["sim.noise=false"])
-    full_res = load_config(None, overrides=["sim.background_scale=1"])
-    print(f"heeler sim benchmark: corridor_blue, {cfg.camera.width}x{cfg.camera.height}, OpenCV threads {args.threads}")
-    rows = [("render, noise on (default)", render_ms(cfg, args.frames)),
-            ("render, noise off", render_ms(quiet, args.frames)),
-            ("render, full-res background", render_ms(full_res, args.frames // 2)),
+    print(f"heeler sim benchmark: corridor_blue, {cfg.camera.width}x{cfg.camera.height}, OpenCV threads {args.threads}, "
+          f"CPU ms of the rendering thread, fastest of {args.repeat} per pose")
+    rows = [("render color + depth + ids", render_cpu_ms(args.frames, args.repeat, [])),
+            ("  ids and truth only", render_cpu_ms(args.frames, args.repeat, [], {"color": False, "depth": False})),
+            ("  color + ids", render_cpu_ms(args.frames, args.repeat, [], {"depth": False})),
+            ("  depth + ids", render_cpu_ms(args.frames, args.repeat, [], {"color": False})),
+            ("render, noise off", render_cpu_ms(args.frames, args.repeat, ["sim.noise=false"])),
+            ("render, full-res background", render_cpu_ms(args.frames // 2, args.repeat, ["sim.background_scale=1"])),
             (f"LiDAR scan ({cfg.sim.lidar_samples} beams)", scan_ms(cfg, args.frames))]
     base = statistics.median(rows[0][1])
     for name, ms in rows:
-        p95 = sorted(ms)[int(0.95 * (len(ms) - 1))]
-        print(f"  {name:32s} median {statistics.median(ms):6.2f} ms  p95 {p95:6.2f} ms  "
-              f"({statistics.median(ms) / base:4.2f}x default render)")
+        print(f"  {name:32s} {_summary(ms)}  ({statistics.median(ms) / base:4.2f}x full render)")
     stage = OracleStage(cfg)
     runner = LockstepRunner(cfg, [stage])
     res = runner.run(seconds=20.0)
     print(f"  lockstep (sim + oracle stage)    {res.frames} frames, {res.scans} scans, {res.sim_s:.1f} s simulated "
-          f"in {res.wall_s:.2f} s: real-time factor {res.realtime_factor:.2f}x "
+          f"in {res.wall_s:.2f} s wall: real-time factor {res.realtime_factor:.2f}x "
           f"({1000 * res.wall_s / res.frames:.2f} ms per frame, all events)")
-    per_run = 1000 * res.wall_s / res.frames / 1000 * 1000  # s per 1000 frames
-    print(f"  => 52 benchmark runs x 1000 frames of sim alone: ~{52 * per_run / 60:.1f} min on one core")
 
 
 if __name__ == "__main__":

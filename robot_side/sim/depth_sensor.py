@@ -11,7 +11,8 @@ correlating windows of the pattern, then reports z. So:
   leaves flat patches of one value, not independent pixels;
 * **shadows**: the projector sits ``BASELINE_M`` to the camera's left, so a near object hides the
   pattern from the background just right of it; a pixel is in that shadow when a pixel to its left
-  reaches the same projector column from nearer (a running maximum along each row — exact geometry);
+  reaches the same projector column from nearer (a running maximum along each row, over the widest
+  shadow the nearest surface can cast — exact geometry);
 * **edges**: the correlation window straddling a depth edge finds no match: a pixel or two on both
   sides of a jump is invalid;
 * **holes**: where the surface returns too little IR (black cloth, sunlight washing out the pattern,
@@ -51,35 +52,38 @@ class StructuredLight:
         self._holes = _uniform_ranks(_correlated(rng, shape, sensors.depth_noise_px))
         self._columns = np.arange(self.W, dtype=np.float32)[None, :]
 
-    def measure(self, z: np.ndarray, hole_p: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Depth in mm of the z-buffer ``z`` (float32 m, ≥ NO_DEPTH_M: no return); ``hole_p`` (uint8) is each
-        pixel's probability ×255 of returning too little IR."""
+    def measure(self, z: np.ndarray, hole_p: "HoleChances", rng: np.random.Generator) -> np.ndarray:
+        """Depth in mm of the z-buffer ``z`` (float32 m, ≥ NO_DEPTH_M: no return; used as scratch) with each
+        pixel's chance ``hole_p`` of returning too little IR."""
         s = self.sensors
         returned = z < NO_DEPTH_M
-        inv = np.divide(1.0, z, out=np.zeros_like(z), where=returned)
         if not self.noise:
-            out = np.where(returned & (z >= s.depth_min_m) & (z <= s.depth_max_m), z * 1000.0 + 0.5, 0.0)
-            return out.astype(np.uint16)
+            ok = returned & (z >= s.depth_min_m) & (z <= s.depth_max_m)
+            return (np.where(ok, z, 0.0) * 1000.0 + 0.5).astype(np.uint16)
+        inv = np.divide(1.0, z, out=np.zeros_like(z), where=returned)
         invalid = ~returned
         invalid |= self._shadow(inv, returned)
         invalid |= _edges(inv)
         dy, dx = rng.integers(0, PAD, size=2)
-        invalid |= self._holes[dy:dy + self.H, dx:dx + self.W] < hole_p
+        invalid |= hole_p.holes(self._holes[dy:dy + self.H, dx:dx + self.W])
         dy, dx = rng.integers(0, PAD, size=2)
-        measured = inv + np.float32(s.depth_sigma_k) * self._noise[dy:dy + self.H, dx:dx + self.W]
+        measured = np.multiply(self._noise[dy:dy + self.H, dx:dx + self.W], np.float32(s.depth_sigma_k))
+        measured += inv
         if s.depth_disparity_step > 0:
-            step = np.float32(s.depth_disparity_step)
-            measured = np.rint(measured * (1.0 / step)) * step
-        np.maximum(measured, np.float32(1e-6), out=measured)
-        depth = 1.0 / measured
-        invalid |= (depth < s.depth_min_m) | (depth > s.depth_max_m)
+            measured *= np.float32(1.0 / s.depth_disparity_step)
+            np.rint(measured, out=measured)
+            measured *= np.float32(s.depth_disparity_step)
+        # In range: depth_min ≤ 1/measured ≤ depth_max.
+        invalid |= measured > np.float32(1.0 / max(s.depth_min_m, 1e-6))
+        invalid |= measured < np.float32(1.0 / s.depth_max_m)
         if rng.random() < s.depth_dropout:
             h, w = int(self.H * rng.uniform(0.3, 0.8)), int(self.W * rng.uniform(0.3, 0.8))
             y0, x0 = int(rng.integers(0, self.H - h + 1)), int(rng.integers(0, self.W - w + 1))
             invalid[y0:y0 + h, x0:x0 + w] = True
-        mm = depth * 1000.0 + 0.5
-        mm[invalid] = 0.0
-        return mm.astype(np.uint16)
+        np.copyto(measured, np.float32(np.inf), where=invalid)   # 1000 / inf + 0.5 → 0 mm
+        np.divide(np.float32(1000.0), measured, out=measured)
+        measured += np.float32(0.5)
+        return measured.astype(np.uint16)
 
     def _shadow(self, inv: np.ndarray, returned: np.ndarray) -> np.ndarray:
         """Pixels the projector (to the camera's left) cannot light: a pixel to the left reaches a projector
@@ -87,10 +91,27 @@ class StructuredLight:
         if not self.sensors.depth_shadow:
             return np.zeros(inv.shape, dtype=bool)
         proj = np.where(returned, self._columns + self.fb * inv, -np.inf).astype(np.float32)
-        reach = np.maximum.accumulate(proj, axis=1)
-        shadow = np.zeros(inv.shape, dtype=bool)
-        shadow[:, 1:] = reach[:, :-1] > proj[:, 1:] + SHADOW_TOLERANCE_PX
-        return shadow
+        # The running maximum from the left, over as many pixels as the nearest surface's shadow can reach:
+        # a one-sided dilation (constant time per pixel).
+        reach_px = int(np.ceil(self.fb * float(inv.max()))) + 2
+        reach = cv2.dilate(proj, np.ones((1, reach_px), np.uint8), anchor=(reach_px - 1, 0),
+                           borderType=cv2.BORDER_CONSTANT, borderValue=-np.inf)
+        return reach > proj + SHADOW_TOLERANCE_PX
+
+
+class HoleChances:
+    """Each pixel's chance (×255) of returning too little IR: one per background column, one per person."""
+
+    def __init__(self, columns: np.ndarray, ids: np.ndarray, people: list[tuple[tuple[slice, slice], int, int]]):
+        self.columns, self.ids, self.people = columns, ids, people  # people: (window, id, chance x 255)
+
+    def holes(self, field: np.ndarray) -> np.ndarray:
+        """Where a uniform uint8 field falls below the chance: the holes."""
+        out = field < self.columns[None, :]
+        for win, index, chance in self.people:
+            mine = self.ids[win] == index
+            np.copyto(out[win], field[win] < chance, where=mine)
+        return out
 
 
 def _correlated(rng: np.random.Generator, shape: tuple[int, int], scale_px: float) -> np.ndarray:

@@ -122,21 +122,29 @@ class PeopleLayer:
             valid = proj.outlines.valid[rows]
             if views[i].distance_m < MIN_DEPTH_M or not valid.any():
                 continue
+            torso = sections.outline(bodies.torsos[i], cam, self.intr)
             b = bounds[rows][valid]
-            u0 = int(max(math.floor(b[:, 0].min()), -FAR_LIMIT * self.W))
-            v0 = int(max(math.floor(b[:, 1].min()), -FAR_LIMIT * self.H))
-            u1 = int(min(math.ceil(b[:, 2].max()), (FAR_LIMIT + 1) * self.W))
-            v1 = int(min(math.ceil(b[:, 3].max()), (FAR_LIMIT + 1) * self.H))
+            lo_u, lo_v, hi_u, hi_v = b[:, 0].min(), b[:, 1].min(), b[:, 2].max(), b[:, 3].max()
+            if torso is not None:
+                lo_u, lo_v = min(lo_u, torso[:, 0].min()), min(lo_v, torso[:, 1].min())
+                hi_u, hi_v = max(hi_u, torso[:, 0].max()), max(hi_v, torso[:, 1].max())
+            u0 = int(max(math.floor(lo_u) - 1, -FAR_LIMIT * self.W))
+            v0 = int(max(math.floor(lo_v) - 1, -FAR_LIMIT * self.H))
+            u1 = int(min(math.ceil(hi_u) + 1, (FAR_LIMIT + 1) * self.W))
+            v1 = int(min(math.ceil(hi_v) + 1, (FAR_LIMIT + 1) * self.H))
             if u1 <= u0 or v1 <= v0:
                 continue
-            own = np.full((v1 - v0 + 1, u1 - u0 + 1), -1, dtype=np.int16)
-            torso = sections.outline(bodies.torsos[i], cam, self.intr)
+            inside_image = u0 >= 0 and v0 >= 0 and u1 < self.W and v1 < self.H
+            # A person wholly inside the image is drawn straight into it (nobody nearer is drawn yet, so what
+            # it covers right after is its whole silhouette); one cut by the border gets a buffer of its own.
+            target = part_index[v0:v1 + 1, u0:u1 + 1] if inside_image else \
+                np.full((v1 - v0 + 1, u1 - u0 + 1), -1, dtype=np.int16)
             for k in np.argsort(-proj.centres[rows, 2], kind="stable"):
                 if k != body.TORSO_PART:
-                    ellipsoids.fill_one(own, proj.outlines, i * K + k, i * K + k, (u0, v0))
+                    ellipsoids.fill_one(target, proj.outlines, i * K + k, i * K + k, (u0, v0))
                 elif torso is not None:
-                    ellipsoids.fill_polygon(own, torso, i * K + k, (u0, v0))
-            drawn = own >= 0
+                    ellipsoids.fill_polygon(target, torso, i * K + k, (u0, v0))
+            drawn = (target >= i * K) & (target < (i + 1) * K)
             rows_any, cols_any = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
             if not len(rows_any):
                 continue
@@ -144,10 +152,13 @@ class PeopleLayer:
             view.full_px = int(np.count_nonzero(drawn))
             view.full_box = (u0 + cols_any[0] - 0.5, v0 + rows_any[0] - 0.5, u0 + cols_any[-1] + 0.5,
                              v0 + rows_any[-1] + 0.5)
+            if inside_image:
+                view.in_image_px = view.full_px
+                continue
             cu0, cv0, cu1, cv1 = max(u0, 0), max(v0, 0), min(u1, self.W - 1), min(v1, self.H - 1)
             if cu1 < cu0 or cv1 < cv0:
                 continue
-            sub = own[cv0 - v0:cv1 - v0 + 1, cu0 - u0:cu1 - u0 + 1]
+            sub = target[cv0 - v0:cv1 - v0 + 1, cu0 - u0:cu1 - u0 + 1]
             inside = drawn[cv0 - v0:cv1 - v0 + 1, cu0 - u0:cu1 - u0 + 1]
             view.in_image_px = int(np.count_nonzero(inside))
             if view.in_image_px:

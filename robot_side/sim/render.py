@@ -28,7 +28,7 @@ from common.config.camera import CameraSection
 from robot_side.sim.floorplan import FloorPlan, Material, ray_segments
 from robot_side.sim.lighting import LightField
 from robot_side.sim.people import PersonLook, PersonState, bodies_of
-from robot_side.sim.depth_sensor import NO_DEPTH_M, StructuredLight
+from robot_side.sim.depth_sensor import NO_DEPTH_M, HoleChances, StructuredLight
 from robot_side.sim.people_layer import Crowd, PeopleLayer, PersonView
 from robot_side.sim.viewpoint import CameraPose
 from robot_side.sim.scenario import SensorSpec
@@ -144,7 +144,7 @@ class Renderer:
         views = self.people.draw(campose, crowd, zb, color=img, depth=z, ids=ids, gain=gain, veil=veil_full)
         depth_mm = None
         if depth:
-            depth_mm = self.depth_sensor.measure(z, self._hole_probability(bg, ids, looks, crowd), rng)
+            depth_mm = self.depth_sensor.measure(z, self._hole_chances(bg, ids, looks, crowd, views), rng)
         if img is not None:
             if self.noise and self.sensors.color_noise > 0:
                 dy, dx = noise_at
@@ -154,17 +154,19 @@ class Renderer:
                 img = cv2.GaussianBlur(img, (0, 0), self.sensors.color_blur_px)
         return Rendered(img, depth_mm, ids, views, gain)
 
-    def _hole_probability(self, bg: "_Background", ids: np.ndarray, looks: list[PersonLook], crowd: Crowd) -> np.ndarray:
-        """Per pixel, ×255, the chance that too little IR comes back: the background's per column, and each
-        person's by the darkness of their clothes and the sun where they stand."""
+    def _hole_chances(self, bg: "_Background", ids: np.ndarray, looks: list[PersonLook], crowd: Crowd,
+                      views: list[PersonView]) -> HoleChances:
+        """The chance that too little IR comes back: the background's per column, and each person's by the
+        darkness of their clothes and the sun where they stand."""
         sens = self.sensors
-        hole = np.ascontiguousarray(np.broadcast_to(np.repeat(bg.hole, self.bs)[: self.W], (self.H, self.W)))
-        if looks:
-            p = sens.depth_holes + sens.depth_sun_holes * np.minimum(crowd.sun, 1.0) \
-                + sens.depth_dark_holes * np.array([look.darkness for look in looks])
-            lut = np.append(np.clip(p * 255.0, 0, 255).astype(np.uint8), np.uint8(0))
-            np.copyto(hole, lut[ids], where=ids >= 0)
-        return hole
+        people = []
+        for v in views:
+            if v.visible_px:
+                p = sens.depth_holes + sens.depth_sun_holes * min(float(crowd.sun[v.index]), 1.0) \
+                    + sens.depth_dark_holes * looks[v.index].darkness
+                u0, v0, u1, v1 = (int(c + 0.5) for c in v.box)
+                people.append(((slice(v0, v1), slice(u0, u1)), v.index, int(np.clip(255.0 * p, 0, 255))))
+        return HoleChances(np.repeat(bg.hole, self.bs)[: self.W], ids, people)
 
     def _expose(self, mean: float) -> float:
         """The camera's gain for a view of this mean radiance: auto exposure, smoothed over frames."""
