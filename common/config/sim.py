@@ -41,25 +41,29 @@ class SimSection:
 
 @dataclass(frozen=True)
 class OracleSection:
-    """Noise of the oracle detector, which turns the simulator's truth into detector-like boxes."""
+    """Noise of the oracle detector, which turns the simulator's truth into detector-like boxes.
 
-    jitter: float = setting(0.02, ge=0.0, le=0.5, doc="Std of each box edge as a fraction of the box height")
-    miss_rate: float = setting(0.01, ge=0.0, le=1.0, doc="Probability of missing a fully visible, near person")
-    miss_occlusion: float = setting(0.6, ge=0.0, le=4.0,
+    The miss model, jitter and false-positive rate are fitted to the packaged SSDLite on simulator frames
+    (``python bench/sim_detector.py --fit``); the side-cut logistic to SSDLite on TUD-Stadtmitte
+    (``python bench/truncation.py``)."""
+
+    jitter: float = setting(0.029, ge=0.0, le=0.5, doc="Std of each box edge as a fraction of the box height")
+    miss_rate: float = setting(0.047, ge=0.0, le=1.0, doc="Probability of missing a fully visible, near person")
+    miss_occlusion: float = setting(2.15, ge=0.0, le=4.0,
                                     doc="Extra miss probability as occlusion grows: + miss_occlusion·(1 - unoccluded share)²")
     min_visibility: float = setting(0.15, ge=0.0, le=1.0, doc="People whose unoccluded share (of the part inside the image) is below this are never detected")
-    miss_per_m: float = setting(0.02, ge=0.0, le=1.0, unit="1/m",
+    miss_per_m: float = setting(0.92, ge=0.0, le=1.0, unit="1/m",
                                 doc="Extra miss probability per metre beyond distance_ref_m")
-    distance_ref_m: float = setting(4.0, ge=0.0, le=50.0, unit="m", doc="Distance up to which distance adds no misses")
-    miss_near_per_m: float = setting(0.0, ge=0.0, le=1.0, unit="1/m",
+    distance_ref_m: float = setting(5.7, ge=0.0, le=50.0, unit="m", doc="Distance up to which distance adds no misses")
+    miss_near_per_m: float = setting(0.73, ge=0.0, le=1.0, unit="1/m",
                                      doc="Extra miss probability per metre nearer than near_ref_m (a person filling the view)")
     near_ref_m: float = setting(2.0, ge=0.0, le=10.0, unit="m", doc="Distance below which nearness adds misses")
     max_distance_m: float = setting(9.0, gt=0.0, le=50.0, unit="m", doc="People farther than this are never detected")
     min_box_height_px: float = setting(24.0, ge=0.0, le=1000.0, unit="px", doc="Boxes shorter than this are never detected")
-    false_positive_rate: float = setting(0.02, ge=0.0, le=5.0, doc="Mean false-positive boxes per frame (Poisson)")
+    false_positive_rate: float = setting(0.017, ge=0.0, le=5.0, doc="Mean false-positive boxes per frame (Poisson)")
     border_px: float = setting(4.0, ge=0.0, le=200.0, unit="px",
                                doc="A box this close to the image border counts as truncated")
-    border_miss: float = setting(0.15, ge=0.0, le=1.0, doc="Extra miss probability of a box cut at the top, or cut at the "
+    border_miss: float = setting(0.0, ge=0.0, le=1.0, doc="Extra miss probability of a box cut at the top, or cut at the "
                                                             "bottom with under half the person in view")
     side_cut_share_50: float = setting(0.495, ge=0.0, le=1.0,
                                        doc="A person cut by the image's left or right side is found half the time with this "
