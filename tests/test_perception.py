@@ -17,6 +17,7 @@ from workstation_side.perception.messages import state_name
 from workstation_side.perception.stage import CLEAR, NEAREST, PIXEL
 
 QUIET = ["oracle.jitter=0.0", "oracle.miss_rate=0.0", "oracle.false_positive_rate=0.0", "oracle.border_miss=0.0",
+         "oracle.miss_near_per_m=0.0",
          "oracle.side_cut_share_50=0.0", 'detector.kind="oracle"']
 
 

@@ -16,6 +16,7 @@ from common import messages as m
 from common.config import load_config
 from common.config.sim import OracleSection
 from common.frames import FRAME
+from robot_side.sim.body import torso_shape
 from workstation_side.detection.oracle import OracleDetector, TruthMatcher, side_cut_recall, width_share
 
 
@@ -44,7 +45,8 @@ def test_noise_free_oracle_returns_the_truth_boxes_and_ids():
 
 
 def test_oracle_noise_jitters_misses_with_occlusion_and_adds_false_positives_repeatably():
-    cfg = OracleSection(false_positive_rate=0.5)
+    # The figures below are for these settings (the defaults are fitted to SSDLite and change with it).
+    cfg = OracleSection(false_positive_rate=0.5, miss_rate=0.01, miss_occlusion=0.6, jitter=0.02, miss_near_per_m=0.0)
     det = OracleDetector(cfg)
     frames = [det.detect(_truth((BOX, 1.0, 3.0), (BOX, 0.45, 3.0), frame=f)) for f in range(400)]
     found = np.array([[i in d.truth_ids for i in (0, 1)] for d in frames]).mean(axis=0)
@@ -153,4 +155,10 @@ def test_lockstep_with_encoded_streams_pairs_them_back_into_frames():
 
     LockstepRunner(world.cfg, [FramePairer(), Sink()], world=world, encode=True).run(frames=3)
     assert len(got) == 3 and got[0].depth is not None and got[0].color.shape == (480, 640, 3)
-    assert abs(int(got[0].depth[300, 320]) - 2885) < 10  # lossless depth: the torso 3 m - 0.115 m ahead
+    look = world.looks[0]  # lossless depth: the back of the torso 3 m ahead, at row 300's height (1.12 m)
+    shape = torso_shape(look.height_m, look.proportions)
+    fy = 240.0 / np.tan(np.radians(49.5 / 2))
+    back_mm = 1000.0 * (3.0 - np.interp(1.47 - (300 - 239.5) * 3.0 / fy, np.linspace(shape.bottom_m, shape.top_m,
+                                                                                      len(shape.half_depth)),
+                                        shape.half_depth))
+    assert abs(int(got[0].depth[300, 320]) - back_mm) < 10

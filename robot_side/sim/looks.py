@@ -101,5 +101,6 @@ def contact_sheet(cfg: HeelerConfig, scenarios: Sequence[str], out: Path, *, sca
                     cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 255), 1)
         rows.append(np.vstack([label, row]))
     out.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(out), np.vstack(rows), [cv2.IMWRITE_PNG_COMPRESSION, 9])
+    params = [cv2.IMWRITE_JPEG_QUALITY, 75] if out.suffix.lower() in (".jpg", ".jpeg") else [cv2.IMWRITE_PNG_COMPRESSION, 9]
+    cv2.imwrite(str(out), np.vstack(rows), params)
     return out
