@@ -30,6 +30,7 @@ import cv2
 import numpy as np
 
 from common.camera import Intrinsics
+from robot_side.sim.masks import masked_copy
 from robot_side.sim.scenario import SensorSpec
 
 BASELINE_M = 0.075   # IR projector to IR camera (Astra, Kinect)
@@ -51,6 +52,7 @@ class StructuredLight:
         self._noise = _correlated(rng, shape, sensors.depth_noise_px)
         self._holes = _uniform_ranks(_correlated(rng, shape, sensors.depth_noise_px))
         self._columns = np.arange(self.W, dtype=np.float32)[None, :]
+        self._infinite = np.full((self.H, self.W), np.inf, dtype=np.float32)
 
     def measure(self, z: np.ndarray, hole_p: "HoleChances", rng: np.random.Generator) -> np.ndarray:
         """Depth in mm of the z-buffer ``z`` (float32 m, ≥ NO_DEPTH_M: no return; used as scratch) with each
@@ -80,7 +82,7 @@ class StructuredLight:
             h, w = int(self.H * rng.uniform(0.3, 0.8)), int(self.W * rng.uniform(0.3, 0.8))
             y0, x0 = int(rng.integers(0, self.H - h + 1)), int(rng.integers(0, self.W - w + 1))
             invalid[y0:y0 + h, x0:x0 + w] = True
-        np.copyto(measured, np.float32(np.inf), where=invalid)   # 1000 / inf + 0.5 → 0 mm
+        masked_copy(self._infinite, invalid, measured)   # 1000 / inf + 0.5 → 0 mm
         np.divide(np.float32(1000.0), measured, out=measured)
         measured += np.float32(0.5)
         return measured.astype(np.uint16)
@@ -110,7 +112,7 @@ class HoleChances:
         out = field < self.columns[None, :]
         for win, index, chance in self.people:
             mine = self.ids[win] == index
-            np.copyto(out[win], field[win] < chance, where=mine)
+            masked_copy(field[win] < chance, mine, out[win])
         return out
 
 

@@ -63,19 +63,27 @@ def project(centres: np.ndarray, axes: np.ndarray, intr: Intrinsics) -> Outlines
     return Outlines(x0, semi, angle, valid)
 
 
-def fill_one(buffer: np.ndarray, outlines: Outlines, i: int, value: int, offset: tuple[int, int] = (0, 0)) -> None:
-    """Fill outline ``i`` into ``buffer`` with ``value``; ``offset`` is the image position of the buffer's pixel (0, 0).
+def fill_many(outlines: Outlines, indices: np.ndarray, values: np.ndarray,
+              offset: tuple[int, int] = (0, 0)) -> list[tuple | None]:
+    """OpenCV's arguments to fill outlines ``indices`` with ``values`` into a buffer whose pixel (0, 0) is at
+    image position ``offset``: one per outline, None where it is not drawn; pass each to :func:`fill`.
 
     The semi-axes lose ``RIM_PX``: OpenCV fills every pixel the outline touches, the exact ellipse holds about
     half of those."""
-    if not outlines.valid[i]:
-        return
-    cu, cv = outlines.centre[i, 0] - offset[0], outlines.centre[i, 1] - offset[1]
-    if abs(cu) > _LIMIT or abs(cv) > _LIMIT:
-        return
-    a, b = np.maximum(outlines.semi[i] - RIM_PX, 0.0) * _ONE
-    cv2.ellipse(buffer, (int(round(cu * _ONE)), int(round(cv * _ONE))), (int(round(a)), int(round(b))),
-                float(outlines.angle_deg[i]), 0.0, 360.0, int(value), -1, cv2.LINE_8, SUBPIXEL_BITS)
+    cu = outlines.centre[indices, 0] - offset[0]
+    cv = outlines.centre[indices, 1] - offset[1]
+    ok = outlines.valid[indices] & (np.abs(cu) <= _LIMIT) & (np.abs(cv) <= _LIMIT)
+    axes = np.round(np.maximum(outlines.semi[indices] - RIM_PX, 0.0) * _ONE).astype(np.int64)
+    centres = np.stack([np.round(np.where(ok, cu, 0.0) * _ONE), np.round(np.where(ok, cv, 0.0) * _ONE)], axis=1)
+    return [(tuple(c), tuple(ax), ang, int(value)) if good else None
+            for c, ax, ang, value, good in zip(centres.astype(np.int64).tolist(), axes.tolist(),
+                                               outlines.angle_deg[indices].tolist(), values.tolist(), ok.tolist())]
+
+
+def fill(buffer: np.ndarray, args: tuple | None) -> None:
+    """Fill one ellipse prepared by :func:`fill_many`."""
+    if args is not None:
+        cv2.ellipse(buffer, args[0], args[1], args[2], 0.0, 360.0, args[3], -1, cv2.LINE_8, SUBPIXEL_BITS)
 
 
 def fill_polygon(buffer: np.ndarray, polygon: np.ndarray, value: int, offset: tuple[int, int] = (0, 0)) -> None:

@@ -24,6 +24,7 @@ import numpy as np
 from common.camera import Intrinsics
 from robot_side.sim import body, ellipsoids, sections, surfaces
 from robot_side.sim.lighting import LightField
+from robot_side.sim.masks import masked_copy
 from robot_side.sim.viewpoint import CameraPose
 
 FAR_LIMIT = 2  # a person's own buffer spans at most this many image sizes beyond the image on each side
@@ -139,9 +140,11 @@ class PeopleLayer:
             # it covers right after is its whole silhouette); one cut by the border gets a buffer of its own.
             target = part_index[v0:v1 + 1, u0:u1 + 1] if inside_image else \
                 np.full((v1 - v0 + 1, u1 - u0 + 1), -1, dtype=np.int16)
-            for k in np.argsort(-proj.centres[rows, 2], kind="stable"):
+            order = np.argsort(-proj.centres[rows, 2], kind="stable")
+            parts = ellipsoids.fill_many(proj.outlines, i * K + order, i * K + order, (u0, v0))
+            for k, args in zip(order.tolist(), parts):
                 if k != body.TORSO_PART:
-                    ellipsoids.fill_one(target, proj.outlines, i * K + k, i * K + k, (u0, v0))
+                    ellipsoids.fill(target, args)
                 elif torso is not None:
                     ellipsoids.fill_polygon(target, torso, i * K + k, (u0, v0))
             drawn = (target >= i * K) & (target < (i + 1) * K)
@@ -162,7 +165,7 @@ class PeopleLayer:
             inside = drawn[cv0 - v0:cv1 - v0 + 1, cu0 - u0:cu1 - u0 + 1]
             view.in_image_px = int(np.count_nonzero(inside))
             if view.in_image_px:
-                np.copyto(part_index[cv0:cv1 + 1, cu0:cu1 + 1], sub, where=inside)
+                masked_copy(sub, inside, part_index[cv0:cv1 + 1, cu0:cu1 + 1])
 
     # -- surfaces ------------------------------------------------------------------------------
     def _shade(self, cam: CameraPose, crowd: Crowd, proj: _Projected, part_index: np.ndarray,
@@ -205,17 +208,17 @@ class PeopleLayer:
             z = np.full(mine.shape, np.inf, dtype=np.float32)
             z[py, px] = hits.depth[part]
             if copies is not None:
-                np.copyto(z, _upsample(z[::r, ::r], r, z.shape), where=copies)
+                masked_copy(_upsample(z[::r, ::r], r, z.shape), copies, z)
             front = z < zbuf[win]
-            ids[win][front] = index
+            masked_copy(np.full(front.shape, index, dtype=np.int16), front, ids[win])
             if depth is not None:
-                np.copyto(depth[win], z, where=front)
+                masked_copy(z, front, depth[win])
             if rgb is not None:
                 c = np.zeros((*mine.shape, 3), dtype=np.uint8)
                 c[py, px] = rgb[part]
                 if copies is not None:
-                    np.copyto(c, _upsample(c[::r, ::r], r, z.shape), where=copies[..., None])
-                np.copyto(color[win], c, where=front[..., None])
+                    masked_copy(_upsample(c[::r, ::r], r, z.shape), copies, c)
+                masked_copy(c, front, color[win])
 
     def _ray_cast(self, cam: CameraPose, bodies: body.Bodies, proj: _Projected, xs: np.ndarray, ys: np.ndarray,
                   which: np.ndarray) -> ellipsoids.Hits:
