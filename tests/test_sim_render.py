@@ -115,3 +115,32 @@ def test_same_seed_same_frames_other_seed_other_frames():
     assert [f.truth for f in a] == [f.truth for f in b]
     assert _digest(a) != _digest(c)
     assert [(p.x, p.y) for p in a[-1].truth.people] != [(p.x, p.y) for p in c[-1].truth.people]
+
+
+def test_color_asked_for_in_regions_is_the_full_renders_there():
+    from robot_side.sim.rig import TrailRig
+    from robot_side.sim.world import SimWorld
+
+    def world():
+        w = SimWorld.from_config(load_config(None), scenario="corridor_blue", seed=2)
+        w.advance(17.0)
+        TrailRig(w, distance_m=2.0).place()
+        return w
+
+    w = world()
+    full = w.renderer.render(w.pose(), w.looks, w.states(), 5)
+    regions = [(0, 0, 30, 40), (600, 440, 640, 480)]  # corners: the image's own border
+    for v in full.views:
+        if v.visible_px:  # each person's torso band, as the identifier reads it
+            u0, v0, u1, v1 = (int(c + 0.5) for c in v.box)
+            regions.append((u0, v0 + (v1 - v0) // 5, u1, v0 + (v1 - v0) // 2))
+    assert len(regions) >= 4
+    w = world()
+    part = w.renderer.render(w.pose(), w.looks, w.states(), 5, color_regions=regions)
+    for u0, v0, u1, v1 in regions:
+        assert np.array_equal(part.color[v0:v1, u0:u1], full.color[v0:v1, u0:u1]), (u0, v0, u1, v1)
+    outside = np.ones(full.ids.shape, dtype=bool)
+    for u0, v0, u1, v1 in regions:
+        outside[v0:v1, u0:u1] = False
+    assert not part.color[outside].any()  # black where color was not asked for
+    assert np.array_equal(part.ids, full.ids) and np.array_equal(part.depth_mm, full.depth_mm)

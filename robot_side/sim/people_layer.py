@@ -89,16 +89,17 @@ class PeopleLayer:
                      positions)
 
     def draw(self, cam: CameraPose, crowd: Crowd, zbuf: np.ndarray, *, color: np.ndarray | None,
-             depth: np.ndarray | None, ids: np.ndarray, gain: float, veil: np.ndarray) -> list[PersonView]:
+             depth: np.ndarray | None, ids: np.ndarray, gain: float, veil: np.ndarray,
+             color_mask: np.ndarray | None = None) -> list[PersonView]:
         """Draw everyone over the background whose z-buffer (m) is ``zbuf``; writes ``ids`` and, when given,
-        ``depth`` (float32 m) and ``color`` (BGR uint8)."""
+        ``depth`` (float32 m) and ``color`` (BGR uint8; only where ``color_mask`` is set, when it is given)."""
         views = [PersonView(i, cam.depth_of(*crowd.positions[i]), (0.0, 0.0, 0.0, 0.0), 0) for i in range(len(crowd))]
         if not len(crowd):
             return views
         proj = self._project(cam, crowd.bodies)
         part_index = np.full((self.H, self.W), -1, dtype=np.int16)
         self._fill(cam, crowd.bodies, proj, views, part_index)
-        self._shade(cam, crowd, proj, part_index, views, zbuf, color, depth, ids, gain, veil)
+        self._shade(cam, crowd, proj, part_index, views, zbuf, color, depth, ids, gain, veil, color_mask)
         for v in views:
             if v.full_px:
                 _measure(v, ids)
@@ -170,7 +171,7 @@ class PeopleLayer:
     # -- surfaces ------------------------------------------------------------------------------
     def _shade(self, cam: CameraPose, crowd: Crowd, proj: _Projected, part_index: np.ndarray,
                views: list[PersonView], zbuf: np.ndarray, color: np.ndarray | None, depth: np.ndarray | None,
-               ids: np.ndarray, gain: float, veil: np.ndarray) -> None:
+               ids: np.ndarray, gain: float, veil: np.ndarray, color_mask: np.ndarray | None) -> None:
         """Ray-cast and shade each person's pixels within its own box; all people's samples in one pass."""
         K = body.N_PARTS
         plans = []
@@ -196,10 +197,13 @@ class PeopleLayer:
         hits = self._ray_cast(cam, crowd.bodies, proj, sx, sy, sw)
         rgb = None
         if color is not None:
-            rad = self._radiance(cam, crowd, sw, hits)
+            lit = slice(None) if color_mask is None else color_mask[sy, sx]  # only the samples color is asked for
+            rad = self._radiance(cam, crowd, sw[lit], _subset(hits, lit))
             rad *= np.float32(gain * 255.0)
-            rad += veil[sx, None]
-            rgb = cv2.convertScaleAbs(rad)
+            rad += veil[sx[lit], None]
+            rgb = np.zeros((len(sw), 3), dtype=np.uint8)
+            if len(rad):
+                rgb[lit] = cv2.convertScaleAbs(rad).reshape(-1, 3)
         start = 0
         for index, win, mine, copies, r, py, px in plans:
             n = len(py)
@@ -249,6 +253,12 @@ class PeopleLayer:
         return surfaces.radiance(alb, sheen, hits.normal, crowd.ambient[person], crowd.sun[person],
                                  sun_c.astype(np.float32), self.light.artificial_bgr,
                                  self.light.sun_bgr).astype(np.float32)
+
+
+def _subset(hits: ellipsoids.Hits, keep: slice | np.ndarray) -> ellipsoids.Hits:
+    if isinstance(keep, slice):
+        return hits
+    return ellipsoids.Hits(hits.depth[keep], hits.local[:, keep], hits.normal[:, keep])
 
 
 def _clip_box(box: tuple[float, float, float, float], width: int, height: int) -> tuple[int, int, int, int]:

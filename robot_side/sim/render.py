@@ -3,13 +3,13 @@
 The camera is level, so every image column is one horizontal ray and walls (vertical,
 floor to ceiling) cover one run of rows per column: the background is a column ray cast
 plus per-row floor/ceiling planes, rendered at 1/``background_scale`` resolution and
-upscaled. People are drawn at full resolution, far to near with a z-test: each is a stack
-of height bands of vertical elliptic cylinders (legs, hips, torso, arms, neck, head), so
-a band's depth and shading depend only on the column — cheap, and the shading (ambient,
-backlight from the sun, cylinder falloff, cloth folds) gives the color feature realistic
-variation. Depth then gets Astra-like noise (σ = k·z²), holes (random, more on black cloth
-and in sunlight), a projector shadow beside foreground edges, an invalid range, and now
-and then a large dropout; color gets sensor noise.
+upscaled, and kept for the last pose (the walls do not move: exact). People are
+articulated bodies drawn by robot_side.sim.people_layer with exact depth and ids; the depth
+image is what a structured-light sensor makes of the z-buffer (robot_side.sim.depth_sensor);
+color gets sensor noise and the optics' blur.
+
+What is rendered is the caller's choice (``render(..., color=..., depth=...)``): the ids and the
+views (the truth) always; color and depth only when asked, and the same pixels either way.
 
 Pixel convention: pixel i covers [i - 0.5, i + 0.5] with its centre at i, as the camera
 model's ``cx = (w - 1)/2`` assumes; boxes are in those continuous coordinates.
@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Sequence
 
 import cv2
 import numpy as np
@@ -44,6 +45,27 @@ _RAD_SCALE = 100.0  # background radiance is kept as uint8/16 in hundredths
 _PLANE_CELL_M = 0.025
 _FOLDS = np.array([0.93, 0.98, 1.02, 1.07], dtype=np.float32)  # brightness of cloth folds
 _INV_CELL = 1.0 / _PLANE_CELL_M
+
+
+def _blur_radius(sigma: float) -> int:
+    """Half the kernel OpenCV's GaussianBlur picks for 8-bit images at this sigma."""
+    return (int(round(sigma * 3 * 2 + 1)) | 1) // 2 if sigma > 0 else 0
+
+
+class _Windows:
+    """Color regions: their pixel bounds, the larger windows whose pixels they depend on, and a mask of those."""
+
+    def __init__(self, regions: Sequence[tuple[int, int, int, int]], width: int, height: int, margin: int) -> None:
+        self.regions, self.work = [], []
+        self.mask = np.zeros((height, width), dtype=bool)
+        for u0, v0, u1, v1 in regions:
+            c0, r0, c1, r1 = max(int(u0), 0), max(int(v0), 0), min(int(u1), width), min(int(v1), height)
+            if c1 <= c0 or r1 <= r0:
+                continue
+            self.regions.append((r0, r1, c0, c1))
+            work = (max(r0 - margin, 0), min(r1 + margin, height), max(c0 - margin, 0), min(c1 + margin, width))
+            self.work.append(work)
+            self.mask[work[0]:work[1], work[2]:work[3]] = True
 
 
 @dataclass(frozen=True)
@@ -117,12 +139,15 @@ class Renderer:
 
     # -- the frame ----------------------------------------------------------------------------
     def render(self, pose: tuple[float, float, float], looks: list[PersonLook], states: list[PersonState],
-               frame: int, *, color: bool = True, depth: bool = True) -> Rendered:
+               frame: int, *, color: bool = True, depth: bool = True,
+               color_regions: Sequence[tuple[int, int, int, int]] | None = None) -> Rendered:
         """Render the view from the robot pose (x, y, yaw) with people in the given states.
 
         The id buffer and the people's views (the truth) are always made; ``color`` and ``depth`` say whether
-        to make those images too (None in the result when not). What is made does not depend on what else
-        is asked for: the same frame gives the same images either way."""
+        to make those images too (None in the result when not). ``color_regions`` — boxes (u0, v0, u1, v1),
+        pixel bounds with u1, v1 exclusive — asks for the color only there: inside them it is the same as a
+        full render's, outside it is black. What is made does not depend on what else is asked for: the
+        same frame gives the same pixels either way."""
         rng = np.random.default_rng([self.seed, frame, 0xF4A3E])
         noise_at = rng.integers(0, _PAD, size=2)  # drawn first, whatever is rendered, so frames stay the same
         cam = np.array(pose[:2], dtype=np.float64)
@@ -141,18 +166,47 @@ class Renderer:
         positions = np.array([[st.x, st.y] for st in states]).reshape(-1, 2)
         crowd = self.people.crowd(bodies_of(looks, states), palettes, positions)
         z = zb.copy() if depth else None
-        views = self.people.draw(campose, crowd, zb, color=img, depth=z, ids=ids, gain=gain, veil=veil_full)
+        windows = None if color_regions is None else _Windows(color_regions, self.W, self.H,
+                                                               _blur_radius(self.sensors.color_blur_px) + 2)
+        views = self.people.draw(campose, crowd, zb, color=img, depth=z, ids=ids, gain=gain, veil=veil_full,
+                                 color_mask=None if windows is None else windows.mask)
         depth_mm = None
         if depth:
             depth_mm = self.depth_sensor.measure(z, self._hole_chances(bg, ids, looks, crowd, views), rng)
         if img is not None:
-            if self.noise and self.sensors.color_noise > 0:
-                dy, dx = noise_at
+            img = self._camera(img, noise_at, windows)
+        return Rendered(img, depth_mm, ids, views, gain)
+
+    def _camera(self, img: np.ndarray, noise_at: np.ndarray, windows: "_Windows | None") -> np.ndarray:
+        """Sensor noise, then the optics' blur; over the whole image or only the asked-for windows."""
+        dy, dx = noise_at
+        noisy = self.noise and self.sensors.color_noise > 0
+        blur = self.sensors.color_blur_px
+        if windows is None:
+            if noisy:
                 cv2.add(img, self._noise_pos[dy:dy + self.H, dx:dx + self.W], dst=img)
                 cv2.subtract(img, self._noise_neg[dy:dy + self.H, dx:dx + self.W], dst=img)
-            if self.sensors.color_blur_px > 0:
-                img = cv2.GaussianBlur(img, (0, 0), self.sensors.color_blur_px)
-        return Rendered(img, depth_mm, ids, views, gain)
+            return cv2.GaussianBlur(img, (0, 0), blur) if blur > 0 else img
+        out = np.zeros_like(img)
+        for (r0, r1, c0, c1), (w0, w1, x0, x1) in zip(windows.regions, windows.work):
+            crop = img[w0:w1, x0:x1].copy()  # the region and a margin: the blur reads that far
+            if noisy:
+                cv2.add(crop, self._noise_pos[dy + w0:dy + w1, dx + x0:dx + x1], dst=crop)
+                cv2.subtract(crop, self._noise_neg[dy + w0:dy + w1, dx + x0:dx + x1], dst=crop)
+            if blur > 0:
+                crop = self._blur_window(crop, (w0, w1, x0, x1))
+            out[r0:r1, c0:c1] = crop[r0 - w0:r1 - w0, c0 - x0:c1 - x0]
+        return out
+
+    def _blur_window(self, crop: np.ndarray, window: tuple[int, int, int, int]) -> np.ndarray:
+        """The blur of a window as the whole image's blur gives it inside (the image's own border reflects)."""
+        w0, w1, x0, x1 = window
+        r = _blur_radius(self.sensors.color_blur_px)
+        # Where the window is the image's border, reflect as the full image does; elsewhere the margin is real.
+        pad = (r if w0 == 0 else 0, r if w1 == self.H else 0, r if x0 == 0 else 0, r if x1 == self.W else 0)
+        padded = cv2.copyMakeBorder(crop, *pad, cv2.BORDER_REFLECT_101)
+        blurred = cv2.GaussianBlur(padded, (0, 0), self.sensors.color_blur_px)
+        return blurred[pad[0]:pad[0] + crop.shape[0], pad[2]:pad[2] + crop.shape[1]]
 
     def _hole_chances(self, bg: "_Background", ids: np.ndarray, looks: list[PersonLook], crowd: Crowd,
                       views: list[PersonView]) -> HoleChances:
