@@ -41,6 +41,7 @@ DATA = Path(os.environ.get("HEELER_DATA", Path(__file__).resolve().parents[2] / 
                     reason="needs ../shared/data/tud_stadtmitte (set HEELER_DATA)")
 def test_the_real_detector_misses_slivers_and_finds_most_of_a_person(monkeypatch) -> None:
     monkeypatch.setattr(truncation, "TUD", DATA / "tud_stadtmitte")
-    recall, people = truncation.measure(make_detector(DetectorSection()), range(1, 180, 45), (0.15, 0.9, 1.0))
+    recall, people = truncation.measure(make_detector(DetectorSection()), truncation.tud_frames(range(1, 180, 45)),
+                                        (0.15, 0.9, 1.0))
     assert people >= 4
     assert recall[0] < 0.2 and recall[1] > 0.6 and recall[2] > 0.6

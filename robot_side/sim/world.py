@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -35,8 +35,8 @@ class SimFrame:
     frame: int
     time_s: float
     stamp_ns: int
-    color: np.ndarray
-    depth_mm: np.ndarray
+    color: np.ndarray | None  # None when not rendered (SimWorld.render(color=False))
+    depth_mm: np.ndarray | None
     ids: np.ndarray
     truth: Any  # heeler_msgs/SimTruth
     rendered: Rendered
@@ -98,11 +98,14 @@ class SimWorld:
         with self._lock:
             return self.time_s, (self.robot.x, self.robot.y, self.robot.yaw), self.states()
 
-    def render(self, stamp_ns: int) -> SimFrame:
-        """Render the camera at the current time; its truth carries the same stamp."""
+    def render(self, stamp_ns: int, *, color: bool = True, depth: bool = True,
+               color_regions: Sequence[tuple[int, int, int, int]] | None = None) -> SimFrame:
+        """Render the camera at the current time; its truth carries the same stamp. ``color``/``depth`` False leave
+        that image out (None), ``color_regions`` renders color only in those boxes (see Renderer.render)."""
         t, pose, states = self._snapshot()
         self.frames += 1
-        out = self.renderer.render(pose, self.looks, states, self.frames)
+        out = self.renderer.render(pose, self.looks, states, self.frames, color=color, depth=depth,
+                                   color_regions=color_regions)
         truth = truth_message(self, out, states, pose, t, stamp_ns, self.frames)
         return SimFrame(self.frames, t, stamp_ns, out.color, out.depth_mm, out.ids, truth, out)
 
