@@ -181,7 +181,9 @@ def _limbs(a: np.ndarray, b: np.ndarray, radius_r: np.ndarray, radius_f: np.ndar
     length = np.linalg.norm(d, axis=-1, keepdims=True)
     ax = d / length
     side = _unit(np.array([1.0, 0.0, 0.0]) - ax[..., :1] * ax)
-    third = np.cross(ax, side)
+    a0, a1, a2 = ax[..., 0], ax[..., 1], ax[..., 2]  # ax × side, written out (np.cross costs more than the body)
+    s0, s1, s2 = side[..., 0], side[..., 1], side[..., 2]
+    third = np.stack([a1 * s2 - a2 * s1, a2 * s0 - a0 * s2, a0 * s1 - a1 * s0], axis=-1)
     cols = [side * radius_r[..., None], third * radius_f[..., None], ax * (length / 2.0 + overlap[..., None])]
     return (a + b) / 2.0, np.stack(cols, axis=-1)
 
