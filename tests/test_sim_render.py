@@ -117,7 +117,7 @@ def test_same_seed_same_frames_other_seed_other_frames():
     assert [(p.x, p.y) for p in a[-1].truth.people] != [(p.x, p.y) for p in c[-1].truth.people]
 
 
-def test_color_asked_for_in_regions_is_the_full_renders_there():
+def test_color_and_depth_asked_for_in_regions_are_the_full_renders_there():
     from robot_side.sim.rig import TrailRig
     from robot_side.sim.world import SimWorld
 
@@ -134,13 +134,16 @@ def test_color_asked_for_in_regions_is_the_full_renders_there():
         if v.visible_px:  # each person's torso band, as the identifier reads it
             u0, v0, u1, v1 = (int(c + 0.5) for c in v.box)
             regions.append((u0, v0 + (v1 - v0) // 5, u1, v0 + (v1 - v0) // 2))
-    assert len(regions) >= 4
+            regions.append((u1, v0, u1 + 40, v1))  # beside them, where their projector shadow falls
+    assert len(regions) >= 5
     w = world()
-    part = w.renderer.render(w.pose(), w.looks, w.states(), 5, color_regions=regions)
+    part = w.renderer.render(w.pose(), w.looks, w.states(), 5, color_regions=regions, depth_regions=regions)
     for u0, v0, u1, v1 in regions:
         assert np.array_equal(part.color[v0:v1, u0:u1], full.color[v0:v1, u0:u1]), (u0, v0, u1, v1)
+        assert np.array_equal(part.depth_mm[v0:v1, u0:u1], full.depth_mm[v0:v1, u0:u1]), (u0, v0, u1, v1)
     outside = np.ones(full.ids.shape, dtype=bool)
     for u0, v0, u1, v1 in regions:
         outside[v0:v1, u0:u1] = False
-    assert not part.color[outside].any()  # black where color was not asked for
-    assert np.array_equal(part.ids, full.ids) and np.array_equal(part.depth_mm, full.depth_mm)
+    assert not part.color[outside].any() and not part.depth_mm[outside].any()  # nothing where nothing was asked
+    assert (full.depth_mm[outside] > 0).mean() > 0.5  # (a full render has depth there)
+    assert np.array_equal(part.ids, full.ids) and part.views == full.views

@@ -140,14 +140,15 @@ class Renderer:
     # -- the frame ----------------------------------------------------------------------------
     def render(self, pose: tuple[float, float, float], looks: list[PersonLook], states: list[PersonState],
                frame: int, *, color: bool = True, depth: bool = True,
-               color_regions: Sequence[tuple[int, int, int, int]] | None = None) -> Rendered:
+               color_regions: Sequence[tuple[int, int, int, int]] | None = None,
+               depth_regions: Sequence[tuple[int, int, int, int]] | None = None) -> Rendered:
         """Render the view from the robot pose (x, y, yaw) with people in the given states.
 
         The id buffer and the people's views (the truth) are always made; ``color`` and ``depth`` say whether
         to make those images too (None in the result when not). ``color_regions`` — boxes (u0, v0, u1, v1),
         pixel bounds with u1, v1 exclusive — asks for the color only there: inside them it is the same as a
-        full render's, outside it is black. What is made does not depend on what else is asked for: the
-        same frame gives the same pixels either way."""
+        full render's, outside it is black; ``depth_regions`` the same for the depth (0 outside). What is made
+        does not depend on what else is asked for: the same frame gives the same pixels either way."""
         rng = np.random.default_rng([self.seed, frame, 0xF4A3E])
         noise_at = rng.integers(0, _PAD, size=2)  # drawn first, whatever is rendered, so frames stay the same
         cam = np.array(pose[:2], dtype=np.float64)
@@ -172,7 +173,8 @@ class Renderer:
                                  color_mask=None if windows is None else windows.mask)
         depth_mm = None
         if depth:
-            depth_mm = self.depth_sensor.measure(z, self._hole_chances(bg, ids, looks, crowd, views), rng)
+            depth_mm = self.depth_sensor.measure(z, self._hole_chances(bg, ids, looks, crowd, views), rng,
+                                                 depth_regions)
         if img is not None:
             img = self._camera(img, noise_at, windows)
         return Rendered(img, depth_mm, ids, views, gain)

@@ -99,13 +99,15 @@ class SimWorld:
             return self.time_s, (self.robot.x, self.robot.y, self.robot.yaw), self.states()
 
     def render(self, stamp_ns: int, *, color: bool = True, depth: bool = True,
-               color_regions: Sequence[tuple[int, int, int, int]] | None = None) -> SimFrame:
+               color_regions: Sequence[tuple[int, int, int, int]] | None = None,
+               depth_regions: Sequence[tuple[int, int, int, int]] | None = None) -> SimFrame:
         """Render the camera at the current time; its truth carries the same stamp. ``color``/``depth`` False leave
-        that image out (None), ``color_regions`` renders color only in those boxes (see Renderer.render)."""
+        that image out (None); ``color_regions``/``depth_regions`` render it only in those boxes (see
+        Renderer.render)."""
         t, pose, states = self._snapshot()
         self.frames += 1
         out = self.renderer.render(pose, self.looks, states, self.frames, color=color, depth=depth,
-                                   color_regions=color_regions)
+                                   color_regions=color_regions, depth_regions=depth_regions)
         truth = truth_message(self, out, states, pose, t, stamp_ns, self.frames)
         return SimFrame(self.frames, t, stamp_ns, out.color, out.depth_mm, out.ids, truth, out)
 
