@@ -205,37 +205,11 @@ def _col(v: np.ndarray) -> np.ndarray:
     return np.repeat(v[:, None], 2, axis=1)
 
 
-def local_parts(poses: list[Pose], builds: list[Build]) -> tuple[np.ndarray, np.ndarray]:
-    """Centres (P, K, 3) and semi-axes (P, K, 3, 3) of the bodies in their own frames (r, f, z)."""
-    H = np.array([p.height_m for p in poses])
-    s = H / REFERENCE_HEIGHT_M
-    w = np.array([b.width for b in builds]) * s
-    g = np.array([b.girth for b in builds]) * s
-    hd = np.array([b.head for b in builds]) * s
-    legs = np.array([b.legs for b in builds])
-    up = np.array([p.bob_m for p in poses])
-    ph = np.array([p.phase for p in poses])
-    gait = np.array([p.gait for p in poses])
-    n = len(poses)
-    zero = np.zeros(n)
-    head_c = np.stack([zero, zero + 0.004, _HEAD_Z * H + up], axis=1)
-    head_a = _diag(0.077 * hd, 0.096 * hd, 0.116 * hd)
-    torso_c = np.stack([zero, zero, 0.69 * H + up], axis=1)
-    torso_a = _diag(0.17 * w, 0.105 * g, 0.21 * s)
-    # Per side (P, 2): arms swing opposite the leg of their side, the elbow bending as the arm swings forward.
-    swing = _SIGN * np.sin(ph)[:, None]
-    shoulder = np.stack([_SIDE * _col(0.168 * w), _col(zero - 0.01), _col(_SHOULDER_Z * H + up - 0.038 * s)], axis=-1)
-    arm_a = -swing * _ARM_SWING * gait[:, None]
-    d_up = _sagittal(arm_a, np.broadcast_to(_SIDE * math.sin(_ARM_SPREAD), arm_a.shape))
-    elbow = shoulder + d_up * (_UPPER_ARM * H)[:, None, None]
-    fore_a = arm_a + _ELBOW_BASE + _ELBOW_SWING * gait[:, None] * np.maximum(0.0, -swing)
-    d_fore = _sagittal(fore_a, np.broadcast_to(_SIDE * math.sin(_ARM_SPREAD * 0.5), fore_a.shape))
-    wrist = elbow + d_fore * (_FOREARM * H)[:, None, None]
-    upper = _limbs(shoulder, elbow, _col(0.049 * g), _col(0.052 * g), _col(0.03 * s))
-    fore = _limbs(elbow, wrist, _col(0.040 * g), _col(0.043 * g), _col(0.02 * s))
-    hand = _limbs(wrist - d_fore * _col(0.01 * s)[..., None], wrist + d_fore * _col(0.17 * s)[..., None],
-                  _col(0.026 * s), _col(0.047 * s), _col(zero))
-    # Legs: the hip swings the thigh, the knee bends most in mid-swing (the leg passing forward), the foot level.
+def _legs(H: np.ndarray, w: np.ndarray, g: np.ndarray, s: np.ndarray, legs: np.ndarray, up: np.ndarray,
+          ph: np.ndarray, gait: np.ndarray, swing: np.ndarray) -> tuple:
+    """Thighs and shins (centres, axes) and feet (centres, axes), (P, 2, ...): the hip swings the thigh, the knee
+    bends most in mid-swing (the leg passing forward), the foot stays level."""
+    zero = np.zeros(len(H))
     hip_z = _HIP_Z * H * legs + 0.6 * up
     hip = np.stack([_SIDE * _col(0.088 * w), _col(zero), _col(hip_z)], axis=-1)
     hip_a = swing * _HIP_SWING * gait[:, None]
@@ -249,6 +223,41 @@ def local_parts(poses: list[Pose], builds: list[Build]) -> tuple[np.ndarray, np.
     shin = _limbs(knee, ankle, _col(0.050 * g), _col(0.055 * g), _col(0.03 * s))
     foot_c = ankle + np.stack([_col(zero), _col(0.055 * s), _col(-0.028 * s)], axis=-1)
     foot_a = _diag(_col(0.046 * s), _col(0.125 * s), _col(0.042 * s))
+    return thigh, shin, foot_c, foot_a
+
+
+def _scalars(poses: list[Pose], builds: list[Build]) -> tuple[np.ndarray, ...]:
+    """Per person (P,): stature, scale, width, girth, head and leg factors, bob, gait phase and amplitude, swing."""
+    H = np.array([p.height_m for p in poses])
+    s = H / REFERENCE_HEIGHT_M
+    ph = np.array([p.phase for p in poses])
+    return (H, s, np.array([b.width for b in builds]) * s, np.array([b.girth for b in builds]) * s,
+            np.array([b.head for b in builds]) * s, np.array([b.legs for b in builds]),
+            np.array([p.bob_m for p in poses]), ph, np.array([p.gait for p in poses]), _SIGN * np.sin(ph)[:, None])
+
+
+def local_parts(poses: list[Pose], builds: list[Build]) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (P, K, 3) and semi-axes (P, K, 3, 3) of the bodies in their own frames (r, f, z)."""
+    H, s, w, g, hd, legs, up, ph, gait, swing = _scalars(poses, builds)
+    n = len(poses)
+    zero = np.zeros(n)
+    head_c = np.stack([zero, zero + 0.004, _HEAD_Z * H + up], axis=1)
+    head_a = _diag(0.077 * hd, 0.096 * hd, 0.116 * hd)
+    torso_c = np.stack([zero, zero, 0.69 * H + up], axis=1)
+    torso_a = _diag(0.17 * w, 0.105 * g, 0.21 * s)
+    # Per side (P, 2): arms swing opposite the leg of their side, the elbow bending as the arm swings forward.
+    shoulder = np.stack([_SIDE * _col(0.168 * w), _col(zero - 0.01), _col(_SHOULDER_Z * H + up - 0.038 * s)], axis=-1)
+    arm_a = -swing * _ARM_SWING * gait[:, None]
+    d_up = _sagittal(arm_a, np.broadcast_to(_SIDE * math.sin(_ARM_SPREAD), arm_a.shape))
+    elbow = shoulder + d_up * (_UPPER_ARM * H)[:, None, None]
+    fore_a = arm_a + _ELBOW_BASE + _ELBOW_SWING * gait[:, None] * np.maximum(0.0, -swing)
+    d_fore = _sagittal(fore_a, np.broadcast_to(_SIDE * math.sin(_ARM_SPREAD * 0.5), fore_a.shape))
+    wrist = elbow + d_fore * (_FOREARM * H)[:, None, None]
+    upper = _limbs(shoulder, elbow, _col(0.049 * g), _col(0.052 * g), _col(0.03 * s))
+    fore = _limbs(elbow, wrist, _col(0.040 * g), _col(0.043 * g), _col(0.02 * s))
+    hand = _limbs(wrist - d_fore * _col(0.01 * s)[..., None], wrist + d_fore * _col(0.17 * s)[..., None],
+                  _col(0.026 * s), _col(0.047 * s), _col(zero))
+    thigh, shin, foot_c, foot_a = _legs(H, w, g, s, legs, up, ph, gait, swing)
     centres = np.concatenate([head_c[:, None], torso_c[:, None], upper[0], fore[0], hand[0], thigh[0], shin[0], foot_c],
                              axis=1)
     axes = np.concatenate([head_a[:, None], torso_a[:, None], upper[1], fore[1], hand[1], thigh[1], shin[1], foot_a],
@@ -256,27 +265,44 @@ def local_parts(poses: list[Pose], builds: list[Build]) -> tuple[np.ndarray, np.
     return centres, axes
 
 
+def _rotations(poses: list[Pose]) -> tuple[np.ndarray, np.ndarray]:
+    """Each person's rotation (P, 3, 3) — columns: where the local r, f, z axes point in the world (r is to the
+    right of the heading f) — and floor offset (P, 3)."""
+    c = np.cos([p.heading for p in poses])
+    s = np.sin([p.heading for p in poses])
+    rot = np.zeros((len(poses), 3, 3))
+    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1], rot[:, 2, 2] = s, c, -c, s, 1.0
+    return rot, np.array([[p.x, p.y, 0.0] for p in poses])
+
+
 def bodies(poses: list[Pose], builds: list[Build]) -> Bodies:
     """Everyone's body parts in world coordinates (all people at once)."""
     if not poses:
         return Bodies(np.zeros((0, N_PARTS, 3)), np.zeros((0, N_PARTS, 3, 3)), [])
     centres, axes = local_parts(poses, builds)
-    c = np.cos([p.heading for p in poses])
-    s = np.sin([p.heading for p in poses])
-    rot = np.zeros((len(poses), 3, 3))
-    # Columns: where the local r, f, z axes point in the world (r is to the right of the heading f).
-    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1], rot[:, 2, 2] = s, c, -c, s, 1.0
-    offset = np.array([[p.x, p.y, 0.0] for p in poses])
+    rot, offset = _rotations(poses)
     world_c = np.einsum("pij,pkj->pki", rot, centres) + offset[:, None, :]
     world_a = rot[:, None] @ axes
     torsos = [Torso(p.x, p.y, p.heading, p.bob_m, torso_shape(p.height_m, b)) for p, b in zip(poses, builds)]
     return Bodies(world_c, world_a, torsos)
 
 
+def shins(poses: list[Pose], builds: list[Build], height_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where everyone's shins cross the horizontal plane at ``height_m`` (for the LiDAR): centres (2P, 2) and
+    radii (2P,), as :func:`shin_circles` of the whole bodies gives them, computing the legs only."""
+    H, s, w, g, _, legs, up, ph, gait, swing = _scalars(poses, builds)
+    _, (shin_c, shin_a), _, _ = _legs(H, w, g, s, legs, up, ph, gait, swing)
+    rot, offset = _rotations(poses)
+    world_c = np.einsum("pij,pkj->pki", rot, shin_c) + offset[:, None, :]
+    return _crossing(world_c.reshape(-1, 3), (rot[:, None] @ shin_a).reshape(-1, 3, 3), height_m)
+
+
 def shin_circles(b: Bodies, height_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Where each shin crosses the horizontal plane at ``height_m``: centres (2P, 2) and radii (2P,)."""
-    c = b.centres[:, SHIN_PARTS].reshape(-1, 3)
-    ax = b.axes[:, SHIN_PARTS].reshape(-1, 3, 3)
+    return _crossing(b.centres[:, SHIN_PARTS].reshape(-1, 3), b.axes[:, SHIN_PARTS].reshape(-1, 3, 3), height_m)
+
+
+def _crossing(c: np.ndarray, ax: np.ndarray, height_m: float) -> tuple[np.ndarray, np.ndarray]:
     long = ax[:, :, 2]
     t = np.clip((height_m - c[:, 2]) / np.where(np.abs(long[:, 2]) > 1e-9, long[:, 2], 1e-9), -1.0, 1.0)
     p = c + t[:, None] * long

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robot_side.sim import colors
-from robot_side.sim.body import Bodies, Build, Pose, bodies, shin_circles
+from robot_side.sim.body import Bodies, Build, Pose, bodies, shins
 from robot_side.sim.scenario import PersonSpec
 
 STEP_LENGTH_M = 0.62
@@ -129,4 +129,4 @@ def leg_circles(looks: list[PersonLook], states: list[PersonState], height_m: fl
     """Centres (2P, 2) and radii (2P,) of everyone's shins where they cross ``height_m``, for the LiDAR."""
     if not states:
         return np.zeros((0, 2)), np.zeros(0)
-    return shin_circles(bodies_of(looks, states), height_m)
+    return shins([pose_of(look, st) for look, st in zip(looks, states)], [look.proportions for look in looks], height_m)
