@@ -12,12 +12,14 @@ from pathlib import Path
 from typing import Sequence
 
 from common.config.access import AccessControlSection
+from common.config.appearance import AppearanceSection
 from common.config.camera import CameraSection, CodecSection
 from common.config.follow import ControlSection, PerceptionSection
 from common.config.identifier import IdentifierSection
 from common.config.loader import build, describe, load, section
 from common.config.perception import DetectorSection, TrackerSection
 from common.config.recording import RecordingSection
+from common.config.ros import RosSection
 from common.config.robot import BaseSection, CameraSourceSection, LidarSection, RoboClawSection, SafetySection
 from common.config.sim import OracleSection, SimSection
 from common.config.transport import EndpointsSection, RobotSection, ZenohSection
@@ -43,6 +45,7 @@ class HeelerConfig:
     status: StatusSection = section(StatusSection, doc="Diagnostics")
     detector: DetectorSection = section(DetectorSection, doc="Person detector")
     tracker: TrackerSection = section(TrackerSection, doc="Multi-person tracker")
+    appearance: AppearanceSection = section(AppearanceSection, doc="Appearance descriptor shared by tracker and identifier")
     sim: SimSection = section(SimSection, doc="Simulator (camera, LiDAR and base of the embedded default)")
     oracle: OracleSection = section(OracleSection, doc="Oracle detector: boxes from the simulator's truth")
     access_control: AccessControlSection = section(AccessControlSection, doc="Who may drive or watch which robot")
@@ -51,6 +54,7 @@ class HeelerConfig:
     perception: PerceptionSection = section(PerceptionSection, doc="Perception stage: target selection and what the identifier sees")
     control: ControlSection = section(ControlSection, doc="Follow controller: distance, turning, limits, search")
     ui: UiSection = section(UiSection, doc="Browser UI: live view, target selection, e-stop")
+    ros: RosSection = section(RosSection, doc="How heeler appears to ROS 2: key expressions, graph, tf frames")
 
 
 def load_config(path: str | Path | None, *, overrides: Sequence[str] = ()) -> HeelerConfig:
