@@ -191,6 +191,10 @@ def _groups(results: Sequence[Result]) -> dict[str, list[RunRow]]:
 
 
 def main(args: Any) -> int:
+    if args.plots is not None:
+        from bench.plots import require_pyplot
+
+        require_pyplot()  # a missing matplotlib is said now (exit 2), not after the whole run
     groups = DEFAULT_GROUPS if not args.scenarios else tuple(
         (s.strip(), f) for s in args.scenarios.split(",") if s.strip() for f in args.features)
     jobs = jobs_for(groups, args.runs, plots=args.plots is not None, config=args.config, overrides=args.overrides)
