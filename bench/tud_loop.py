@@ -3,11 +3,11 @@
     python bench/tud_loop.py [--gt] [--json OUT] [--set KEY=VALUE ...]
 
 179 frames (640×480, no depth) of ten people walking, many in similar dark jackets, with MOT15 ground
-truth (``../shared/data/tud_stadtmitte``). The per-frame loop is heeler's own, through public APIs
-only — ``make_detector`` → ``Tracker.update`` → the confirmed tracks seen in the frame (as perception
-gives them) → ``TargetIdentifier.select``/``update`` — so a product command (``heeler track``) can wrap
-:func:`people_in_frame` and :func:`identify` as they are. Detection and tracking do not depend on who is
-followed, so they run once; the identifier then follows each person in a pass of its own.
+truth (``../shared/data/tud_stadtmitte``). The per-frame loop is heeler's own: ``heeler track``'s
+(:class:`workstation_side.track.loop.TrackLoop`, the workstation's perception stage fed frame by frame), so
+``heeler track FOLDER --track ID@FRAME --gt gt.txt --fps 25`` reports what this bench reports for that person
+(tests/test_track_cli.py). Detection does not depend on who is followed, so the detector runs once and each
+person's pass replays its boxes; tracking and identification run in every pass.
 
 Per ground-truth id: it is selected as the track that best overlaps its box at the first frame where some
 track does (the operator's click), then from there on, over its visible frames (it is in the truth):
@@ -30,7 +30,7 @@ import json
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -51,19 +51,49 @@ Frames = dict[int, tuple[np.ndarray, np.ndarray]]  # frame → (ids (N,), boxes 
 
 # -- the per-frame loop (public APIs only) ---------------------------------------------------------
 
-def people_in_frame(detector: Any, tracker: Any, image: np.ndarray, *, confirmed_only: bool = True
-                    ) -> tuple[np.ndarray, np.ndarray]:
-    """Detect and track one frame; the ids and boxes of the tracks seen in it (what the identifier gets)."""
-    tracks = tracker.update(detector.detect(image))
-    people = [t for t in tracks if t.visible and (t.confirmed or not confirmed_only)]
-    return (np.array([t.track_id for t in people], dtype=np.int64),
-            np.array([t.box for t in people], dtype=np.float64).reshape(-1, 4))
+class Detected(dict):
+    """Frames of the tracks given to the identifier (frame → ids, boxes), with the detector's boxes of each frame."""
+
+    def __init__(self, people: Frames, detections: Mapping[int, Any]) -> None:
+        super().__init__(people)
+        self.detections = detections
+
+
+class Replayed:
+    """A detector that gives back recorded detections, frame after frame."""
+
+    def __init__(self, found: Iterable[Any]) -> None:
+        self._next = iter(found)
+
+    def detect(self, image: np.ndarray) -> Any:
+        return next(self._next)
+
+
+def follow(cfg: HeelerConfig, images: Mapping[int, np.ndarray], detections: Mapping[int, Any], choice: Any,
+           fps: float = FPS) -> Iterator[Any]:
+    """``heeler track``'s loop over the frames in order, the detector's boxes replayed: TrackedFrames."""
+    from common.frames import CameraFrame
+    from workstation_side.track.loop import TrackLoop
+    from workstation_side.track.sources import InputFrame, stamp_of
+
+    frames = sorted(images)
+    loop = TrackLoop(cfg, choice, detector=Replayed(detections[f] for f in frames))
+    return loop.run(InputFrame(f, CameraFrame(stamp_of(f, fps), f, images[f], None)) for f in frames)
 
 
 def identify(cfg: HeelerConfig, images: Mapping[int, np.ndarray], people: Frames, *, start: int, track_id: int,
              fps: float = FPS) -> dict[int, int | None]:
-    """Follow ``track_id`` selected at frame ``start``: the identifier's target track in every frame from there."""
+    """Follow ``track_id`` selected at frame ``start``: the identifier's target track in every frame from there.
+
+    Detected people go through ``heeler track``'s loop; ground-truth boxes and ids straight to the identifier."""
     from workstation_side.identifier import Observation, TargetIdentifier
+    from workstation_side.perception.messages import has_target
+    from workstation_side.track.loop import Choice
+
+    if isinstance(people, Detected):
+        return {t.number: int(t.target.track_id) if has_target(t.target) else None
+                for t in follow(cfg, images, people.detections, Choice("track", start, track_id=track_id), fps)
+                if t.number >= start}
 
     ident = TargetIdentifier(cfg.identifier, CameraModel.from_config(cfg.camera))
     named: dict[int, int | None] = {}
@@ -165,14 +195,17 @@ def load(folder: Path = DATA) -> tuple[dict[int, np.ndarray], Frames]:
     return images, truth
 
 
-def detected_people(cfg: HeelerConfig, images: Mapping[int, np.ndarray]) -> Frames:
-    """The packaged detector and the tracker over every frame, in order."""
+def detected_people(cfg: HeelerConfig, images: Mapping[int, np.ndarray]) -> Detected:
+    """The packaged detector over every frame, and the tracks perception gives the identifier, in order."""
     from workstation_side.detection import make_detector
-    from workstation_side.tracking import Tracker
 
-    detector, tracker = make_detector(cfg.detector), Tracker(cfg.tracker)
-    return {f: people_in_frame(detector, tracker, images[f], confirmed_only=cfg.perception.confirmed_only)
-            for f in sorted(images)}
+    detector = make_detector(cfg.detector)
+    found = {f: detector.detect(images[f]) for f in sorted(images)}
+    people = {t.number: (np.array([p.track_id for p in t.target.people], dtype=np.int64),
+                         np.array([[p.u_min, p.v_min, p.u_max, p.v_max] for p in t.target.people],
+                                  dtype=np.float64).reshape(-1, 4))
+              for t in follow(cfg, images, found, None)}
+    return Detected(people, found)
 
 
 def evaluate(cfg: HeelerConfig, images: Mapping[int, np.ndarray], truth: Frames, *, gt: bool = False,

@@ -125,7 +125,7 @@ def _run(args: argparse.Namespace) -> int:
     if truth is not None:
         for line in judge(truth, states, match_iou=args.match_iou).lines():
             print(line)
-    return 0
+    return 0 if loop.selected_at is not None else 1  # nobody followed: the outputs show no target
 
 
 TRACK = Command(
