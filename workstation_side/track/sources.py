@@ -220,6 +220,7 @@ def _open_bag(path: Path, *, robot: str | None) -> Input:
     bag = Bag(path)
     colours: dict[str, list[Any]] = {}  # namespace → colour messages' (first message, stamps)
     infos: dict[str, Any] = {}
+    with_depth: set[str] = set()
     for msg in bag.messages():
         ns = _robot_of(msg.topic, keys.COLOR.name)
         if ns is not None:
@@ -228,6 +229,9 @@ def _open_bag(path: Path, *, robot: str | None) -> Input:
         ns = _robot_of(msg.topic, keys.CAMERA_INFO.name)
         if ns is not None and ns not in infos:
             infos[ns] = m.decode(msg.data, msg.type)
+        ns = _robot_of(msg.topic, keys.DEPTH.name)
+        if ns is not None:
+            with_depth.add(ns)
     if not colours:
         raise InputError(f"{path}: this recording has no colour images ({keys.COLOR.name})")
     if robot is None and len(colours) > 1:
@@ -246,16 +250,24 @@ def _open_bag(path: Path, *, robot: str | None) -> Input:
     def frames() -> Iterator[InputFrame]:
         pairer = FramePairer(shape=(h, w))
         odometry: list[Any] = []
+        held: list[tuple[Any, Any, int]] | None = []  # colour before the first depth of a bag with depth: wait for it
         n = 0
         for msg in bag.messages(topics=lambda name: name in topics):
             topic, decoded = topics[msg.topic], m.decode(msg.data, msg.type)
             if topic is keys.ODOM:
                 odometry.append(decoded)
                 continue
-            for _, frame in pairer.handle(topic, decoded, msg.log_ns):
-                n += 1
-                yield InputFrame(n, _copied(frame), tuple(odometry))
-                odometry.clear()
+            if topic is keys.COLOR and ns in with_depth and held is not None:
+                held.append((topic, decoded, msg.log_ns))
+                continue
+            arrivals = [(topic, decoded, msg.log_ns)]
+            if topic is keys.DEPTH and held is not None:
+                arrivals, held = arrivals + held, None
+            for arrival in arrivals:
+                for _, frame in pairer.handle(*arrival):
+                    n += 1
+                    yield InputFrame(n, _copied(frame), tuple(odometry))
+                    odometry.clear()
         opened.unpaired = pairer.unpaired_dropped
 
     opened._iterate = frames
