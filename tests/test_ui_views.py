@@ -11,12 +11,13 @@ import pytest
 
 from common import messages as m
 from common.config import load_config
+from common.depth_colors import depth_colormap
 from common.errors import ConfigError
 from tests.conftest import REPO
 from tests.ui_util import message
 from workstation_side.detection.messages import detections_message
 from workstation_side.detection.types import Detections
-from workstation_side.ui import framing, views
+from workstation_side.ui import framing, palette, views
 from workstation_side.ui.commands import BadCommand, estop_command, select_command
 from workstation_side.ui.service import parse_address
 
@@ -102,11 +103,34 @@ def test_status_view_one_entry_per_name() -> None:
 
 def test_depth_colormap_near_red_far_blue_invalid_black() -> None:
     depth = np.array([[0, 500, 5500]], np.uint16)  # none, 0.5 m, 5.5 m of a 6 m scale
-    bgr = views.depth_colormap(depth, max_m=6.0)
+    bgr = depth_colormap(depth, max_m=6.0)
     assert bgr[0, 0].tolist() == [0, 0, 0]
     b_near, _, r_near = bgr[0, 1].astype(int)
     b_far, _, r_far = bgr[0, 2].astype(int)
     assert r_near > 150 > b_near and b_far > r_far
+
+
+def test_one_depth_colour_map_everywhere() -> None:
+    """The simulator's contact sheet and looks colour depth as the page does (they ran opposite ways)."""
+    from robot_side.sim.looks import depth_view
+
+    depth = np.tile(np.arange(0, 8000, 16, dtype=np.uint16), (4, 1))
+    assert np.array_equal(depth_view(depth, max_mm=8000), depth_colormap(depth, max_m=8.0))
+    b_near, _, r_near = depth_view(depth)[0, 40].astype(int)  # 0.64 m
+    assert r_near > 150 > b_near
+    # The page's legend: a gradient from near (red) to far (blue) in the same map's colours.
+    css = (REPO / "workstation_side" / "ui" / "static" / "style.css").read_text()
+    stops = re.search(r"\.turbo \{[^}]*linear-gradient\(to right, ([^)]*)\)", css).group(1).split(", ")
+    first, last = (tuple(int(c[i:i + 2], 16) for i in (1, 3, 5)) for c in (stops[0], stops[-1]))
+    assert first[0] > first[2] and last[2] > last[0]  # red near, blue far
+
+
+def test_the_pages_overlay_colours_are_the_palettes() -> None:
+    """heeler track's videos draw people in the page's colours: both read workstation_side/ui/palette.py's."""
+    app_js = (REPO / "workstation_side" / "ui" / "static" / "app.js").read_text()
+    found = re.search(r'const COLORS = \{target: "(#\w+)", last: "(#\w+)", other: "(#\w+)"\};', app_js)
+    assert found and found.groups() == (palette.TARGET, palette.LAST, palette.OTHER)
+    assert palette.bgr("#2ecc40") == (0x40, 0xCC, 0x2E)
 
 
 def test_frame_layout_matches_the_page() -> None:

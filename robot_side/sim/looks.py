@@ -15,6 +15,7 @@ import numpy as np
 
 from common import messages as m
 from common.config import HeelerConfig
+from common.depth_colors import depth_colormap
 from common.errors import ConfigError
 from robot_side.sim.rig import TrailRig
 from robot_side.sim.world import SimFrame, SimWorld
@@ -24,10 +25,8 @@ VIDEO_SUFFIXES = {".mp4": "mp4v", ".avi": "MJPG"}
 
 
 def depth_view(depth_mm: np.ndarray, *, max_mm: int = 8000) -> np.ndarray:
-    """A depth image as a BGR color map, invalid pixels black."""
-    view = cv2.applyColorMap(cv2.convertScaleAbs(depth_mm, alpha=255.0 / max_mm), cv2.COLORMAP_TURBO)
-    view[depth_mm == 0] = 0
-    return view
+    """A depth image in heeler's one depth colour map (the page's: near red, far blue, invalid black)."""
+    return depth_colormap(depth_mm, max_m=max_mm / 1000.0)
 
 
 def side_by_side(f: SimFrame) -> np.ndarray:

@@ -19,6 +19,7 @@ from typing import Any, Callable
 from common import keys
 from common.codecs import ImageCodec
 from common.config.ui import UiSection
+from common.depth_colors import depth_colormap
 from common.keys import Topic
 from common.transport import SampleInfo, Subscription, Wire
 from workstation_side.stream_stats import StreamStats
@@ -167,7 +168,7 @@ class RobotFeed:
         period = 1.0 / self.ui.depth_fps
         on_time = now < self._next_depth_s + period
         self._next_depth_s = (self._next_depth_s if on_time else now) + period
-        bgr = views.depth_colormap(ImageCodec.depth_from_message(msg), max_m=self.ui.depth_max_m)
+        bgr = depth_colormap(ImageCodec.depth_from_message(msg), max_m=self.ui.depth_max_m)
         self.depth_views += 1
         self._image("depth", msg, info, 1.0, views.encode_jpeg(bgr, quality=self.ui.reencode_quality))
 

@@ -1,4 +1,4 @@
-"""What the page is sent: heeler's messages as small JSON-ready dicts, and the depth colour map.
+"""What the page is sent: heeler's messages as small JSON-ready dicts, and JPEG views.
 
 Pure functions, one per message type. JSON has no NaN or infinity (the browser's
 ``JSON.parse`` refuses them), so unknown numbers become ``None``.
@@ -90,16 +90,6 @@ def odom_view(msg: Any) -> dict[str, Any]:
     return {"stamp_ms": stamp_ms(msg.header), "x": finite(p.position.x), "y": finite(p.position.y),
             "yaw_deg": finite(math.degrees(m.yaw_of(p.orientation)), 1), "vx": finite(t.linear.x),
             "wz": finite(t.angular.z)}
-
-
-def depth_colormap(depth_mm: np.ndarray, *, max_m: float) -> np.ndarray:
-    """BGR view of a depth image: near red to far blue (TURBO), no depth (0) black."""
-    if depth_mm.dtype != np.uint16 or depth_mm.ndim != 2:
-        raise CodecError(f"depth must be uint16 HxW in mm, got {depth_mm.dtype} {depth_mm.shape}")
-    scaled = np.clip(depth_mm.astype(np.float32) * (255.0 / (max_m * 1000.0)), 0, 255).astype(np.uint8)
-    bgr = cv2.applyColorMap(255 - scaled, cv2.COLORMAP_TURBO)
-    bgr[depth_mm == 0] = 0
-    return bgr
 
 
 def encode_jpeg(bgr: np.ndarray, *, quality: int, scale: float = 1.0) -> bytes:
