@@ -24,8 +24,8 @@ from common import keys
 from common import messages as m
 from common.transport import Wire
 from tests.conftest import REPO, endpoint_overrides
-from tests.ui_util import (StandInRobot, browser_page, chromium_or_skip, config, free_port, message, numbered_jpeg,
-                           ui_service, wait_page, wait_until)
+from tests.ui_util import (StandInRobot, browser_page, chromium_or_skip, config, free_port, keep_publishing, message,
+                           numbered_jpeg, ui_service, wait_page, wait_until)
 from workstation_side.detection.messages import detections_message
 from workstation_side.detection.types import Detections
 
@@ -94,11 +94,17 @@ class Logged:
 
 @pytest.fixture(scope="module")
 def sim_ui(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any, str, Logged]]:
-    """`heeler sim --scenario corridor_blue` and `heeler workstation --ui 127.0.0.1:PORT`, as a user starts them."""
+    """`heeler sim --scenario corridor_blue` and `heeler workstation --ui 127.0.0.1:PORT`, as a user starts them.
+
+    The target waits where the robot sees it (it sets off after 10 minutes, not 3 s): on a loaded machine the
+    page may come up only once a walking target has left the lab, and the tests need people in view."""
     chromium_or_skip()
     logs = tmp_path_factory.mktemp("sim_ui")
     port, ui_port = free_port(), free_port()
-    sim = Logged(logs, "sim", "sim", "--scenario", "corridor_blue", *endpoint_overrides(port))
+    scenario = (REPO / "configs" / "scenarios" / "corridor_blue.toml").read_text()
+    assert scenario.count("start_s = 3.0") == 1
+    (logs / "corridor_blue_waiting.toml").write_text(scenario.replace("start_s = 3.0", "start_s = 600.0"))
+    sim = Logged(logs, "sim", "sim", "--scenario", str(logs / "corridor_blue_waiting.toml"), *endpoint_overrides(port))
     # Perception (when the workstation has it) sees the simulator through the oracle detector.
     ws = Logged(logs, "workstation", "workstation", "--ui", f"127.0.0.1:{ui_port}", "--set", 'detector.kind="oracle"',
                 *endpoint_overrides(port))
@@ -234,6 +240,8 @@ def test_click_publishes_the_pixel_in_camera_coordinates(sim_ui: tuple[Any, str,
 
 
 def test_estop_button_makes_the_robot_report_the_estop(sim_ui: tuple[Any, str, Logged], tmp_path: Path) -> None:
+    """The e-stop round trip against the simulated robot, by the Esc shortcut and by the button: the page says
+    ENGAGED only once the robot's own safety status does, with how long that took."""
     cfg, url, _ = sim_ui
     watcher = Watcher(cfg)
     try:
@@ -242,20 +250,112 @@ def test_estop_button_makes_the_robot_report_the_estop(sim_ui: tuple[Any, str, L
             assert wait_page(page, "heeler.state.status && heeler.state.status['robot/safety']", 30)
             assert wait_until(lambda: watcher.estop() == "released", 5)
             assert page.is_hidden("#estop-banner")
-            page.click("#estop")
-            # The robot process's own status says so (its safety layer latched it), and so does the page.
-            assert wait_until(lambda: watcher.estop() == "engaged", 5)
-            assert watcher.safety[-1]["estop_source"] == "topic"
-            assert wait_page(page, "document.getElementById('safety-estop').textContent === 'e-stop engaged'", 5)
-            assert page.is_visible("#estop-banner")
-            assert "E-STOP ENGAGED by topic" in page.inner_text("#estop-banner")
-            page.screenshot(path=str(tmp_path / "estop.png"))
-            page.click("#release")
-            assert wait_until(lambda: watcher.estop() == "released", 5)
-            assert wait_page(page, "document.getElementById('safety-estop').textContent === 'e-stop released'", 5)
-            assert page.is_hidden("#estop-banner")
+            assert wait_page(page, "document.getElementById('estop-confirm').textContent === "
+                                   "\"robot's e-stop: released\"", 5)
+            for engage in (lambda: page.keyboard.press("Escape"), lambda: page.click("#estop")):
+                engage()
+                # The robot process's own status says so (its safety layer latched it), and so does the page.
+                assert wait_until(lambda: watcher.estop() == "engaged", 5)
+                assert watcher.safety[-1]["estop_source"] == "topic"
+                assert wait_page(page, "heeler.estop.confirmMs !== null", 5)
+                confirm = page.inner_text("#estop-confirm")
+                assert re.fullmatch(r"ENGAGED: the robot confirmed in \d+ ms", confirm), confirm
+                assert 0 <= page.evaluate("heeler.estop.confirmMs") < 5000
+                assert wait_page(page, "document.getElementById('safety-estop').textContent === 'e-stop engaged'", 5)
+                assert page.is_visible("#estop-banner")
+                assert "E-STOP ENGAGED by topic" in page.inner_text("#estop-banner")
+                assert "stopped: e-stop" in page.inner_text("#limits-text")
+                page.screenshot(path=str(tmp_path / "estop.png"))
+                page.click("#release")
+                assert wait_until(lambda: watcher.estop() == "released", 5)
+                assert wait_page(page, "document.getElementById('safety-estop').textContent === 'e-stop released'", 5)
+                assert page.is_hidden("#estop-banner")
     finally:
         watcher.close()
+
+
+def status_array(*statuses: tuple[str, int, str, dict[str, Any]]) -> Any:
+    return m.diagnostic_array(m.now_ns(), [m.diagnostic_status(*s) for s in statuses])
+
+
+def test_the_robots_limits_are_shown_beside_the_control_state_at_the_top(tmp_path: Path) -> None:
+    """A robot held by its LiDAR stop zone while control says it follows: the page's top says both, side by side."""
+    chromium_or_skip()
+    port = free_port()
+    cfg = config(port)
+    robot = StandInRobot(cfg)
+    held = "lidar stop zone: obstacle 0.47 m ahead (turning in place allowed)"
+    try:
+        with ui_service(cfg) as ui, browser_page(width=1280, height=900) as page:
+            page.goto(ui.url)
+
+            def publish(*statuses: tuple) -> None:
+                robot.wires["robot1"].publish(keys.STATUS, status_array(*statuses))
+
+            def until(expr: str, *statuses: tuple) -> None:
+                deadline = time.monotonic() + 15
+                while not page.evaluate(expr) and time.monotonic() < deadline:
+                    publish(*statuses)
+                    time.sleep(0.2)
+                assert page.evaluate(expr), page.inner_text("#statebar")
+
+            control = ("control", 0, "following: 0.97 m/s, 0.00 rad/s", {"state": "following", "vx": 0.97})
+            until("document.getElementById('limits-text').textContent.includes('lidar stop zone')", control,
+                  ("robot/safety", 1, held, {"stop_reason": "", "limits": held, "estop": "released"}))
+            assert page.inner_text("#control-text") == "following: 0.97 m/s, 0.00 rad/s"
+            assert page.inner_text("#limits-text") == f"limited: {held}"
+            assert "lvl1" in page.get_attribute("#safety-limits", "class")
+            control_box, limits_box = (page.locator(s).bounding_box() for s in ("#control-state", "#safety-limits"))
+            assert limits_box["y"] < 120 and abs(limits_box["y"] - control_box["y"]) < 5  # at the top, side by side
+            assert limits_box["x"] > control_box["x"]
+            page.screenshot(path=str(tmp_path / "limits.png"))
+            until("document.getElementById('limits-text').textContent.startsWith('stopped')", control,
+                  ("robot/safety", 2, "e-stop", {"stop_reason": "e-stop", "limits": "", "estop": "engaged"}))
+            assert page.inner_text("#limits-text") == "stopped: e-stop"
+            assert "lvl2" in page.get_attribute("#safety-limits", "class")
+            until("document.getElementById('limits-text').textContent.startsWith('clear')", control,
+                  ("robot/safety", 0, "clear", {"stop_reason": "", "limits": "", "estop": "released"}))
+            assert page.errors == []  # type: ignore[attr-defined]
+    finally:
+        robot.close()
+
+
+def test_panes_wait_for_frames_and_an_unconfirmed_estop_says_so(tmp_path: Path) -> None:
+    """Before a robot's first frame each pane says it is waiting for it; an e-stop the robot does not confirm is
+    reported as not confirmed, and one it confirms (its safety status says engaged) as confirmed."""
+    chromium_or_skip()
+    port = free_port()
+    cfg = config(port, "ui.stale_s=1.0")
+    robot = StandInRobot(cfg)
+    estops = robot.listen(keys.ESTOP)
+    try:
+        with ui_service(cfg) as ui, browser_page() as page:
+            page.goto(ui.url)
+            assert wait_page(page, "heeler.robot === 'robot1'", 10)
+            for pane in ("#color-waiting", "#depth-waiting"):
+                assert page.is_visible(pane) and page.inner_text(pane) == "Waiting for frames from robot1"
+            keep_publishing(robot, lambda: page.evaluate("heeler.shown.color >= 2"))
+            assert wait_page(page, "document.getElementById('color-waiting').hidden", 2)
+            assert page.is_visible("#depth-waiting")  # no depth came
+            assert wait_page(page, "document.getElementById('color-waiting').textContent"
+                                   ".startsWith('No frames from robot1 for')", 5)  # and then none came
+            # Nobody answers: not confirmed (the POST went through, but that is not the robot).
+            page.keyboard.press("Escape")
+            assert wait_until(lambda: estops and estops[-1].data is True, 5)
+            assert wait_page(page, "document.getElementById('estop-confirm').textContent"
+                                   ".startsWith('NOT confirmed by the robot')", 5)
+            assert "error" in page.get_attribute("#estop-confirm", "class")
+            # The robot confirms: its safety status says engaged.
+            deadline = time.monotonic() + 10
+            while page.evaluate("heeler.estop.confirmMs === null") and time.monotonic() < deadline:
+                robot.wires["robot1"].publish(keys.STATUS, status_array(
+                    ("robot/safety", 2, "e-stop", {"stop_reason": "e-stop", "estop": "engaged", "estop_source": "topic"})))
+                time.sleep(0.1)
+            assert page.evaluate("heeler.estop.confirmMs") is not None
+            assert page.inner_text("#estop-confirm").startswith("ENGAGED: the robot confirmed in")
+            assert page.errors == []  # type: ignore[attr-defined]
+    finally:
+        robot.close()
 
 
 def test_heeler_ui_serves_two_robots_and_the_selector_switches(tmp_path: Path) -> None:

@@ -16,7 +16,11 @@ const $ = (id) => document.getElementById(id);
 const heeler = window.heeler = {
   robots: [], robot: null, config: {}, connected: false, clockOffsetMs: 0, bestRttMs: Infinity,
   shown: {color: 0, depth: 0}, dropped: {color: 0, depth: 0}, badFrames: 0, messages: {},
-  lastFrame: {color: null, depth: null}, imageSize: null, lastClick: null, commands: [],
+  lastFrame: {color: null, depth: null}, lastShownAt: {color: null, depth: null}, imageSize: null, lastClick: null,
+  commands: [],
+  // The e-stop as the robot reports it: when the page sent one (server clock), when the robot's safety status
+  // first said "engaged" after that, and how long that took.
+  estop: {sentMs: null, confirmedMs: null, confirmMs: null, reported: null},
   state: {}, shownTimes: {color: [], depth: []}, latencies: [], serverLatencies: [],
   fps(stream) { return rate(this.shownTimes[stream]); },
 };
@@ -74,6 +78,7 @@ function onHello(msg) {
   for (const id of ["estop", "release", "clear", "nearest", "resume"]) $(id).disabled = msg.config.read_only;
   watch();
   ping();
+  showWaiting();
 }
 
 function onPong(msg) {
@@ -114,7 +119,10 @@ function draw() {
     if (stream === "color") drawColor(); else drawDepth(f);
     const now = Date.now();
     heeler.shown[stream]++;
+    const first = heeler.lastShownAt[stream] === null;
     heeler.lastFrame[stream] = {frame: f.frame, stampMs: f.stampMs};
+    heeler.lastShownAt[stream] = now;
+    if (first) showWaiting();
     trim(heeler.shownTimes[stream], now).push(now);
     if (stream === "color") {
       trim(heeler.latencies, now).push([now, serverNow() - f.stampMs]);
@@ -251,14 +259,90 @@ function showStatus(statuses) {
       `<table>${values}</table></details></td><td class="lvl lvl${s.level}">${old ? "STALE" : lvl}</td>` +
       `<td>${esc(s.message)}</td></tr>`;
   }).join("");
+  showStateBar(statuses, now, stale);
   const safety = statuses["robot/safety"];
   const estop = safety ? safety.values.estop : null;
+  confirmEstop(safety);
   const el = $("safety-estop");
   el.textContent = estop ? `e-stop ${estop}` : "—";
   el.className = "state " + (estop || "");
   const banner = $("estop-banner");
   banner.hidden = estop !== "engaged";
   if (estop === "engaged") banner.textContent = `E-STOP ENGAGED by ${safety.values.estop_source || "?"} — Release to drive again`;
+}
+
+// The top of the page: what the follow controller does, and beside it what the robot's own safety layer
+// stops or limits right now (a robot held by its LiDAR stop zone says so here, whatever control asks for).
+function showStateBar(statuses, now, stale) {
+  const pill = (id, textId, s, text) => {
+    const el = $(id);
+    el.className = "pill " + (s ? `lvl${s.level}` : "") + (s && now - s.received_ms > stale ? " stale" : "");
+    $(textId).textContent = text;
+  };
+  const c = statuses["control"];
+  pill("control-state", "control-text", c, c ? c.message : "no report (is the workstation's control running?)");
+  const s = statuses["robot/safety"];
+  let text = "no report from the robot";
+  if (s) {
+    const v = s.values;
+    text = v.stop_reason ? `stopped: ${v.stop_reason}` : v.limits ? `limited: ${v.limits}` : "clear: nothing stops or limits it";
+  }
+  pill("safety-limits", "limits-text", s, text);
+}
+
+// E-STOP: sent by the button or Esc; confirmed only when the robot's own safety status says "engaged".
+function engageEstop() {
+  const e = heeler.estop;
+  e.sentMs = serverNow(); e.confirmedMs = null; e.confirmMs = null;
+  showEstop();
+  command("estop", {engage: true});
+}
+
+function confirmEstop(safety) {
+  const e = heeler.estop;
+  e.reported = safety ? {estop: safety.values.estop, source: safety.values.estop_source, atMs: safety.received_ms} : null;
+  if (e.sentMs !== null && e.confirmedMs === null && e.reported && e.reported.estop === "engaged" &&
+      e.reported.atMs >= e.sentMs) {
+    e.confirmedMs = e.reported.atMs;
+    e.confirmMs = Math.max(0, e.confirmedMs - e.sentMs);
+  }
+  showEstop();
+}
+
+function showEstop() {
+  const e = heeler.estop, el = $("estop-confirm");
+  const waitS = heeler.config.stale_s || 3;
+  let text = "robot's e-stop: no report yet", cls = "confirm";
+  const r = e.reported;
+  if (e.sentMs !== null && e.confirmedMs === null) {
+    const waited = (serverNow() - e.sentMs) / 1000;
+    [text, cls] = waited > waitS ? [`NOT confirmed by the robot after ${waited.toFixed(0)} s`, "confirm error"]
+      : ["sent: waiting for the robot to confirm…", "confirm pending"];
+  } else if (r && r.estop === "engaged") {
+    text = e.confirmMs !== null && e.sentMs !== null ? `ENGAGED: the robot confirmed in ${Math.round(e.confirmMs)} ms`
+      : `ENGAGED by ${r.source || "?"} (the robot's report)`;
+    cls = "confirm engaged";
+  } else if (r && r.estop) {
+    text = `robot's e-stop: ${r.estop}`;
+  }
+  el.textContent = text;
+  el.className = cls;
+}
+
+// "Waiting for frames from ROBOT" over a pane until its first frame, and again when frames stop coming.
+function showWaiting() {
+  const now = Date.now(), stale = (heeler.config.stale_s || 3) * 1000, robot = heeler.robot || "the robot";
+  for (const stream of ["color", "depth"]) {
+    const last = heeler.lastShownAt[stream];
+    let text = null;
+    if (stream === "depth" && !$("show-depth").checked) text = "depth view off";
+    else if (stream === "depth" && heeler.config.depth_fps === 0) text = "depth view off ([ui] depth_fps = 0)";
+    else if (last === null) text = `Waiting for frames from ${robot}`;
+    else if (now - last > stale) text = `No frames from ${robot} for ${Math.round((now - last) / 1000)} s`;
+    const el = $(`${stream}-waiting`);
+    el.hidden = text === null;
+    if (text !== null) el.textContent = text;
+  }
 }
 
 function esc(s) {
@@ -353,7 +437,10 @@ function median(xs) {
 
 // ---------------------------------------------------------------------------------- start
 $("color").addEventListener("click", onColorClick);
-$("estop").addEventListener("click", () => command("estop", {engage: true}));
+$("estop").addEventListener("click", engageEstop);
+document.addEventListener("keydown", (ev) => {       // Esc engages the e-stop wherever the focus is
+  if (ev.key === "Escape" && !heeler.config.read_only) { ev.preventDefault(); engageEstop(); }
+});
 $("release").addEventListener("click", () => command("estop", {engage: false}));
 $("clear").addEventListener("click", () => { lastTracked = null; command("select", {mode: "clear"}); });
 $("nearest").addEventListener("click", () => command("select", {mode: "nearest"}));
@@ -366,11 +453,15 @@ $("robot").addEventListener("change", (ev) => {
   $("target-state").textContent = "—";
   $("safety-estop").textContent = "—";
   $("estop-banner").hidden = true;
+  heeler.lastShownAt = {color: null, depth: null};
+  heeler.estop = {sentMs: null, confirmedMs: null, confirmMs: null, reported: null};
+  showWaiting(); showEstop();
   history.replaceState(null, "", `?robot=${encodeURIComponent(heeler.robot)}`);
   watch();
 });
-$("show-depth").addEventListener("change", watch);
+$("show-depth").addEventListener("change", () => { heeler.lastShownAt.depth = null; watch(); showWaiting(); });
 setInterval(ping, 2000);
 setInterval(refreshRates, 500);
+setInterval(() => { showWaiting(); showEstop(); }, 250);
 requestAnimationFrame(draw);
 connect();
