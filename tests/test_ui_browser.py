@@ -6,9 +6,7 @@ really published, and what the robot process really reports.
 
 from __future__ import annotations
 
-import os
 import re
-import shutil
 import subprocess
 import sys
 import threading
@@ -118,18 +116,6 @@ def sim_ui(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any, str,
         sim.stop()
 
 
-_KEPT: list[Path] = []
-
-
-def keep_screenshot(png: Path, *, best: bool = False) -> None:
-    """Copy ``png`` to $HEELER_UI_SCREENSHOT (e.g. docs/ui_screenshot.png, the docs' picture): the
-    acceptance's picture (``best``, a person tracked) when it ran, else the live view's."""
-    target = os.environ.get("HEELER_UI_SCREENSHOT")
-    if target and (best or not _KEPT):
-        shutil.copy(png, REPO / target)
-        _KEPT.append(png)
-
-
 def shown_color(page: Any) -> int:
     return page.evaluate("heeler.shown.color")
 
@@ -170,7 +156,6 @@ def test_clicking_a_person_makes_the_identifier_track_them(sim_ui: tuple[Any, st
             assert page.inner_text("#target-track") == f"#{tid}"
             time.sleep(0.5)
             page.screenshot(path=str(tmp_path / "tracking.png"), full_page=True)
-        keep_screenshot(tmp_path / "tracking.png", best=True)
     finally:
         watcher.close()
 
@@ -204,7 +189,6 @@ def test_page_shows_the_sims_frames_depth_and_scan(sim_ui: tuple[Any, str, Logge
             assert shown_color(page) > before  # live: frames keep coming
             page.screenshot(path=str(tmp_path / "ui.png"), full_page=True)
             assert page.errors == []  # type: ignore[attr-defined]
-        keep_screenshot(tmp_path / "ui.png")
         assert (tmp_path / "ui.png").stat().st_size > 10_000
         assert requests and all(r.startswith(url) or r.startswith("data:") for r in requests)  # nothing from outside
     finally:
