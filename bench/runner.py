@@ -14,9 +14,8 @@ kept run by run.
   what finished (:func:`write_json_atomic`) and a killed bench keeps it.
 * The bar moves with the simulated seconds the workers report through a queue, not only per finished
   run: its total is the sum of ``expected_s`` (an upper bound, e.g. each scenario's duration), and a
-  finished job is credited its whole share. tqdm draws it when installed (the ``bench`` extra); without
-  tqdm a plain line goes to stderr at most every ``PLAIN_EVERY_S`` and on each finished run — the README's
-  install (``.[test]``) has no tqdm, and a progress bar is not worth a dependency of the product.
+  finished job is credited its whole share. tqdm draws it (a base dependency); where it is missing a plain
+  line goes to stderr at most every ``PLAIN_EVERY_S`` and on each finished run.
 """
 
 from __future__ import annotations
