@@ -35,7 +35,8 @@ sys.path.insert(0, str(REPO))
 from bench.mot_metrics import Frames, read_mot, track_sequence, tracking_score  # noqa: E402
 from common.camera import CameraModel, FloorPlane, Intrinsics  # noqa: E402
 from common.config import HeelerConfig, load_config  # noqa: E402
-from workstation_side.appearance import AppearanceDistance, AppearanceExtractor, Descriptors  # noqa: E402
+from workstation_side.appearance import AppearanceDistance, AppearanceExtractor, Descriptors, HsvBinning  # noqa: E402
+from workstation_side.appearance.sampling import resized_pixels  # noqa: E402
 from workstation_side.detection.types import Detections  # noqa: E402
 from workstation_side.tracking import FloorTracker, FrameContext, Tracker  # noqa: E402
 
@@ -112,7 +113,7 @@ def bench_tud(cfg: HeelerConfig) -> None:
 
 
 # -- the simulator ----------------------------------------------------------------------------------------
-def sim_sequence(cfg: HeelerConfig, scenario: str, seed: int, kind: str, seconds: float) -> tuple[Frames, Frames]:
+def sim_sequence(overrides: list[str], scenario: str, seed: int, kind: str, seconds: float) -> tuple[Frames, Frames]:
     """Truth and confirmed visible tracks of a TrailRig lockstep run with the oracle detector."""
     from bench.evaluation import detectable
     from bench.lockstep import LockstepRunner
@@ -121,7 +122,7 @@ def sim_sequence(cfg: HeelerConfig, scenario: str, seed: int, kind: str, seconds
     from robot_side.sim.rig import TrailRig
     from workstation_side.detection.oracle import OracleDetector
 
-    run_cfg = load_config(None, overrides=[f'sim.scenario="{scenario}"', f"sim.seed={seed}",
+    run_cfg = load_config(None, overrides=[*overrides, f'sim.scenario="{scenario}"', f"sim.seed={seed}",
                                            f'tracker.kind="{kind}"'])
     runner = LockstepRunner(run_cfg)
     rig = TrailRig(runner.world)
@@ -147,14 +148,13 @@ def sim_sequence(cfg: HeelerConfig, scenario: str, seed: int, kind: str, seconds
     return truth, tracks
 
 
-def bench_sim(scenarios: list[str], seeds: list[int], seconds: float) -> None:
-    base = load_config(None)
+def bench_sim(overrides: list[str], scenarios: list[str], seeds: list[int], seconds: float) -> None:
     print(f"\nsimulator, TrailRig 1.4 m behind the target, oracle detector, first {seconds:.0f} s:")
     print(HEADER)
     for scenario in scenarios:
         for seed in seeds:
             for kind in ("image", "floor"):
-                truth, tracks = sim_sequence(base, scenario, seed, kind, seconds)
+                truth, tracks = sim_sequence(overrides, scenario, seed, kind, seconds)
                 print(score_row(f"{scenario} seed {seed}, {kind}", truth, tracks), flush=True)
 
 
@@ -228,11 +228,20 @@ def old_box_depth_m(depth_mm: np.ndarray, boxes: np.ndarray) -> np.ndarray:
         vals = roi[(roi >= 150) & (roi <= 12000)]
         if vals.size == 0 or vals.size < 0.1 * roi.size:
             continue
-        first = float(np.median(vals))
+        first = _partition_median(vals)
         near = vals[np.abs(vals.astype(np.float64) - first) <= 300.0]
         if near.size:
-            out[i] = float(np.median(near)) / 1000.0
+            out[i] = _partition_median(near) / 1000.0
     return out
+
+
+def _partition_median(v: np.ndarray) -> float:
+    """The old code's median by np.partition (np.median's overhead is about 10x this)."""
+    half = v.size // 2
+    if v.size % 2:
+        return float(np.partition(v, half)[half])
+    part = np.partition(v, (half - 1, half))
+    return (float(part[half - 1]) + float(part[half])) / 2.0
 
 
 def cost_scene(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, list[Detections]]:
@@ -255,12 +264,13 @@ def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
 
     print(f"\nper-frame CPU time, medians of {rounds} interleaved rounds of 30 frames (thread_time):")
     print(f"{'people':>6} {'old depth+colour+tracker':>26} {'new depth+descriptor+floor tracker':>36} {'ratio':>6}"
-          f" | {'depth old/new':>14} {'colour+descriptor old/new':>26}")
+          f" | {'depth old/new':>14} {'colour/descriptor':>18} {'colour per box/gathered':>24}")
     stride = cfg.identifier.depth_stride
     for n in (5, 10):
         color, depth, frames = cost_scene(n)
         model = HsvColorModel.from_config(cfg.identifier)
         extractor = AppearanceExtractor.from_config(cfg)
+        binning = HsvBinning.of(cfg.identifier)
         from common.camera import box_depth_m
 
         def old() -> None:
@@ -280,6 +290,8 @@ def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
             "depth_new": lambda: [box_depth_m(depth[::stride, ::stride], d.boxes / stride) for d in frames],
             "colour_old": lambda: [model.bins(color, d.boxes) for d in frames],
             "descriptor_new": lambda: [extractor.describe(color, d.boxes) for d in frames],
+            "colour_gathered": lambda: [binning.of_bgr(resized_pixels(color, model.roi_boxes(d.boxes), model.roi_size)[0])
+                                        for d in frames],
         }
         times: dict[str, list[float]] = {k: [] for k in ("old", "new", *parts)}
         for _ in range(rounds):
@@ -289,9 +301,11 @@ def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
                 times[name].append((time.thread_time() - t0) / len(frames) * 1e3)
         med = {k: float(np.median(v)) for k, v in times.items()}
         print(f"{n:>6} {med['old']:23.2f} ms {med['new']:33.2f} ms {med['old'] / med['new']:6.2f}"
-              f" | {med['depth_old'] / med['depth_new']:14.2f} {med['colour_old'] / med['descriptor_new']:26.2f}")
+              f" | {med['depth_old'] / med['depth_new']:14.2f} {med['colour_old'] / med['descriptor_new']:18.2f}"
+              f" {med['colour_old'] / med['colour_gathered']:24.2f}")
     print("(new = the floor tracker's whole update: depth, floor positions, descriptors and association; "
-          "old = per-box depth medians, the identifier's per-box colour resizing and the image tracker)")
+          "old = per-box depth medians, the identifier's per-box colour resizing and the image tracker; "
+          "colour gathered = the identifier's colour bins, exactly, from one gather and one LUT pass)")
 
 
 def main() -> int:
@@ -309,7 +323,7 @@ def main() -> int:
     if "tud" in sections:
         bench_tud(cfg) if have_tud else print(f"(no TUD figures: {TUD} not found; set HEELER_DATA)")
     if "sim" in sections:
-        bench_sim(args.scenarios.split(","), [int(s) for s in args.seeds.split(",")], args.seconds)
+        bench_sim(args.set, args.scenarios.split(","), [int(s) for s in args.seeds.split(",")], args.seconds)
     if "descriptor" in sections:
         bench_descriptor(cfg) if have_tud else print(f"(no descriptor figures: {TUD} not found)")
     if "cost" in sections:
