@@ -229,3 +229,26 @@ def test_a_missing_input_and_a_track_never_seen(few: Path, tmp_path: Path, capsy
     code, out, err = run(capsys, few, "--track", "999@2", "--jsonl", tmp_path / "x.jsonl")
     assert code == 1 and "nobody was selected" in err
     assert {s["state_name"] for s in lines(tmp_path / "x.jsonl")} == {"waiting"}
+
+
+def test_the_lost_targets_last_box_is_drawn_yellow_until_someone_is_tracked_again() -> None:
+    from tests.ui_util import message
+    from workstation_side.track.annotate import Annotator
+
+    def state(code: int, track: int, box: tuple[int, ...], people: list[tuple[int, tuple, bool]]) -> Any:
+        return message(m.TARGET_STATE, header=m.header(1), frame=1, state=code, track_id=track, u_min=box[0],
+                       v_min=box[1], u_max=box[2], v_max=box[3], confidence=0.5,
+                       people=[message("heeler_msgs/msg/PersonFeatures", track_id=t, u_min=b[0], v_min=b[1],
+                                       u_max=b[2], v_max=b[3], score=0.5, is_target=is_t) for t, b, is_t in people])
+
+    grey = np.full((480, 640, 3), 128, np.uint8)
+    mine, other = (100, 100, 200, 400), (400, 120, 480, 380)
+    draw = Annotator()
+    tracking = draw.draw(grey, state(2, 7, mine, [(7, mine, True), (9, other, False)]), 1)
+    assert tuple(tracking[300, 100]) == (0x40, 0xCC, 0x2E) and tuple(tracking[300, 400]) == (0x36, 0x41, 0xFF)
+    lost = draw.draw(grey, state(3, -1, (0, 0, 0, 0), [(9, other, False)]), 2)
+    left_edge = lost[150:400, 99:102].reshape(-1, 3)
+    assert (left_edge == (0x00, 0xDC, 0xFF)).all(axis=1).any()  # dashed yellow where the target was
+    assert not (left_edge == (0x40, 0xCC, 0x2E)).all(axis=1).any()
+    waiting = draw.draw(grey, state(0, -1, (0, 0, 0, 0), []), 3)  # cleared: nothing is the target's any more
+    assert not (waiting[150:400, 99:102].reshape(-1, 3) == (0x00, 0xDC, 0xFF)).all(axis=1).any()
