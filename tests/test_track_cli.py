@@ -178,21 +178,31 @@ def test_a_video_is_read_at_its_own_size_and_rate(few: Path, tmp_path: Path, cap
     assert cap.get(cv2.CAP_PROP_FPS) == pytest.approx(12.5) and len(video_frames(tmp_path / "w.mp4")) == FEW
 
 
-def test_a_heeler_bag_gives_its_camera_stamps_depth_and_odometry(few: Path, tmp_path: Path, capsys) -> None:
+T0 = 1_700_000_000_000_000_000
+
+
+def tud_bag(few: Path, path: Path, *, corrupt: int | None = None) -> None:
+    """A heeler bag of the FEW frames at 25 fps: odometry, camera_info (fx 500), colour and a flat depth that
+    grows by 100 mm a frame; the colour of frame ``corrupt`` is not a JPEG."""
     codec = ImageCodec(jpeg_quality=90)
     intr = Intrinsics(640, 480, 500.0, 500.0, 300.0, 250.0)
-    t0 = 1_700_000_000_000_000_000
     rows = []
     for n in range(1, FEW + 1):
-        st = t0 + n * 40_000_000
-        color = cv2.imread(str(few / "frames" / f"{n:06d}.jpg"))
+        st = T0 + n * 40_000_000
+        color = codec.color_message(cv2.imread(str(few / "frames" / f"{n:06d}.jpg")), st, "camera")
+        if n == corrupt:
+            color = m.compressed_image(st, "camera", "jpeg", b"\xff\xd8 broken \xff\xd9")
         depth = np.full((480, 640), 2000 + 100 * n, np.uint16)
         for topic, msg in ((keys.ODOM, m.odometry(st - 5_000_000, "odom", "base_link", 0.01 * n, 0.0, 0.0, 0.25, 0.0)),
-                           (keys.CAMERA_INFO, camera_info(intr, st, "camera")),
-                           (keys.COLOR, codec.color_message(color, st, "camera")),
+                           (keys.CAMERA_INFO, camera_info(intr, st, "camera")), (keys.COLOR, color),
                            (keys.DEPTH, codec.depth_message(depth, st, "camera"))):
             rows.append((topic.ros_name("robot1"), topic.type, st, m.encode(msg), None, n))
-    write_bag(tmp_path / "bag", rows)
+    write_bag(path, rows)
+
+
+def test_a_heeler_bag_gives_its_camera_stamps_depth_and_odometry(few: Path, tmp_path: Path, capsys) -> None:
+    tud_bag(few, tmp_path / "bag")
+    t0 = T0
     source = open_input(tmp_path / "bag")
     assert (source.kind, source.width, source.height, source.frames) == ("bag", 640, 480, FEW)
     assert source.fps == pytest.approx(25.0)
@@ -252,3 +262,24 @@ def test_the_lost_targets_last_box_is_drawn_yellow_until_someone_is_tracked_agai
     assert not (left_edge == (0x40, 0xCC, 0x2E)).all(axis=1).any()
     waiting = draw.draw(grey, state(0, -1, (0, 0, 0, 0), []), 3)  # cleared: nothing is the target's any more
     assert not (waiting[150:400, 99:102].reshape(-1, 3) == (0x00, 0xDC, 0xFF)).all(axis=1).any()
+
+
+def test_an_unreadable_image_is_counted_and_dropped_and_the_numbering_kept(few: Path, tmp_path: Path,
+                                                                           capsys) -> None:
+    folder = tmp_path / "broken"
+    shutil.copytree(few / "frames", folder)
+    (folder / "000005.jpg").write_bytes(b"\xff\xd8 not a jpeg")
+    code, out, _ = run(capsys, folder, "--nearest", "--fps", "25", "--jsonl", tmp_path / "b.jsonl")
+    assert code == 0, out
+    assert "dropped 1 bad inputs" in out
+    states = lines(tmp_path / "b.jsonl")
+    assert [s["input_frame"] for s in states] == [n for n in range(1, FEW + 1) if n != 5]
+    assert states[4]["header"]["stamp"]["nanosec"] == 240_000_000  # frame 6 is still at 6 / 25 s
+
+
+def test_a_bag_image_that_does_not_decode_is_counted_and_dropped(few: Path, tmp_path: Path) -> None:
+    tud_bag(few, tmp_path / "bag", corrupt=4)
+    source = open_input(tmp_path / "bag")
+    frames = list(source)
+    assert [f.frame.stamp_ns for f in frames] == [T0 + n * 40_000_000 for n in range(1, FEW + 1) if n != 4]
+    assert source.bad.total == 1 and source.unpaired == 0

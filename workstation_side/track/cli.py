@@ -111,9 +111,10 @@ def _run(args: argparse.Namespace) -> int:
             jsonl.close()
     wall = time.perf_counter() - t0
     n = len(states)
+    dropped = [f"{k} {what}" for k, what in ((source.unpaired, "unpaired images"), (source.bad.total, "bad inputs"))
+               if k]
     print(f"{n} frames in {wall:.1f} s ({n / wall if wall > 0 else 0:.1f} fps; perception "
-          f"{loop.stage.timing.fps:.1f} frames per CPU second)" + (f", {source.unpaired} unpaired images dropped"
-                                                                   if source.unpaired else ""))
+          f"{loop.stage.timing.fps:.1f} frames per CPU second)" + (f"; dropped {', '.join(dropped)}" if dropped else ""))
     print("states: " + ", ".join(f"{k} {counts[k]}" for k in ("waiting", "training", "tracking", "lost") if counts[k]))
     if loop.selected_at is None:
         print(f"nobody was selected ({choice.mode} from frame {choice.at}): see the log for why", file=sys.stderr)

@@ -28,9 +28,10 @@ from common import messages as m
 from common.camera import intrinsics_from_camera_info
 from common.codecs import ImageCodec
 from common.config import HeelerConfig
-from common.errors import HeelerError
+from common.errors import HeelerError, WireError
 from common.frames import CameraFrame, FramePairer
 from common.recording.bag import Bag, header_stamp_ns
+from common.transport import BadInput
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp")
 IMAGE_SUBFOLDERS = ("frames", "img1", "color", "rgb")
@@ -62,6 +63,9 @@ class Input:
     fps_source: str      # where the rate came from ("the video", "seqinfo.ini", "--fps", "camera.fps", "stamps")
     camera_info: Any = None  # a bag's colour CameraInfo
     unpaired: int = 0        # a bag's images that never met their partner (counted once the frames are read)
+    # Images that do not decode, of the wrong size, messages that do not deserialise: counted, logged, dropped
+    # (an image folder keeps its numbering: the frame after a dropped one is still number n + 1).
+    bad: BadInput = field(default_factory=lambda: BadInput(log_period_s=5.0), repr=False)
     _iterate: Any = field(default=None, repr=False)
 
     def __iter__(self) -> Iterator[InputFrame]:
@@ -116,6 +120,8 @@ def _open_video(path: Path, *, fps: float | None) -> Input:
     rate, source = (fps, "--fps") if fps is not None else (own_fps, "the video") if has_rate else (30.0, "default")
     h, w = first.shape[:2]
 
+    opened = Input("video", path, w, h, rate, count if count > 0 else None, source)
+
     def frames() -> Iterator[InputFrame]:
         cap = cv2.VideoCapture(str(path))
         try:
@@ -125,12 +131,13 @@ def _open_video(path: Path, *, fps: float | None) -> Input:
                 if not ok:
                     return
                 n += 1
-                _check_size(path, n, image, w, h)
-                yield InputFrame(n, CameraFrame(stamp_of(n, rate), n, image, None))
+                if _right_size(opened, path, n, image, w, h):
+                    yield InputFrame(n, CameraFrame(stamp_of(n, rate), n, image, None))
         finally:
             cap.release()
 
-    return Input("video", path, w, h, rate, count if count > 0 else None, source, _iterate=frames)
+    opened._iterate = frames
+    return opened
 
 
 # -- image folders ---------------------------------------------------------------------------------
@@ -177,14 +184,21 @@ def _open_images(folder: Path, depth_dir: Path | None, *, fps: float | None, def
     rate, source = ((fps, "--fps") if fps is not None else (seq, "seqinfo.ini") if seq is not None
                     else (default_fps, "camera.fps"))
 
+    opened = Input("images", folder, w, h, rate, len(files), source)
+
     def frames() -> Iterator[InputFrame]:
         for n, path in enumerate(files, start=1):
-            image = first if n == 1 else _read_color(path)
-            _check_size(path, n, image, w, h)
-            d = None if depth_files is None else _read_depth(depth_files[n - 1], w, h)
-            yield InputFrame(n, CameraFrame(stamp_of(n, rate), n, image, d))
+            try:
+                image = first if n == 1 else _read_color(path)
+                d = None if depth_files is None else _read_depth(depth_files[n - 1], w, h)
+            except InputError as exc:
+                opened.bad.record(str(folder), str(exc))
+                continue
+            if _right_size(opened, path, n, image, w, h):
+                yield InputFrame(n, CameraFrame(stamp_of(n, rate), n, image, d))
 
-    return Input("images", folder, w, h, rate, len(files), source, _iterate=frames)
+    opened._iterate = frames
+    return opened
 
 
 def _read_color(path: Path) -> np.ndarray:
@@ -203,9 +217,12 @@ def _read_depth(path: Path, w: int, h: int) -> np.ndarray:
     return depth
 
 
-def _check_size(path: Path, n: int, image: np.ndarray, w: int, h: int) -> None:
-    if image.shape[:2] != (h, w):
-        raise InputError(f"{path}: frame {n} is {image.shape[1]}x{image.shape[0]}, the first was {w}x{h}")
+def _right_size(opened: Input, path: Path, n: int, image: np.ndarray, w: int, h: int) -> bool:
+    """Whether frame ``n`` has the first frame's size (if not, it is counted as bad input)."""
+    if image.shape[:2] == (h, w):
+        return True
+    opened.bad.record(str(opened.path), f"{path}: frame {n} is {image.shape[1]}x{image.shape[0]}, the first {w}x{h}")
+    return False
 
 
 # -- heeler bags -----------------------------------------------------------------------------------
@@ -228,7 +245,10 @@ def _open_bag(path: Path, *, robot: str | None) -> Input:
             continue
         ns = _robot_of(msg.topic, keys.CAMERA_INFO.name)
         if ns is not None and ns not in infos:
-            infos[ns] = m.decode(msg.data, msg.type)
+            try:
+                infos[ns] = m.decode(msg.data, msg.type)
+            except WireError:
+                pass  # the next camera_info then (the frames' own pass counts what is bad)
         ns = _robot_of(msg.topic, keys.DEPTH.name)
         if ns is not None:
             with_depth.add(ns)
@@ -253,7 +273,12 @@ def _open_bag(path: Path, *, robot: str | None) -> Input:
         held: list[tuple[Any, Any, int]] | None = []  # colour before the first depth of a bag with depth: wait for it
         n = 0
         for msg in bag.messages(topics=lambda name: name in topics):
-            topic, decoded = topics[msg.topic], m.decode(msg.data, msg.type)
+            topic = topics[msg.topic]
+            try:
+                decoded = m.decode(msg.data, msg.type)
+            except WireError as exc:
+                opened.bad.record(msg.topic, str(exc))
+                continue
             if topic is keys.ODOM:
                 odometry.append(decoded)
                 continue
@@ -264,7 +289,12 @@ def _open_bag(path: Path, *, robot: str | None) -> Input:
             if topic is keys.DEPTH and held is not None:
                 arrivals, held = arrivals + held, None
             for arrival in arrivals:
-                for _, frame in pairer.handle(*arrival):
+                try:
+                    paired = pairer.handle(*arrival)
+                except WireError as exc:  # an image that does not decode
+                    opened.bad.record(msg.topic, str(exc))
+                    continue
+                for _, frame in paired:
                     n += 1
                     yield InputFrame(n, _copied(frame), tuple(odometry))
                     odometry.clear()
