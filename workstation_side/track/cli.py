@@ -27,9 +27,8 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     who.add_argument("--select", metavar="X,Y@FRAME", help="follow the person at this pixel of frame FRAME "
                                                           "(1 = the first; as a click on the page)")
     who.add_argument("--track", metavar="ID@FRAME", help="follow the tracker's track ID from frame FRAME on")
-    who.add_argument("--nearest", nargs="?", const="1", metavar="FRAME",
-                     help="follow the nearest person near the image centre, from the first frame (or FRAME) on "
-                          "that shows someone")
+    who.add_argument("--nearest", action="store_true",
+                     help="follow the nearest person near the image centre of the first frame that shows someone")
     parser.add_argument("--out", metavar="VIDEO", help="write the annotated frames here (.mp4, .avi or .mkv): "
                                                        "target green, last known box yellow, others red")
     parser.add_argument("--jsonl", metavar="FILE", help="write one TargetState a line (JSON) here")
@@ -55,7 +54,7 @@ def _choice(args: argparse.Namespace) -> Any:
         return Choice.parse("pixel", args.select)
     if args.track is not None:
         return Choice.parse("track", args.track)
-    return Choice.parse("nearest", "@" + args.nearest)
+    return Choice.parse("nearest")
 
 
 def _progress(total: int | None, enabled: bool) -> Any:

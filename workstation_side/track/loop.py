@@ -40,7 +40,7 @@ class Choice:
 
     @classmethod
     def parse(cls, mode: str, text: str = "") -> "Choice":
-        """``pixel`` "X,Y@FRAME", ``track`` "ID@FRAME" (``@FRAME`` optional: frame 1), ``nearest`` [FRAME]."""
+        """``pixel`` "X,Y@FRAME", ``track`` "ID@FRAME" (``@FRAME`` optional: frame 1), ``nearest`` ["@FRAME"]."""
         what, _, at_text = text.partition("@")
         try:
             at = int(at_text) if at_text else 1
