@@ -3,9 +3,9 @@
 Learner m's λ for a sample depends on what learners 0 … m − 1 made of it, and the next sample's chain
 on the λ^sc, λ^sw this one left: S × L steps of a few float operations, each depending on the one
 before, which no array operation can do at once. In Python they cost as much as everything else of a
-frame together (bench/boosting.py); compiled, a microsecond. The arithmetic is that of
-:meth:`OzaBoost._chain`, in the same order, so the same k's and λ's bit for bit (tests check the kernels
-against their Python source and against a plain OzaBoost).
+frame together (bench/boosting.py); compiled, a microsecond. :func:`step` is the bookkeeping of one
+learner, shared by every chain (the Python one of :meth:`OzaBoost._chain` too); tests check the kernels
+against their Python source and against a plain OzaBoost.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from workstation_side.identifier.learners.stump_kernels import answer, learn_sam
 
 
 @njit(cache=True)
-def _step(m: int, r: int, lam: float, lam_sc: np.ndarray, lam_sw: np.ndarray) -> float:
+def step(m: int, r: int, lam: float, lam_sc: np.ndarray, lam_sw: np.ndarray) -> float:
     """Oza's bookkeeping after learner m's outcome ``r`` (1 right, −1 wrong, 0 abstains); the next learner's λ."""
     if r == 1:
         a = lam_sc[m] + lam
@@ -48,7 +48,7 @@ def sequence(stats: np.ndarray, lam_sc: np.ndarray, lam_sw: np.ndarray, U: np.nd
             k = poisson_from_uniform(U[s, m], lam)
             if k:
                 learn_sample(stats, m, X[s], y[s], float(k))
-            lam = _step(m, answer(stats, m, X[s], y[s], var_floor), lam, lam_sc, lam_sw)
+            lam = step(m, answer(stats, m, X[s], y[s], var_floor), lam, lam_sc, lam_sw)
 
 
 @njit(cache=True)
@@ -64,7 +64,7 @@ def frame_draws(U: np.ndarray, lam0: np.ndarray, outcomes: np.ndarray, lam_sc: n
         for m in range(L):
             ks[s, m] = poisson_from_uniform(U[s, m], lam)
             if lam > 0.0:
-                lam = _step(m, outcomes[s, m], lam, lam_sc, lam_sw)
+                lam = step(m, outcomes[s, m], lam, lam_sc, lam_sw)
 
 
 @njit(cache=True)
@@ -86,6 +86,7 @@ def warm() -> None:
     frame_draws(one, lam, np.zeros((1, 1), dtype=np.int8), np.zeros(1), np.zeros(1), np.zeros((1, 1)))
     sequence(sums, np.zeros(1), np.zeros(1), one, lam, one, np.zeros(1, dtype=np.intp), 1e-4)
     model_weights(np.zeros(1), np.zeros(1), 1.0, 2.0, np.zeros(1))
+    step(0, 1, 1.0, np.zeros(1), np.zeros(1))  # from Python: the chains of other weak learners
 
 
 warm()

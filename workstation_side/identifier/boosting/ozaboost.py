@@ -39,10 +39,10 @@ import math
 import numpy as np
 
 from workstation_side.identifier.boosting.ensemble import LearnerFactory, WeakEnsemble, weighted_vote
-from workstation_side.identifier.boosting.oza_kernels import frame_draws, model_weights, sequence
+from workstation_side.identifier.boosting.oza_kernels import frame_draws, model_weights, sequence, step
 from workstation_side.identifier.boosting.poisson import poisson_from_uniform
 from workstation_side.identifier.learners.base import FeatureVector, OnlineClassifier, as_matrix, as_vector
-from workstation_side.identifier.learners.stump import RIGHT, WRONG, BinaryScores
+from workstation_side.identifier.learners.stump import BinaryScores
 
 _MIN_EPSILON = 1e-6
 _MAX_ODDS = (1.0 - _MIN_EPSILON) / _MIN_EPSILON
@@ -159,20 +159,12 @@ class OzaBoost(OnlineClassifier):
         self._chain(u, lam, outcome)
 
     def _chain(self, u: list[float], lam: float, outcome) -> list[int]:
-        """Oza's pass over the learners for one sample; returns each learner's Poisson k."""
-        sc, sw = self.lam_sc.tolist(), self.lam_sw.tolist()
+        """Oza's pass over the learners for one sample (``outcome(m, k)``: learner m learns k copies and answers);
+        returns each learner's Poisson k. The bookkeeping is the compiled chains' (:func:`.oza_kernels.step`)."""
         ks = [0] * self.n_models
         for m in range(self.n_models):
-            k = poisson_from_uniform(u[m], lam)
-            ks[m] = k
-            r = outcome(m, k)
-            if r == RIGHT:
-                sc[m] += lam
-                lam *= (sc[m] + sw[m]) / (2.0 * sc[m])
-            elif r == WRONG:
-                sw[m] += lam
-                lam *= (sc[m] + sw[m]) / (2.0 * sw[m])
-        self.lam_sc[:], self.lam_sw[:] = sc, sw
+            ks[m] = k = poisson_from_uniform(u[m], lam)
+            lam = step(m, outcome(m, k), lam, self.lam_sc, self.lam_sw)
         return ks
 
     def _learnt(self) -> None:
