@@ -13,9 +13,9 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    cfg = load_config_from_args(args)  # a bad config is refused before the heavy imports
     from robot_side.process import RobotProcess
 
-    cfg = load_config_from_args(args)
     RobotProcess(cfg, config_path=args.config or "--set", config_file=args.config,
                  overrides=args.overrides).run(threading.Event())
     return 0

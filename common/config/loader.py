@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import stat
 import tomllib
 import types
 import typing
@@ -57,16 +58,43 @@ def table_list(cls: type, *, doc: str, min_len: int = 0) -> Any:
     return dataclasses.field(default=(), metadata={"doc": doc, "min_len": min_len, "tables": cls})
 
 
+MAX_FILE_BYTES = 1_000_000  # a configuration or scenario is a few kB; a bigger file is a mistake (and slow to parse)
+
+
 def load_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file, turning I/O and syntax problems into a ConfigError."""
+    """Read a TOML file, turning every I/O, size, encoding and syntax problem into a one-line ConfigError.
+
+    Only a regular file of at most :data:`MAX_FILE_BYTES` is read (a directory, a FIFO or ``/dev/zero``
+    is refused before opening, a huge file before parsing), and it must be UTF-8 as TOML requires.
+    """
     p = Path(path)
     try:
+        info = p.stat()
+        if stat.S_ISDIR(info.st_mode):
+            raise ConfigError(str(path), "", "is a directory, not a TOML file")
+        if not stat.S_ISREG(info.st_mode):
+            raise ConfigError(str(path), "", "is not a regular file")
+        if info.st_size > MAX_FILE_BYTES:
+            raise ConfigError(str(path), "", f"is {info.st_size:,} bytes; a config file may have at most "
+                                             f"{MAX_FILE_BYTES:,}")
         with p.open("rb") as fh:
-            return tomllib.load(fh)
+            raw = fh.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
         raise ConfigError(str(path), "", "file not found") from None
     except IsADirectoryError:
         raise ConfigError(str(path), "", "is a directory, not a TOML file") from None
+    except OSError as exc:
+        raise ConfigError(str(path), "", f"cannot be read ({exc.strerror or exc})") from None
+    if len(raw) > MAX_FILE_BYTES:  # it grew while we looked
+        raise ConfigError(str(path), "", f"is over {MAX_FILE_BYTES:,} bytes, the most a config file may have")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise ConfigError(str(path), "", f"is not UTF-8 text (byte 0x{raw[exc.start]:02X} at line {line}); "
+                                         "TOML files must be UTF-8") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(str(path), "", f"not valid TOML ({exc})") from None
 
