@@ -4,7 +4,7 @@ Subcommands are found through the ``heeler.commands`` entry-point group (see
 pyproject.toml), so this module never imports the robot or workstation side. Each entry
 point is a :class:`Command`. A user-facing error (bad configuration, missing model, a
 device that does not answer) ends the program with one line on stderr and exit code 2,
-never a traceback.
+never a traceback; a robot (or router) that never answered a connecting command, exit code 3.
 """
 
 from __future__ import annotations
@@ -14,13 +14,16 @@ import logging
 import signal
 import sys
 import threading
+import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from importlib.metadata import entry_points
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
-from common.errors import HeelerError
+from common.errors import ConnectTimeout, HeelerError
 
 EXIT_USAGE = 2
+EXIT_NOT_CONNECTED = 3
 
 
 @dataclass(frozen=True)
@@ -39,6 +42,36 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", metavar="FILE", help="TOML configuration (default: built-in defaults)")
     parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
                         help="override one setting, e.g. --set base.max_linear=0.5 (repeatable)")
+
+
+def _positive_seconds(text: str) -> float:
+    value = float(text)
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text} is not a positive number of seconds")
+    return value
+
+
+def add_connect_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--connect-timeout S`` for commands that connect to a robot (or router)."""
+    parser.add_argument("--connect-timeout", metavar="SECONDS", type=_positive_seconds,
+                        help="give up (exit 3) if the robot has not answered after this long "
+                             "(default: wait, saying so every 5 s; Ctrl-C stops)")
+
+
+@contextmanager
+def connecting(args: argparse.Namespace, *, duration_s: float | None = None) -> Iterator[float | None]:
+    """Sessions opened in this block wait for the robot as ``--connect-timeout`` says, and no longer than the
+    command's ``duration_s`` (its ``--duration``, counted from now). Yields that deadline (monotonic) or None."""
+    from common.transport import ConnectWait, connect_wait  # not for every command: it imports Zenoh
+
+    deadline = None if duration_s is None else time.monotonic() + duration_s
+    with connect_wait(ConnectWait(timeout_s=getattr(args, "connect_timeout", None), deadline_s=deadline)):
+        yield deadline
+
+
+def remaining(deadline: float | None) -> float | None:
+    """Seconds left until ``deadline`` (monotonic; at least 0), or None for no deadline."""
+    return None if deadline is None else max(0.0, deadline - time.monotonic())
 
 
 def load_config_from_args(args: argparse.Namespace):  # -> HeelerConfig
@@ -86,6 +119,9 @@ def _invoke(cmd: Command, args: argparse.Namespace) -> int:
     setup_logging(args.verbose, args.quiet)
     try:
         return int(cmd.run(args) or 0)
+    except ConnectTimeout as exc:
+        print(f"heeler {cmd.name}: error: {exc}", file=sys.stderr)
+        return EXIT_NOT_CONNECTED
     except HeelerError as exc:
         print(f"heeler {cmd.name}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE

@@ -30,6 +30,10 @@ class WireError(HeelerError):
     """A payload from the wire could not be turned into a message."""
 
 
+class ConnectTimeout(WireError):
+    """Nobody answered at the endpoints a client connects to within the time it was given (exit code 3)."""
+
+
 class DecodeError(WireError):
     """CDR bytes that do not deserialise as the expected message type."""
 

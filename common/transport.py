@@ -18,12 +18,15 @@ from __future__ import annotations
 import json
 import logging
 import os
+import re
 import struct
 import threading
 import time
 import uuid
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import zenoh
 
@@ -32,7 +35,7 @@ from common.acl import access_control_json
 from common.config import HeelerConfig
 from common.config.access import AccessControlSection
 from common.config.transport import EndpointsSection, TlsSection, ZenohSection
-from common.errors import ConfigError, DecodeError, WireError
+from common.errors import ConfigError, ConnectTimeout, DecodeError, WireError
 from common.finite import message_problem
 from common.keys import Delivery, Topic, alive_key, key
 
@@ -95,21 +98,95 @@ def endpoints_of(cfg: HeelerConfig, role: str) -> EndpointsSection:
     return {"robot": cfg.zenoh.robot, "router": cfg.zenoh.router}.get(role, cfg.zenoh.workstation)
 
 
+@dataclass(frozen=True)
+class ConnectWait:
+    """How a connecting process waits for what it connects to (the robot, or a router).
+
+    ``timeout_s``: give up after this long (``--connect-timeout``); ``deadline_s``: a ``time.monotonic()``
+    by which the command's ``--duration`` is over. Either raises :class:`ConnectTimeout` (exit 3); with
+    neither it waits until the other end answers or Ctrl-C. Every ``report_every_s`` it says what it waits for.
+    """
+
+    timeout_s: float | None = None
+    deadline_s: float | None = None
+    report_every_s: float = 5.0
+
+
+_CONNECT_WAIT: ContextVar[ConnectWait] = ContextVar("connect_wait", default=ConnectWait())
+
+
+@contextmanager
+def connect_wait(wait: ConnectWait) -> Iterator[None]:
+    """Sessions opened inside this block wait as ``wait`` says (a command sets it from its options)."""
+    token = _CONNECT_WAIT.set(wait)
+    try:
+        yield
+    finally:
+        _CONNECT_WAIT.reset(token)
+
+
+_RUST_SOURCE = re.compile(r"\s+at\s+\S+\.rs:\d+\.?")
+
+
+def zenoh_error(exc: BaseException) -> str:
+    """The message of a Zenoh error on one line, without the library's Rust source paths."""
+    return " ".join(_RUST_SOURCE.sub("", str(exc)).split())
+
+
 def open_session(cfg: HeelerConfig, role: str) -> zenoh.Session:
     """Open the Zenoh session of ``role`` ("robot" and "router" listen; the others use the workstation endpoints).
 
-    With ``RUST_LOG`` set (e.g. ``RUST_LOG=zenoh::net::routing::interceptor::access_control=trace``), Zenoh's own
-    log goes to stdout, as zenohd's would.
+    A client waits for the endpoint it connects to as :func:`connect_wait` says, saying so every 5 s; Ctrl-C
+    stops the wait at once. With ``RUST_LOG`` set (e.g.
+    ``RUST_LOG=zenoh::net::routing::interceptor::access_control=trace``), Zenoh's own log goes to stdout, as
+    zenohd's would.
     """
     zenoh.try_init_log_from_env()
     endpoints = endpoints_of(cfg, role)
-    if endpoints.mode == "client":
-        log.info("%s: connecting to %s (waits until it answers)", role, ", ".join(endpoints.connect) or "nothing")
+    conf = zenoh_config(cfg.zenoh, endpoints, access=cfg.access_control)
+    where = f"listen {list(endpoints.listen)}, connect {list(endpoints.connect)}"
+    if endpoints.mode == "client" and endpoints.connect:
+        return _open_waiting(conf, role, endpoints, _CONNECT_WAIT.get(), where)
     try:
-        return zenoh.open(zenoh_config(cfg.zenoh, endpoints, access=cfg.access_control))
+        return zenoh.open(conf)
     except zenoh.ZError as exc:
-        raise WireError(f"cannot open the Zenoh session for {role} "
-                        f"(listen {list(endpoints.listen)}, connect {list(endpoints.connect)}): {exc}") from None
+        raise WireError(f"cannot open the Zenoh session for {role} ({where}): {zenoh_error(exc)}") from None
+
+
+def _open_waiting(conf: zenoh.Config, role: str, endpoints: EndpointsSection, wait: ConnectWait,
+                  where: str) -> zenoh.Session:
+    """``zenoh.open`` of a client, which blocks until its router answers, on a thread of its own: this
+    thread stays free to report, to give up, and to take Ctrl-C (a signal cannot interrupt the library)."""
+    other = "the router" if role == "robot" else "the robot"
+    at = ", ".join(endpoints.connect)
+    log.info("%s: connecting to %s at %s (Ctrl-C stops)", role, other, at)
+    opened: dict[str, Any] = {}
+    done = threading.Event()
+
+    def attempt() -> None:
+        try:
+            opened["session"] = zenoh.open(conf)
+        except Exception as exc:  # handed to the waiting thread
+            opened["error"] = exc
+        finally:
+            done.set()
+
+    threading.Thread(target=attempt, name="zenoh-open", daemon=True).start()
+    start = time.monotonic()
+    report_at = start + wait.report_every_s
+    while not done.wait(0.05):
+        now = time.monotonic()
+        if wait.timeout_s is not None and now - start >= wait.timeout_s:
+            raise ConnectTimeout(f"{other} at {at} did not answer within --connect-timeout {wait.timeout_s:g} s")
+        if wait.deadline_s is not None and now >= wait.deadline_s:
+            raise ConnectTimeout(f"{other} at {at} did not answer within --duration (waited {now - start:.0f} s)")
+        if now >= report_at:
+            log.warning("still waiting for %s at %s (%.0f s)", other, at, now - start)
+            report_at += wait.report_every_s
+    if "error" in opened:
+        exc = opened["error"]
+        raise WireError(f"cannot open the Zenoh session for {role} ({where}): {zenoh_error(exc)}") from None
+    return opened["session"]
 
 
 _QOS: dict[Delivery, dict[str, Any]] = {  # Delivery.LOCAL never reaches the wire

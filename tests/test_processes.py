@@ -174,3 +174,81 @@ def test_garbage_on_every_subscribed_key_is_counted_and_the_processes_keep_worki
     proc = heeler("drive", "0.2", "0", "--for", "0.5", *system["ep"])
     proc.communicate(timeout=30)
     assert any(vx > 0.1 for _t, _x, vx in probe.odom[-40:])
+
+
+# -- clients never hang silently (no robot running) ----------------------------------------------------------
+
+def _no_robot() -> list[str]:
+    """--set arguments pointing the clients at a loopback port where nothing listens."""
+    return ["--set", f'zenoh.workstation.connect=["tcp/127.0.0.1:{free_port()}"]']
+
+
+def test_drive_with_no_robot_says_it_is_waiting_every_5_s_and_stops_on_ctrl_c() -> None:
+    from tests.network_util import OutputDrain
+
+    proc = heeler("drive", "0.1", "0", "--for", "1", *_no_robot())
+    out = OutputDrain(proc)
+    try:
+        assert wait_until(lambda: out.matching("connecting to the robot at tcp/127.0.0.1:", "(Ctrl-C stops)"), 30), \
+            out.lines
+        # the process's own clock, so a loaded machine cannot make this flaky
+        assert wait_until(lambda: out.matching("still waiting for the robot at tcp/127.0.0.1:", "(5 s)"), 30), out.lines
+        assert wait_until(lambda: out.matching("still waiting for the robot at", "(10 s)"), 30), out.lines
+        proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        proc.wait(timeout=10)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130
+    assert took < 1.0, f"exited {took:.2f} s after SIGINT"
+    assert not out.matching("Traceback")
+    print(f"drive exited {took * 1000:.0f} ms after SIGINT")
+
+
+def _replay_bag(tmp: Path) -> Path:
+    from tests.recording_util import write_bag
+
+    bag = tmp / "bag"
+    write_bag(bag, [("/robot1/cmd_vel", m.TWIST, 1_000_000_000, m.encode(m.twist(0.0, 0.0)), None, 1)])
+    return bag
+
+
+@pytest.mark.parametrize("command", ["drive", "workstation", "record", "ui", "replay"])
+def test_every_connecting_command_gives_up_after_connect_timeout_with_exit_3_and_one_line(command, tmp_path) -> None:
+    args = {"drive": ["drive", "0.1", "0"], "workstation": ["workstation"], "ui": ["ui", "--listen", "127.0.0.1:0"],
+            "record": ["record", "-o", str(tmp_path / "rec")],
+            "replay": ["replay", str(_replay_bag(tmp_path)) if command == "replay" else "", "--as-client"]}[command]
+    proc = heeler(*args, "--connect-timeout", "1", *_no_robot())
+    _out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 3, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith(f"heeler {command}: error: the robot at tcp/127.0.0.1:") and \
+        last.endswith("did not answer within --connect-timeout 1 s"), err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("command", ["workstation", "record", "ui"])
+def test_duration_is_honoured_while_waiting_for_the_robot(command, tmp_path) -> None:
+    args = {"workstation": ["workstation"], "ui": ["ui", "--listen", "127.0.0.1:0"],
+            "record": ["record", "-o", str(tmp_path / "rec")]}[command]
+    proc = heeler(*args, "--duration", "2", *_no_robot())
+    _out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 3, err
+    assert "did not answer within --duration" in err.strip().splitlines()[-1], err
+
+
+def test_a_zenoh_error_is_one_line_without_the_librarys_source_paths() -> None:
+    import socket
+
+    with socket.socket() as busy:  # the port the robot is told to listen on is taken
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        proc = heeler("robot", "--set", f'zenoh.robot.listen=["tcp/127.0.0.1:{port}"]')
+        _out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("heeler robot: error: cannot open the Zenoh session for robot") and "in use" in last, err
+    assert ".rs:" not in err and "/.cargo/" not in err and "Traceback" not in err, err

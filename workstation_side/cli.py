@@ -6,7 +6,8 @@ import argparse
 import threading
 from pathlib import Path
 
-from common.cli import Command, add_config_arguments, load_config_from_args
+from common.cli import (Command, add_config_arguments, add_connect_arguments, connecting, load_config_from_args,
+                        remaining)
 
 
 def _add_workstation_arguments(parser: argparse.ArgumentParser) -> None:
@@ -21,15 +22,17 @@ def _add_workstation_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run these stages (comma-separated: perception, control) instead of those [placement] "
                              "puts on the workstation; the robot starts its companion process this way")
     parser.add_argument("--ui", metavar="HOST:PORT", help="also serve the browser page here (docs/ui.md)")
+    add_connect_arguments(parser)
 
 
 def _run_workstation(args: argparse.Namespace) -> int:
     from common.config.workstation import PLACEABLE
     from common.errors import ConfigError
+
+    cfg = load_config_from_args(args)  # a bad config is refused before the heavy imports
     from workstation_side.process import WorkstationProcess
     from workstation_side.ui.service import parse_address
 
-    cfg = load_config_from_args(args)
     stages = None
     if args.stages is not None:
         stages = [s.strip() for s in args.stages.split(",") if s.strip()]
@@ -37,15 +40,16 @@ def _run_workstation(args: argparse.Namespace) -> int:
         if unknown:
             raise ConfigError("--stages", ",".join(unknown), f"unknown stage(s); placeable: {', '.join(PLACEABLE)}")
     ui_address = parse_address(args.ui) if args.ui else None
-    process = WorkstationProcess(cfg, save_frames=args.save_frames, lockstep=args.lockstep, stages=stages,
-                                 role="workstation" if stages is None else "companion")
+    with connecting(args, duration_s=args.duration) as deadline:  # --duration counts the wait for the robot too
+        process = WorkstationProcess(cfg, save_frames=args.save_frames, lockstep=args.lockstep, stages=stages,
+                                     role="workstation" if stages is None else "companion")
     ui = None
     if ui_address is not None:  # the page shares the pipelines' Zenoh session: no second copy of the streams
         from workstation_side.ui.cli import serve
 
         ui = serve(cfg, {p.namespace: p.wire for p in process.pipelines}, ui_address)
     try:
-        process.run(threading.Event(), duration_s=args.duration)
+        process.run(threading.Event(), duration_s=remaining(deadline))
     finally:
         if ui is not None:
             ui.stop()
@@ -61,13 +65,15 @@ def _add_drive_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rate", type=float, default=20.0, metavar="HZ", help="publishing rate (default 20)")
     parser.add_argument("--resume", action="store_true",
                         help="first clear the robot's link-loss stop (a manual resume; see docs/network.md)")
+    add_connect_arguments(parser)
 
 
 def _run_drive(args: argparse.Namespace) -> int:
-    from workstation_side.process import drive
-
     cfg = load_config_from_args(args)
-    sent = drive(cfg, args.vx, args.wz, args.duration, rate_hz=args.rate, resume=args.resume)
+    from workstation_side.drive import drive
+
+    with connecting(args):  # --for is how long to drive once connected, not how long to wait
+        sent = drive(cfg, args.vx, args.wz, args.duration, rate_hz=args.rate, resume=args.resume)
     print(f"sent {sent} cmd_vel ({args.vx} m/s, {args.wz} rad/s) over {args.duration} s to {cfg.robot.namespace}")
     return 0
 

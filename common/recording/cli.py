@@ -9,7 +9,8 @@ import threading
 import time
 from pathlib import Path
 
-from common.cli import Command, add_config_arguments, load_config_from_args, wait_for_shutdown
+from common.cli import (Command, add_config_arguments, add_connect_arguments, connecting, load_config_from_args,
+                        wait_for_shutdown)
 
 
 def _recording_overrides(args: argparse.Namespace, flags: dict[str, str]) -> None:
@@ -36,6 +37,7 @@ def _add_record_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--compression", choices=["none", "zstd"], help="chunk compression")
     parser.add_argument("--type", dest="types", action="append", metavar="NAME=TYPE",
                         help="record a key outside the topic table as this type, e.g. my/temp=std_msgs/msg/Float32")
+    add_connect_arguments(parser)
 
 
 def _run_record(args: argparse.Namespace) -> int:
@@ -51,7 +53,8 @@ def _run_record(args: argparse.Namespace) -> int:
     if args.output.exists():  # refuse before waiting for a robot
         raise BagError(f"{args.output} exists already, not overwriting")
     parse_types(cfg.recording.types)
-    wire = Wire.open(cfg, "recorder")
+    with connecting(args, duration_s=args.duration) as deadline:  # --duration counts the wait for the robot too
+        wire = Wire.open(cfg, "recorder")
     try:
         recorder = Recorder(wire, args.output, cfg.recording, patterns=args.keys)
         recorder.start()
@@ -60,7 +63,6 @@ def _run_record(args: argparse.Namespace) -> int:
         status.add(recorder.status)
         status.start()
         stop = threading.Event()
-        deadline = time.monotonic() + args.duration if args.duration is not None else None
         while not stop.is_set() and recorder.error is None:
             left = None if deadline is None else deadline - time.monotonic()
             if left is not None and left <= 0:
@@ -108,6 +110,7 @@ def _add_replay_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--wait-for", metavar="ROLE", help="start once a process of ROLE (e.g. workstation) is up")
     parser.add_argument("--as-client", action="store_true",
                         help="connect to a running robot/router instead of standing in for the robot")
+    add_connect_arguments(parser)
 
 
 def _run_replay(args: argparse.Namespace) -> int:
@@ -122,7 +125,8 @@ def _run_replay(args: argparse.Namespace) -> int:
                             wait_for=args.wait_for)
     # Without --as-client the replayer is the robot: it listens where the robot would, so a
     # workstation at the desk connects to it unchanged.
-    wire = Wire.open(cfg, "replayer" if args.as_client else "robot")
+    with connecting(args):
+        wire = Wire.open(cfg, "replayer" if args.as_client else "robot")
     stop = threading.Event()
     try:
         replayer = Replayer(wire, bag, cfg.recording, options)
