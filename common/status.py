@@ -36,7 +36,8 @@ class StatusReporter:
         return self
 
     def snapshot(self) -> Any:
-        statuses = []
+        insecure = self._wire.insecure_status()  # in every status while it listens without TLS
+        statuses = [insecure] if insecure is not None else []
         for provider in self._providers:
             try:
                 statuses.append(provider())

@@ -15,6 +15,7 @@ namespace and speaks :data:`common.keys.TOPICS`:
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import logging
 import os
@@ -133,6 +134,45 @@ def zenoh_error(exc: BaseException) -> str:
     return " ".join(_RUST_SOURCE.sub("", str(exc)).split())
 
 
+_SECURE_SCHEMES = ("tls", "quic")  # encrypted and authenticated by certificate
+_LOCAL_SCHEMES = ("unixsock-stream", "unixpipe")  # never leave the host
+
+
+def insecure_listen(endpoints: EndpointsSection) -> list[str]:
+    """The listen endpoints other hosts can reach without TLS: a scheme other than tls/quic on an address
+    that is not loopback (0.0.0.0, a LAN address, a host name other than localhost)."""
+    out = []
+    for endpoint in endpoints.listen:
+        scheme, _, rest = endpoint.partition("/")
+        if scheme in _SECURE_SCHEMES or scheme in _LOCAL_SCHEMES:
+            continue
+        host = rest.split("#", 1)[0].split("?", 1)[0].rsplit(":", 1)[0].strip("[]")
+        try:
+            loopback = ipaddress.ip_address(host).is_loopback
+        except ValueError:
+            loopback = host == "localhost"
+        if not loopback:
+            out.append(endpoint)
+    return out
+
+
+def _check_listen(cfg: HeelerConfig, role: str, endpoints: EndpointsSection) -> list[str]:
+    """Refuse to listen without TLS where other hosts can reach us, unless ``zenoh.allow_insecure``; returns
+    the insecure endpoints that were allowed."""
+    insecure = insecure_listen(endpoints)
+    if insecure and not cfg.zenoh.allow_insecure:
+        section = {"robot": "robot", "router": "router"}.get(role, "workstation")
+        raise ConfigError("config", f"zenoh.{section}.listen",
+                          f"= {list(endpoints.listen)}: {', '.join(insecure)} is reachable from the network "
+                          "without TLS, so any host could drive the robot; listen on tls/ (make certificates with "
+                          "`heeler certs`, give them in [zenoh.tls]; README \"Two machines, with TLS\"), or on "
+                          "127.0.0.1, or set zenoh.allow_insecure = true")
+    if insecure:
+        log.warning("%s listens without TLS on %s (zenoh.allow_insecure = true): any host on the network can "
+                    "drive the robot", role, ", ".join(insecure))
+    return insecure
+
+
 def open_session(cfg: HeelerConfig, role: str) -> zenoh.Session:
     """Open the Zenoh session of ``role`` ("robot" and "router" listen; the others use the workstation endpoints).
 
@@ -143,6 +183,7 @@ def open_session(cfg: HeelerConfig, role: str) -> zenoh.Session:
     """
     zenoh.try_init_log_from_env()
     endpoints = endpoints_of(cfg, role)
+    _check_listen(cfg, role, endpoints)
     conf = zenoh_config(cfg.zenoh, endpoints, access=cfg.access_control)
     where = f"listen {list(endpoints.listen)}, connect {list(endpoints.connect)}"
     if endpoints.mode == "client" and endpoints.connect:
@@ -386,10 +427,13 @@ class Wire:
     """A Zenoh session bound to one robot namespace, speaking heeler's topics."""
 
     def __init__(self, session: zenoh.Session, namespace: str, *, bad_input: BadInput | None = None,
-                 owns_session: bool = True) -> None:
+                 owns_session: bool = True, insecure: tuple[str, ...] = (), role: str = "") -> None:
+        """``insecure``: endpoints this session listens on without TLS (allowed by zenoh.allow_insecure)."""
         self.session = session
         self.namespace = namespace
         self.bad_input = bad_input or BadInput()
+        self.insecure = insecure
+        self.role = role
         self._owns_session = owns_session
         self._publishers: dict[str, TopicPublisher] = {}
         self._subscriptions: list[Subscription] = []
@@ -398,12 +442,22 @@ class Wire:
     @classmethod
     def open(cls, cfg: HeelerConfig, role: str, *, namespace: str | None = None) -> "Wire":
         return cls(open_session(cfg, role), namespace or cfg.robot.namespace,
-                   bad_input=BadInput(log_period_s=cfg.status.bad_input_log_period_s))
+                   bad_input=BadInput(log_period_s=cfg.status.bad_input_log_period_s),
+                   insecure=tuple(insecure_listen(endpoints_of(cfg, role))), role=role)
 
     def sharing(self, namespace: str) -> "Wire":
         """A Wire for another robot on this Wire's session (closing it leaves the session open)."""
         return Wire(self.session, namespace, bad_input=BadInput(log_period_s=self.bad_input.log_period_s),
-                    owns_session=False)
+                    owns_session=False, insecure=self.insecure, role=self.role)
+
+    def insecure_status(self) -> Any | None:
+        """A WARN DiagnosticStatus while this session listens without TLS where other hosts reach it, else None."""
+        if not self.insecure:
+            return None
+        return m.diagnostic_status(
+            f"{self.role or 'process'}/security", 1,
+            f"listening without TLS on {', '.join(self.insecure)} (zenoh.allow_insecure = true): any host on the "
+            "network can drive the robot", {"insecure_listen": ", ".join(self.insecure)})
 
     def key(self, topic: Topic) -> str:
         return key(self.namespace, topic.name)

@@ -12,6 +12,7 @@ from common import messages as m
 from common.camera import Intrinsics
 from common.codecs import ImageCodec
 from common.acl import grants_by_identity
+from common.acl_refusals import AclRefusals
 from common.config import HeelerConfig
 from common.peers import AccessStatus
 from common.stage import Bus
@@ -39,6 +40,9 @@ class RobotProcess:
         stages placed on the robot (``[placement]``) is started with them."""
         self.cfg = cfg
         self.devices = build_devices(cfg, config_path=config_path)
+        # Access control is applied where the robot listens; count what it refuses (before the session opens)
+        enforces = cfg.access_control.enabled and bool(cfg.zenoh.robot.listen)
+        self.acl_refusals = AclRefusals().install() if enforces else None
         self.wire = Wire.open(cfg, "robot")
         self.bus = Bus(self.wire)
         lidar = self.devices.lidar
@@ -70,6 +74,8 @@ class RobotProcess:
         self.status.add(self._wire_status)
         if cfg.access_control.enabled:  # who is connected, and what each identity's grant lets it do here
             self.status.add(AccessStatus(self.wire.session, cfg.robot.namespace, grants_by_identity(cfg.access_control)))
+        if self.acl_refusals is not None:
+            self.status.add(self.acl_refusals.status)
         if self.devices.sim is not None:  # the simulator is the robot: publish its truth with every frame
             self.devices.sim.on_truth = lambda truth: self.wire.publish(keys.SIM_TRUTH, truth)
             self.bus.produces(keys.SIM_TRUTH)

@@ -25,6 +25,10 @@ from common.config import load_config
 from tests.conftest import REPO, free_port, wait_until
 from tests.network_util import Probe, start_commander, stop_all
 
+# The robot listens on its namespace's veth (another "host"): plain TCP is refused there unless allowed.
+# These tests are about link loss, not security (test_network_security.py is).
+INSECURE = ["--set", "zenoh.allow_insecure=true"]
+
 
 def _ip(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(["ip", *args], capture_output=True, text=True, timeout=10)
@@ -109,7 +113,7 @@ def test_cutting_the_link_stops_the_robot_within_half_a_second_and_restoring_it_
     port = free_port()
     py = [sys.executable, "-m", "common.cli"]
     robot = subprocess.Popen([*netns.run_in(netns.robot), *py, "robot", "--set", "camera.fps=5",
-                              "--set", f'zenoh.robot.listen=["tcp/0.0.0.0:{port}"]'], cwd=REPO,
+                              "--set", f'zenoh.robot.listen=["tcp/0.0.0.0:{port}"]', *INSECURE], cwd=REPO,
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     to_robot = f'zenoh.workstation.connect=["tcp/{netns.robot_ip}:{port}"]'
     ws = commander = probe = None
@@ -153,7 +157,8 @@ def test_a_robot_following_its_target_stops_when_the_link_is_cut_and_follows_aga
     port = free_port()
     py = [sys.executable, "-m", "common.cli"]
     robot = subprocess.Popen([*netns.run_in(netns.robot), *py, "sim", "--scenario", "corridor_blue", "--set",
-                              "camera.fps=10", "--set", f'zenoh.robot.listen=["tcp/0.0.0.0:{port}"]'], cwd=REPO,
+                              "camera.fps=10", "--set", f'zenoh.robot.listen=["tcp/0.0.0.0:{port}"]', *INSECURE],
+                             cwd=REPO,
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ws = probe = None
     try:

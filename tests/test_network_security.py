@@ -146,7 +146,17 @@ def test_a_viewer_watches_but_its_commands_are_rejected_at_the_robot(secured) ->
     assert refused[keys.CMD_VEL.name] >= sent and min(refused.values()) >= 1, refused
     assert log.matching(zid, "CertCommonName(viewer)")
     assert viewer.value("robot/access", "peer:viewer") == "viewer"
-    print(f"viewer: {sent} cmd_vel sent, {refused} refused at the robot, 0 reached the base")
+    # ... and the robot's status counts every refused message, per identity and key (the log also has the lines
+    # that fill a key's decision cache, which are not messages). Nobody here subscribes target/select, so the
+    # viewer's Zenoh never sent it: nothing to refuse.
+    def counted() -> dict[str, int]:
+        return {name: int(viewer.value("robot/acl", f"refused:viewer:robot1/{name}", "0")) for name in refused}
+
+    assert wait_until(lambda: counted()[keys.CMD_VEL.name] >= sent, 5), counted()
+    assert counted() == {keys.CMD_VEL.name: sent, keys.ESTOP.name: 1, keys.RESUME.name: 1, keys.SELECT.name: 0}
+    assert "publication(s) refused by access control: viewer → robot1/cmd_vel" in viewer.message("robot/acl")
+    print(f"viewer: {sent} cmd_vel sent, {refused} refusal lines at the robot, {counted()} in its status, "
+          "0 reached the base")
 
 
 def test_an_identity_without_a_grant_connects_and_gets_nothing(secured) -> None:
@@ -165,3 +175,77 @@ def test_an_identity_without_a_grant_connects_and_gets_nothing(secured) -> None:
     finally:
         stranger.close()
 
+
+
+# -- counting refusals from Zenoh's own trace (Zenoh 1.10 has no hook for them) ----------------------------
+
+ZID = "fd9f998b8171629ca7df7d21820a3174"
+SUBJECT = f"Interface(lo)+CertCommonName(viewer)+Transport(Tls)+{ZID}"
+
+
+def _line(thread: int, text: str) -> str:  # as tracing-subscriber prints it (colours stripped)
+    return f"2026-12-16T22:55:03.479034Z TRACE rx-0 ThreadId({thread}) {ACL_TRACE.split('=')[0]}: {text}\n"
+
+
+def test_the_trace_reader_counts_refused_messages_not_the_lines_that_fill_a_decision_cache():
+    from common.acl_refusals import AclTrace
+
+    trace = AclTrace()
+    lines = [
+        _line(14, "ACL (ingress): caching permissions for `robot1/cmd_vel` ..."),
+        _line(14, f"{ZID} on {SUBJECT} is unauthorized to Query (ingress) on robot1/cmd_vel"),
+        _line(14, f"{ZID} on {SUBJECT} is unauthorized to Put (ingress) on robot1/cmd_vel"),  # a decision, cached
+        _line(14, f"{ZID} on {SUBJECT} is unauthorized to Delete (ingress) on robot1/cmd_vel"),
+        _line(14, f"Using cached result: {ZID} is unauthorized to Put (ingress) on robot1/cmd_vel"),  # message 1
+        _line(15, f"Using cached result: {ZID} is unauthorized to Put (ingress) on robot1/cmd_vel"),  # message 2
+        _line(15, f"Using cached result: {ZID} is authorized to Put (ingress) on robot1/odom"),
+        _line(16, f"Using cached result: {ZID} is unauthorized to Put (egress) on robot1/status"),  # not a publish
+        _line(14, f"{ZID} on {SUBJECT} is unauthorized to Put (ingress) on robot1/estop"),  # no cache: message 3
+        _line(14, "Using cached result: 0a0b is unauthorized to Put (ingress) on robot1/estop"),  # unnamed peer
+    ]
+    assert [trace.feed(ln) for ln in lines] == [None, None, None, None, ("viewer", "robot1/cmd_vel"),
+                                                ("viewer", "robot1/cmd_vel"), None, None, ("viewer", "robot1/estop"),
+                                                ("0a0b", "robot1/estop")]
+
+
+def test_without_rust_log_the_refusals_are_counted_and_the_trace_stays_off_stdout(tmp_path):
+    """The robot's own stdout (fd 1) is read for the trace; Python's prints still reach the real stdout."""
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    pki = make_pki(tmp_path / "pki", ["robot1", "viewer"])
+    port = free_port()
+    script = f'''
+import time
+from common.acl_refusals import AclRefusals
+refusals = AclRefusals().install()
+from common.config import load_config
+from common.transport import Wire
+tls = lambda n: ['zenoh.tls.root_ca="{pki}/ca.pem"', f'zenoh.tls.certificate="{pki}/{{n}}.pem"',
+                 f'zenoh.tls.private_key="{pki}/{{n}}.key"']
+robot = Wire.open(load_config(None, overrides=['zenoh.robot.listen=["tls/localhost:{port}"]', *tls("robot1"),
+    "access_control.enabled=true", 'access_control.robots=[{{namespace="robot1", viewers=["viewer"]}}]']), "robot")
+got = []
+robot.session.declare_subscriber("robot1/cmd_vel", lambda s: got.append(s))
+viewer = Wire.open(load_config(None, overrides=['zenoh.workstation.connect=["tls/localhost:{port}"]',
+                                                *tls("viewer")]), "viewer")
+time.sleep(0.5)
+pub = viewer.session.declare_publisher("robot1/cmd_vel")
+for _ in range(15):
+    pub.put(b"x")
+    viewer.session.put("robot1/estop", b"y")  # no declared publisher: not cached
+    time.sleep(0.02)
+deadline = time.monotonic() + 10
+while sum(refusals.snapshot().values()) < 30 and time.monotonic() < deadline:
+    time.sleep(0.05)
+print("delivered", len(got), "refused", sorted(refusals.snapshot().items()), flush=True)
+viewer.close(); robot.close()
+'''
+    env = {k: v for k, v in os.environ.items() if k != "RUST_LOG"}
+    run = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=60, env=env)
+    assert run.returncode == 0, run.stderr
+    assert "delivered 0 refused [(('viewer', 'robot1/cmd_vel'), 15), (('viewer', 'robot1/estop'), 15)]" in run.stdout, \
+        run.stdout[-2000:]
+    assert "unauthorized" not in run.stdout and "TRACE" not in run.stdout, run.stdout[-2000:]

@@ -40,7 +40,8 @@ class EndpointsSection:
     """Mode and endpoints of one role's Zenoh session."""
 
     mode: Literal["peer", "client", "router"] = setting("peer", doc="Zenoh session mode")
-    listen: tuple[str, ...] = setting((), doc='Endpoints to listen on, e.g. ["tcp/0.0.0.0:7447"]')
+    listen: tuple[str, ...] = setting((), doc='Endpoints to listen on, e.g. ["tls/0.0.0.0:7447"] (plain tcp/ only on '
+                                              'loopback unless zenoh.allow_insecure)')
     connect: tuple[str, ...] = setting((), doc='Endpoints to connect to, e.g. ["tcp/192.168.1.10:7447"]')
 
     def __post_init__(self) -> None:
@@ -86,7 +87,8 @@ def _workstation_endpoints() -> EndpointsSection:
 
 
 def _router_endpoints() -> EndpointsSection:
-    return EndpointsSection(mode="router", listen=("tcp/0.0.0.0:7447",))
+    # Loopback: listening where other hosts reach it needs tls/ (or zenoh.allow_insecure), docs/network.md.
+    return EndpointsSection(mode="router", listen=("tcp/127.0.0.1:7447",))
 
 
 @dataclass(frozen=True)
@@ -96,6 +98,8 @@ class ZenohSection:
     multicast_scouting: bool = setting(False, doc="Discover peers by UDP multicast (off: endpoints are explicit)")
     lease_s: float = setting(1.0, ge=0.1, le=60.0, unit="s", doc="Link lease: a silent peer is dropped after this")
     shared_memory: bool = setting(False, doc="Use Zenoh shared memory between processes on one host")
+    allow_insecure: bool = setting(False, doc="Let a process listen without TLS where other hosts can reach it "
+                                              "(any host could then drive the robot); every status then warns")
     robot: EndpointsSection = dataclasses.field(default_factory=_robot_endpoints, metadata={
         "doc": "Endpoints of the robot process", "section": True})
     workstation: EndpointsSection = dataclasses.field(default_factory=_workstation_endpoints, metadata={
