@@ -13,7 +13,10 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from common.source_camera import resolve_camera
+
     cfg = load_config_from_args(args)  # a bad config is refused before the heavy imports
+    cfg = resolve_camera(cfg, config_path=args.config or "--set")  # a folder's or video's size, a video's rate
     from robot_side.process import RobotProcess
 
     RobotProcess(cfg, config_path=args.config or "--set", config_file=args.config,

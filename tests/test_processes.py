@@ -252,3 +252,95 @@ def test_a_zenoh_error_is_one_line_without_the_librarys_source_paths() -> None:
     last = err.strip().splitlines()[-1]
     assert last.startswith("heeler robot: error: cannot open the Zenoh session for robot") and "in use" in last, err
     assert ".rs:" not in err and "/.cargo/" not in err and "Traceback" not in err, err
+
+
+# -- folder and video sources: the camera is the files' size, a video plays at its own rate ------------------
+
+def _video(path: Path, size: tuple[int, int], fps: float, frames: int = 24) -> Path:
+    out = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, size)
+    rng = np.random.default_rng(1)
+    for _ in range(frames):
+        out.write(cv2.GaussianBlur(rng.integers(0, 255, (size[1], size[0], 3), dtype=np.uint8), (9, 9), 0))
+    out.release()
+    return path
+
+
+def _folder(path: Path, size: tuple[int, int], depth_size: tuple[int, int] | None = None) -> Path:
+    (path / "color").mkdir(parents=True)
+    cv2.imwrite(str(path / "color" / "0000.png"), np.zeros((size[1], size[0], 3), np.uint8))
+    if depth_size is not None:
+        (path / "depth").mkdir()
+        cv2.imwrite(str(path / "depth" / "0000.png"), np.zeros((depth_size[1], depth_size[0]), np.uint16))
+    return path
+
+
+def test_a_folder_or_video_source_becomes_the_camera_unless_the_config_states_another_size(tmp_path) -> None:
+    from common.errors import ConfigError
+    from common.source_camera import resolve_camera
+
+    video = _video(tmp_path / "clip.avi", (320, 240), 12.0)
+    cfg = resolve_camera(load_config(None, overrides=['camera_source.kind="video"', f'camera_source.color="{video}"']))
+    assert (cfg.camera.width, cfg.camera.height, cfg.camera.fps) == (320, 240, 12.0)
+    assert cfg.is_given("camera_source.kind")  # still knows what was stated
+    stated_fps = resolve_camera(load_config(None, overrides=['camera_source.kind="video"', f'camera_source.color="{video}"',
+                                                             "camera.fps=30"]))
+    assert (stated_fps.camera.width, stated_fps.camera.fps) == (320, 30.0)  # the user's rate wins
+    with pytest.raises(ConfigError, match=r"camera.width/camera.height = 640x480, but .*clip.avi is 320x240"):
+        resolve_camera(load_config(None, overrides=['camera_source.kind="video"', f'camera_source.color="{video}"',
+                                                    "camera.width=640", "camera.height=480"]))
+    folder = _folder(tmp_path / "f", (200, 100), (200, 100))
+    cfg = resolve_camera(load_config(None, overrides=['camera_source.kind="folder"', f'camera_source.color="{folder / "color"}"',
+                                                      f'camera_source.depth="{folder / "depth"}"']))
+    assert (cfg.camera.width, cfg.camera.height, cfg.camera.fps) == (200, 100, 30.0)  # a folder has no rate
+    odd = _folder(tmp_path / "g", (200, 100), (100, 50))
+    with pytest.raises(ConfigError, match="camera_source.depth .* is 100x50, the color images 200x100"):
+        resolve_camera(load_config(None, overrides=['camera_source.kind="folder"', f'camera_source.color="{odd / "color"}"',
+                                                    f'camera_source.depth="{odd / "depth"}"']))
+
+
+def test_heeler_robot_refuses_a_video_of_another_size_than_the_config_insists_on(tmp_path) -> None:
+    video = _video(tmp_path / "clip.avi", (320, 240), 12.0, frames=4)
+    proc = heeler("robot", "--set", 'camera_source.kind="video"', "--set", f'camera_source.color="{video}"',
+                  "--set", "camera.width=640", *_no_robot())
+    _out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2, err
+    assert err.strip().splitlines()[-1] == (f"heeler robot: error: --set: camera.width = 640x480, but {video} is 320x240 "
+                                            "(leave camera.width/height out to take the size from the files)")
+
+
+def test_a_video_of_its_own_size_streams_at_its_own_rate_and_the_workstation_decodes_it(tmp_path) -> None:
+    """One config for both (as configs/local.toml): the robot streams a 320x240 12 fps video, the workstation
+    reads the same config and decodes its frames at that size. The rate is the robot's, from frame counters and
+    stamps (a loaded machine can only make it slower, never faster than the 12 fps it is paced at; at the
+    default camera.fps it would be 30)."""
+    video = _video(tmp_path / "clip.avi", (320, 240), 12.0)
+    port = free_port()
+    sets = [*endpoint_overrides(port), "--set", 'camera_source.kind="video"', "--set", f'camera_source.color="{video}"']
+    robot = heeler("robot", *sets)
+    ws = probe = None
+    try:
+        probe = Probe(port)
+        sent: list[tuple[int, int]] = []  # (frame counter, header stamp)
+        probe.wire.subscribe(keys.COLOR, lambda msg, info: sent.append((info.frame, m.stamp_ns(msg.header.stamp))))
+        ws = heeler("workstation", *sets, "--save-frames", str(tmp_path / "saved"))
+        assert wait_until(lambda: int(probe.value("workstation/streams", "frames", "0") or 0) >= 12, 60), probe.status
+        first = sorted((tmp_path / "saved").glob("*_color.png"))[0]
+        assert cv2.imread(str(first)).shape == (240, 320, 3)
+        assert probe.value("workstation/streams", "bad:robot1/camera/color/image_raw/compressed") is None
+        assert wait_until(lambda: len(sent) >= 12, 30)
+        (f0, t0), (f1, t1) = sent[0], sent[-1]
+        rate = (f1 - f0) / ((t1 - t0) / 1e9)
+        assert rate < 13.0, rate
+        print(f"workstation decoded 320x240 frames; the robot streamed them at {rate:.1f} fps (video: 12 fps)")
+    finally:
+        if probe is not None:
+            probe.wire.close()
+        for p in (ws, robot):
+            if p is not None and p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in (ws, robot):
+            if p is not None:
+                try:
+                    p.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    p.kill()

@@ -29,7 +29,11 @@ def _run_workstation(args: argparse.Namespace) -> int:
     from common.config.workstation import PLACEABLE
     from common.errors import ConfigError
 
+    from common.source_camera import resolve_camera
+
     cfg = load_config_from_args(args)  # a bad config is refused before the heavy imports
+    # the robot's camera is its folder's or video's size: read the same files when they are on this host
+    cfg = resolve_camera(cfg, config_path=args.config or "--set", elsewhere_ok=True)
     from workstation_side.process import WorkstationProcess
     from workstation_side.ui.service import parse_address
 

@@ -7,6 +7,7 @@ configuration reference is generated from this schema (``python tools/config_ref
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -16,7 +17,7 @@ from common.config.appearance import AppearanceSection
 from common.config.camera import CameraSection, CodecSection
 from common.config.follow import ControlSection, PerceptionSection
 from common.config.identifier import IdentifierSection
-from common.config.loader import build, describe, load, section
+from common.config.loader import build, describe, given_keys, load, section, with_given
 from common.config.perception import DetectorSection, TrackerSection
 from common.config.recording import RecordingSection
 from common.config.robot import BaseSection, CameraSourceSection, LidarSection, RoboClawSection, SafetySection
@@ -53,6 +54,14 @@ class HeelerConfig:
     perception: PerceptionSection = section(PerceptionSection, doc="Perception stage: target selection and what the identifier sees")
     control: ControlSection = section(ControlSection, doc="Follow controller: distance, turning, limits, search")
     ui: UiSection = section(UiSection, doc="Browser UI: live view, target selection, e-stop")
+    # The dotted keys the file and the overrides stated (not a setting): whether the user chose a value
+    # (camera.fps for a video) or it is the default. Set by load_config; after dataclasses.replace(), set it
+    # again with common.config.loader.with_given.
+    given: frozenset[str] = dataclasses.field(default=frozenset(), init=False, repr=False, compare=False)
+
+    def is_given(self, key: str) -> bool:
+        """Whether the configuration stated ``key`` (e.g. "camera.fps") rather than leaving its default."""
+        return key in self.given
 
 
 def load_config(path: str | Path | None, *, overrides: Sequence[str] = ()) -> HeelerConfig:
@@ -62,7 +71,7 @@ def load_config(path: str | Path | None, *, overrides: Sequence[str] = ()) -> He
 
         data: dict = {}
         apply_overrides(data, overrides)
-        return build(HeelerConfig, data, path="--set", base_dir=Path.cwd())
+        return with_given(build(HeelerConfig, data, path="--set", base_dir=Path.cwd()), given_keys(data))
     return load(HeelerConfig, path, overrides=overrides)
 
 

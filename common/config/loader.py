@@ -103,7 +103,27 @@ def load(cls: type[T], path: str | Path, *, overrides: typing.Sequence[str] = ()
     """Load ``path`` as an instance of the schema ``cls``, then apply ``key=value`` overrides."""
     data = load_toml(path)
     apply_overrides(data, overrides)
-    return build(cls, data, path=str(path), base_dir=Path(path).resolve().parent)
+    return with_given(build(cls, data, path=str(path), base_dir=Path(path).resolve().parent), given_keys(data))
+
+
+def given_keys(data: typing.Mapping[str, Any], prefix: str = "") -> frozenset[str]:
+    """The dotted keys of every value a table states (its leaves), e.g. ``{"camera.fps", "base.kind"}``."""
+    keys: set[str] = set()
+    for key, value in data.items():
+        dotted = _join(prefix, key)
+        if isinstance(value, dict):
+            keys |= given_keys(value, dotted)
+        else:
+            keys.add(dotted)
+    return frozenset(keys)
+
+
+def with_given(obj: T, given: frozenset[str]) -> T:
+    """``obj`` with its ``given`` field (when the schema has one) set to the keys the configuration stated
+    (:func:`given_keys`): a setting's default and the same value written out are then told apart."""
+    if any(f.name == "given" and not f.init for f in dataclasses.fields(obj)):  # type: ignore[arg-type]
+        object.__setattr__(obj, "given", given)  # a derived field of a frozen dataclass
+    return obj
 
 
 def apply_overrides(data: dict[str, Any], overrides: typing.Sequence[str]) -> None:

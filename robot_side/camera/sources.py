@@ -3,7 +3,9 @@
 A source yields ``(color_bgr, depth_mm_or_None)`` pairs — or ``(color, depth, stamp_ns)``
 when the source itself knows when the frame was taken (the simulator stamps its truth with
 the same time) — and the streamer paces, stamps, compresses and publishes them. Sources: a generated moving scene (no files needed), a
-folder of images with an optional folder of 16-bit depth PNGs, a video file.
+folder of images with an optional folder of 16-bit depth PNGs, a video file. A folder's or video's
+size (and a video's frame rate) becomes the camera's unless the configuration states another
+(:func:`common.source_camera.resolve_camera`, called by ``heeler robot`` before the devices are built).
 """
 
 from __future__ import annotations
@@ -16,8 +18,7 @@ import numpy as np
 
 from common.config import HeelerConfig
 from common.errors import ConfigError
-
-IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp"}
+from common.source_camera import image_files
 
 Frame = tuple  # (color, depth | None) or (color, depth | None, stamp_ns)
 
@@ -63,8 +64,8 @@ class FolderSource:
 
     def __init__(self, color_dir: Path, depth_dir: Path | None = None, *, loop: bool = True,
                  size: tuple[int, int] | None = None, config_path: str = "config") -> None:
-        self.color_files = _images_in(color_dir, "camera_source.color", config_path)
-        self.depth_files = _images_in(depth_dir, "camera_source.depth", config_path) if depth_dir else None
+        self.color_files = image_files(color_dir, "camera_source.color", config_path)
+        self.depth_files = image_files(depth_dir, "camera_source.depth", config_path) if depth_dir else None
         if self.depth_files is not None and len(self.depth_files) != len(self.color_files):
             raise ConfigError(config_path, "camera_source.depth",
                               f"= \"{depth_dir}\": has {len(self.depth_files)} images, color has {len(self.color_files)}")
@@ -110,15 +111,6 @@ class VideoSource:
                 raise ConfigError(str(self.path), "", "OpenCV reads no frames from this video")
             if not self.loop:
                 return
-
-
-def _images_in(folder: Path, key: str, config_path: str) -> list[Path]:
-    if not folder.is_dir():
-        raise ConfigError(config_path, key, f"= \"{folder}\": no such folder")
-    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
-    if not files:
-        raise ConfigError(config_path, key, f"= \"{folder}\": contains no images ({', '.join(sorted(IMAGE_SUFFIXES))})")
-    return files
 
 
 def make_source(cfg: HeelerConfig, *, config_path: str = "config") -> FrameSource:
