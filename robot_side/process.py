@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from common import keys
 from common import messages as m
@@ -118,6 +118,9 @@ class RobotProcess:
         self.bus.connect()
         if self.companion is not None:
             self._start_companion()
+        if self.devices.sim is not None and self.cfg.sim.wait_for_workstation_s > 0:
+            # the base loop is the simulated world's clock: its scenario starts when a follower can follow
+            self._wait_alive("workstation", self.cfg.sim.wait_for_workstation_s)
         self.base_loop.start()
         if self.devices.lidar is not None:
             if hasattr(self.devices.lidar, "on_sector"):
@@ -134,12 +137,18 @@ class RobotProcess:
     def _start_companion(self) -> None:
         """Start the companion and wait (bounded) until it is alive, before the base loop — in the simulator
         the base loop is the world's clock, so the scenario starts when the stages placed here can follow."""
-        alive = threading.Event()
-        self.wire.watch_alive("companion", lambda _key, up: alive.set() if up else None)
         assert self.companion is not None
-        self.companion.start()
-        if not alive.wait(COMPANION_WAIT_S):
-            log.warning("the companion is not up after %.0f s; starting without waiting for it", COMPANION_WAIT_S)
+        self._wait_alive("companion", COMPANION_WAIT_S, start=self.companion.start)
+
+    def _wait_alive(self, role: str, timeout_s: float, *, start: Callable[[], None] | None = None) -> None:
+        """Wait (bounded) until a process of ``role`` announces itself (after calling ``start``, if given)."""
+        alive = threading.Event()
+        self.wire.watch_alive(role, lambda _key, up: alive.set() if up else None)
+        if start is not None:
+            start()
+        log.info("waiting up to %.0f s for the %s", timeout_s, role)
+        if not alive.wait(timeout_s):
+            log.warning("the %s is not up after %.0f s; starting without waiting for it", role, timeout_s)
 
     def stop(self) -> None:
         if self.companion is not None:

@@ -30,6 +30,8 @@ class Probe:
         first = Wire.open(cfg, role, namespace=namespaces[0])
         self.wires = {ns: (first if i == 0 else first.sharing(ns)) for i, ns in enumerate(namespaces)}
         self.odom: dict[str, list[tuple[float, float, float]]] = {ns: [] for ns in namespaces}  # (t, x, vx)
+        # (the robot's stamp, vx): when the robot itself says it was at that speed, whatever the delivery took
+        self.stamped: dict[str, list[tuple[float, float]]] = {ns: [] for ns in namespaces}
         self.status: dict[str, dict[str, dict[str, str]]] = {ns: {} for ns in namespaces}
         self.messages: dict[str, dict[str, str]] = {ns: {} for ns in namespaces}
         self._lock = threading.Lock()
@@ -44,6 +46,7 @@ class Probe:
     def _on_odom(self, ns: str, msg: Any) -> None:
         with self._lock:
             self.odom[ns].append((time.monotonic(), msg.pose.pose.position.x, msg.twist.twist.linear.x))
+            self.stamped[ns].append((m.stamp_ns(msg.header.stamp) / 1e9, msg.twist.twist.linear.x))
 
     def _on_status(self, ns: str, msg: Any) -> None:
         with self._lock:
@@ -58,6 +61,12 @@ class Probe:
     def odom_since(self, t: float, ns: str = "robot1") -> list[tuple[float, float, float]]:
         with self._lock:
             return [o for o in self.odom[ns] if o[0] >= t]
+
+    def first_stop(self, after_wall_s: float, ns: str = "robot1") -> float | None:
+        """The robot's own stamp (wall-clock seconds, time.time()) of its first odometry at vx = 0 stamped after
+        ``after_wall_s``, or None: when it stopped, not when the news reached this process."""
+        with self._lock:
+            return next((t for t, vx in self.stamped[ns] if t >= after_wall_s and vx == 0.0), None)
 
     def value(self, name: str, key: str, default: str | None = None, ns: str = "robot1") -> str | None:
         with self._lock:

@@ -24,8 +24,11 @@ from tests.network_util import Probe, stop_all
 from workstation_side.process import WorkstationProcess
 
 ROBOTS = ("robot1", "robot2")
-FOLLOW_AGAIN_S = 5.0  # after reaching the corridor, a robot must be following its own target within this
+FOLLOW_AGAIN_FRAMES = 50  # after reaching the corridor, a robot must be following its own target within the
+#                          next this many frames its pipeline processed (5 s at the 10 fps the sims stream)
 REACH_GAP_M = 8.0  # how far behind its target a robot may come out of the lab door (docs/follow.md, two robots)
+SELECT_FRAMES = 60  # auto-select (5 steady frames) must have picked the target once a pipeline processed this many
+WITHIN_S = 45.0 + 5.0  # world seconds after the selection by which both robots must be following in the corridor
 
 
 class ColorArchive:
@@ -51,25 +54,30 @@ class ColorArchive:
 
 
 def _fleet(*, fps: int, workstation_sets: tuple[str, ...] = ()):
-    """heeler router, two heeler sim (the shipped configs, the port changed) and one workstation process."""
+    """heeler router, one workstation process, then two heeler sim (the shipped configs, the port changed).
+
+    The workstation is up before the simulated worlds start: a sim's scenario runs from its start, and on a
+    loaded machine a workstation started after the robots would find the targets already walking away."""
     port = free_port()
     ep = f'["tcp/127.0.0.1:{port}"]'
     router = heeler("router", "--config", "configs/two-robots-router.toml", "--set", f"zenoh.router.listen={ep}")
-    robots = [heeler("sim", "--config", f"configs/two-robots-{ns}.toml", "--set", f"zenoh.robot.connect={ep}",
-                     "--set", f"camera.fps={fps}") for ns in ROBOTS]
     ws_cfg = load_config(REPO / "configs" / "two-robots-workstation.toml",
                          overrides=[f"zenoh.workstation.connect={ep}", *workstation_sets])
-    probe = Probe(ws_cfg, ROBOTS)
-    archive = ColorArchive(probe)
-    ws = None
+    robots: list = []
+    probe = ws = None
     try:
-        assert wait_until(lambda: all(probe.latest_odom(ns) for ns in ROBOTS), 40), "the robots did not come up"
+        probe = Probe(ws_cfg, ROBOTS)  # waits for the router
+        archive = ColorArchive(probe)
         ws = WorkstationProcess(ws_cfg).start()
+        robots = [heeler("sim", "--config", f"configs/two-robots-{ns}.toml", "--set", f"zenoh.robot.connect={ep}",
+                         "--set", f"camera.fps={fps}") for ns in ROBOTS]
+        assert wait_until(lambda: all(probe.latest_odom(ns) for ns in ROBOTS), 60), "the robots did not come up"
         yield dict(ws=ws, probe=probe, archive=archive, router=router, robots=robots)
     finally:
         if ws is not None:
             ws.stop()
-        probe.close()
+        if probe is not None:
+            probe.close()
         stop_all(*robots, router)
 
 
@@ -127,7 +135,11 @@ def test_each_robot_follows_its_own_target(following_fleet) -> None:
     truths: dict[str, list] = {ns: [] for ns in ROBOTS}
     for ns in ROBOTS:
         probe.wires[ns].subscribe(keys.SIM_TRUTH, lambda msg, info, ns=ns: truths[ns].append(msg))
-    assert wait_until(lambda: all(p.stages["perception"].selections == 1 for p in ws.pipelines), 15)
+    perceptions = [p.stages["perception"] for p in ws.pipelines]
+    assert wait_until(lambda: all(st.selections == 1 or st.timing.frames >= SELECT_FRAMES for st in perceptions), 120)
+    assert [st.selections for st in perceptions] == [1, 1], [st.timing.frames for st in perceptions]
+    assert wait_until(lambda: all(truths[ns] for ns in ROBOTS), 30)
+    selected_at = {ns: truths[ns][-1].sim_time_s for ns in ROBOTS}  # world time (the sims' own clocks)
 
     def gap_m(ns: str) -> float:
         last = truths[ns][-1]
@@ -141,25 +153,30 @@ def test_each_robot_follows_its_own_target(following_fleet) -> None:
 
     # Each robot, in the same run, follows its own target out of the lab and through the door (x = 6.6 m)
     # into the corridor: past x = 9 m, still close behind it (the door costs a few metres, caught up along
-    # the corridor), and then — at once or within a few seconds, the target often re-enters the view just
-    # there — its pipeline naming its own target and its controller following. (Later, at the crossing
+    # the corridor), and then — at once or within a few seconds' frames, the target often re-enters the view
+    # just there — its pipeline naming its own target and its controller following. (Later, at the crossing
     # near x = 14 m, one of the two robots on this 2-core machine sometimes loses its target:
-    # docs/follow.md, "Two robots, one workstation, live".)
-    reached_at: dict[str, float] = {}
+    # docs/follow.md, "Two robots, one workstation, live".) "A few seconds" is counted in the frames the
+    # pipeline processed, so a loaded machine gives it as many looks as an idle one.
+    reached_at: dict[str, int] = {}  # the pipeline's processed-frame count when its robot reached the corridor
     following: dict[str, bool] = {}
+
+    def frames(p) -> int:
+        return p.stages["perception"].timing.frames
 
     def both_following() -> bool:
         for p in ws.pipelines:
             ns = p.namespace
             if ns not in reached_at and truths[ns] and truths[ns][-1].robot_x > 9.0 and gap_m(ns) < REACH_GAP_M:
-                reached_at[ns] = time.monotonic()
-            if ns in reached_at and ns not in following and time.monotonic() - reached_at[ns] <= FOLLOW_AGAIN_S:
+                reached_at[ns] = frames(p)
+            if ns in reached_at and ns not in following and frames(p) - reached_at[ns] <= FOLLOW_AGAIN_FRAMES:
                 result = p.stages["perception"].last
                 if result.verdict.target_track_id is not None and naming_its_own_target(p) \
                         and p.stages["control"].state.name == "following":
                     following[ns] = True
         return len(following) == len(ROBOTS) or (len(reached_at) == len(ROBOTS) and all(
-            time.monotonic() - t > FOLLOW_AGAIN_S for t in reached_at.values()))
+            frames(p) - reached_at[p.namespace] > FOLLOW_AGAIN_FRAMES for p in ws.pipelines
+            if p.namespace not in following))
 
     def where() -> dict[str, str]:
         out = {}
@@ -167,10 +184,14 @@ def test_each_robot_follows_its_own_target(following_fleet) -> None:
             last, c = truths[p.namespace][-1], p.stages["control"]
             out[p.namespace] = (f"robot at ({last.robot_x:.2f}, {last.robot_y:.2f}) m, {gap_m(p.namespace):.1f} m "
                                 f"from its target, control {c.state.name} {c.status().message}, "
-                                f"perception {p.stages['perception'].last.verdict.state}")
+                                f"perception {p.stages['perception'].last.verdict.state}, "
+                                f"{p.stages['perception'].timing.frames} frames judged")
         return out
 
-    assert wait_until(both_following, 45 + FOLLOW_AGAIN_S), where()
+    def world_time_up() -> bool:  # the 45 s of world time after the selection the robots have to get there
+        return all(truths[ns][-1].sim_time_s - selected_at[ns] > WITHIN_S for ns in ROBOTS)
+
+    assert wait_until(lambda: both_following() or world_time_up(), 900), where()
     assert set(reached_at) == set(ROBOTS), where()
     assert following == {ns: True for ns in ROBOTS}, where()
     for p in ws.pipelines:

@@ -28,6 +28,7 @@ from tests.network_util import Probe, start_commander, stop_all
 # The robot listens on its namespace's veth (another "host"): plain TCP is refused there unless allowed.
 # These tests are about link loss, not security (test_network_security.py is).
 INSECURE = ["--set", "zenoh.allow_insecure=true"]
+FOLLOW_WITHIN_FRAMES = 150  # perception frames (15 s at 10 fps) within which the robot follows (again)
 
 
 def _ip(*args: str) -> subprocess.CompletedProcess:
@@ -99,11 +100,15 @@ def _moving(probe: Probe) -> bool:
 
 
 def _cut_and_see_it_stop(netns: Netns, probe: Probe) -> tuple[float, float]:
-    """Link down; the base is at 0 within 0.5 s and the robot sees the link lost. Returns both delays."""
+    """Link down; the base is at 0 within 0.5 s and the robot sees the link lost. Returns both delays.
+
+    When it stopped is the robot's own odometry stamp (the same host's clock): the probe's copy may be late
+    on a loaded machine, the robot's word for when its base reached 0 is not."""
+    cut_wall = time.time()
     netns.set_link(False)
     cut = time.monotonic()
-    assert wait_until(lambda: any(vx == 0.0 for _t, _x, vx in probe.odom_since(cut)), 3)
-    stopped = next(t for t, _x, vx in probe.odom_since(cut) if vx == 0.0) - cut
+    assert wait_until(lambda: probe.first_stop(cut_wall) is not None, 10), "the base never stopped"
+    stopped = probe.first_stop(cut_wall) - cut_wall
     assert stopped < 0.5, stopped
     assert wait_until(lambda: probe.value("robot/link", "state") == "lost", 5)
     return stopped, time.monotonic() - cut
@@ -119,12 +124,13 @@ def test_cutting_the_link_stops_the_robot_within_half_a_second_and_restoring_it_
     ws = commander = probe = None
     try:
         probe = Probe(load_config(None, overrides=[f'zenoh.workstation.connect=["tcp/{netns.robot_test_ip}:{port}"]']))
-        assert wait_until(lambda: probe.latest_odom() is not None, 20), "robot process did not come up"
+        assert wait_until(lambda: probe.latest_odom() is not None, 60), "robot process did not come up"
         ws = subprocess.Popen([*netns.run_in(netns.ws), *py, "workstation", "--set", to_robot], cwd=REPO,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         commander = start_commander("--set", to_robot, prefix=netns.run_in(netns.ws))
-        assert wait_until(lambda: _moving(probe), 20), "the workstation side never drove the robot"
-        assert wait_until(lambda: probe.value("robot/link", "workstations") == "2", 5)  # workstation + stand-in
+        assert wait_until(lambda: _moving(probe), 60), "the workstation side never drove the robot"  # start-up
+        # workstation + stand-in (the workstation process may still be starting on a loaded machine)
+        assert wait_until(lambda: probe.value("robot/link", "workstations") == "2", 60)
 
         stopped, lost = _cut_and_see_it_stop(netns, probe)
 
@@ -156,27 +162,39 @@ def test_a_robot_following_its_target_stops_when_the_link_is_cut_and_follows_aga
     its frames and sends the re-confirmation the robot's link guard waits for."""
     port = free_port()
     py = [sys.executable, "-m", "common.cli"]
+    # The simulated world's clock starts once the workstation is alive (sim.wait_for_workstation_s): on a loaded
+    # machine a workstation still starting up would otherwise find the target already gone.
+    ws = subprocess.Popen([*netns.run_in(netns.ws), *py, "workstation", "--set",
+                           f'zenoh.workstation.connect=["tcp/{netns.robot_ip}:{port}"]', "--set",
+                           'detector.kind="oracle"', "--set", 'perception.auto_select="nearest"'], cwd=REPO,
+                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     robot = subprocess.Popen([*netns.run_in(netns.robot), *py, "sim", "--scenario", "corridor_blue", "--set",
-                              "camera.fps=10", "--set", f'zenoh.robot.listen=["tcp/0.0.0.0:{port}"]', *INSECURE],
+                              "camera.fps=10", "--set", f'zenoh.robot.listen=["tcp/0.0.0.0:{port}"]', *INSECURE,
+                              "--set", "sim.wait_for_workstation_s=120"],
                              cwd=REPO,
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    ws = probe = None
+    probe = None
     try:
         probe = Probe(load_config(None, overrides=[f'zenoh.workstation.connect=["tcp/{netns.robot_test_ip}:{port}"]']))
-        assert wait_until(lambda: probe.latest_odom() is not None, 20), "the simulator did not come up"
-        ws = subprocess.Popen([*netns.run_in(netns.ws), *py, "workstation", "--set",
-                               f'zenoh.workstation.connect=["tcp/{netns.robot_ip}:{port}"]', "--set",
-                               'detector.kind="oracle"', "--set", 'perception.auto_select="nearest"'], cwd=REPO,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        assert wait_until(lambda: probe.latest_odom() is not None, 150), "the simulator did not come up"
         following = lambda: (probe.latest_odom() or (0, 0, 0))[2] >= 0.2  # noqa: E731
-        assert wait_until(following, 30), "the robot never followed"
+
+        def judged() -> int:  # frames perception processed: progress, whatever the machine's load
+            return int(probe.value("perception", "frames", "0") or 0)
+
+        # selected and following within 15 s of frames once perception runs
+        assert wait_until(lambda: following() or judged() >= FOLLOW_WITHIN_FRAMES, 120), "perception never ran"
+        assert wait_until(following, 1.0), (f"the robot never followed ({judged()} frames judged)",
+                                             {k: probe.message(k) for k in ("perception", "control", "robot/base")})
 
         stopped, _lost = _cut_and_see_it_stop(netns, probe)
         resumes = int(probe.value("robot/link", "resumes"))
         time.sleep(1.0)
         netns.set_link(True)
         restored = time.monotonic()
-        assert wait_until(following, 20), f"not following again: {probe.status.get('robot1')}"
+        judged_before = judged()
+        assert wait_until(lambda: following() or judged() - judged_before >= FOLLOW_WITHIN_FRAMES, 120)
+        assert wait_until(following, 1.0), f"not following again: {probe.status.get('robot1')}"
         again = time.monotonic() - restored
         assert wait_until(lambda: int(probe.value("robot/link", "resumes")) > resumes, 3)
         assert probe.value("robot/link", "last_resume") == "target re-confirmed"

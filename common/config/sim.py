@@ -22,6 +22,11 @@ class SimSection:
     noise: bool = setting(True, doc="Sensor noise (depth noise/holes, color noise, LiDAR noise); false renders exact values")
     time_scale: float = setting(1.0, gt=0.0, le=100.0,
                                 doc="Real-time mode: simulated seconds per wall-clock second of base updates")
+    wait_for_workstation_s: float = setting(
+        0.0, ge=0.0, le=600.0, unit="s",
+        doc="Real-time mode: start the world's clock once a workstation is alive, waiting at most this long, so a "
+            "scenario starts when its follower can follow (one starting slowly on a loaded machine misses nothing); "
+            "0: at once")
     robot_radius_m: float = setting(0.25, gt=0.05, le=1.0, unit="m",
                                     doc="Radius of the robot's footprint for collision detection")
     lidar_rate_hz: float = setting(10.0, ge=1.0, le=50.0, unit="Hz", doc="LiDAR revolutions per second (RPLIDAR A2: ~10)")
