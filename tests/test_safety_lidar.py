@@ -24,11 +24,12 @@ SCAN_HZ = 5.0  # the A2's slowest head speed: the longest scan period
 def test_an_obstacle_appearing_ahead_stops_forward_motion_within_one_scan_period():
     """The first arc that shows the obstacle stops forward motion, before the next revolution completes.
 
-    "Within one scan period" is checked in the order of the data, not on the wall clock: the obstacle
-    appears half a turn before the beam reaches the zone, the decision is taken as each arc arrives
-    (cmd_vel streaming forward), and it must be a stop while the revolution after the appearance is
-    still being measured. A loaded machine delays every callback alike, so this cannot flake; the
-    wall-clock latency is printed, and its worst case is measured by bench/serial.py.
+    Checked in the order of the data, not on the wall clock: the obstacle appears while the beam looks
+    back, the decision is taken as each arc arrives (cmd_vel streaming forward), and the very arc in which
+    the obstacle is first seen must be a stop — no revolution boundary passes between seeing it and
+    stopping. (Counting revolutions from when the test armed it flaked on a loaded machine: the driver
+    then reads from a pty buffer a revolution or two behind the device.) The wall-clock latency is
+    printed; its worst case is measured by bench/serial.py.
     """
     empty = FixedRoom(width=6.0, length=8.0)
     # 0.4 m beyond the front edge (0.25 m), wider than the stop zone (half width 0.30 m)
@@ -41,15 +42,26 @@ def test_an_obstacle_appearing_ahead_stops_forward_motion_within_one_scan_period
     safety = SafetyLayer(SAFETY, lidar_mount=Pose2D())
     revs: list = []
     armed = threading.Event()
+    seen: dict = {}  # the first arc with a return of the obstacle inside the stop zone
     stop: dict = {}
+    arcs = [0]
 
     def on_sector(scan) -> None:  # the base loop's view: feed the command, take the arc, decide
         now = time.monotonic()
+        arcs[0] += 1
         safety.on_cmd_vel(0.5, 0.0, now)
         safety.on_scan(scan, now)
         d = safety.decide(now)
+        r = np.asarray(scan.ranges, dtype=np.float64)
+        a = scan.angle_min + scan.angle_increment * np.arange(len(r))
+        with np.errstate(invalid="ignore"):
+            x, y = r * np.cos(a) - SAFETY.footprint_front_m, r * np.sin(a)
+            in_zone = np.isfinite(r) & (x > 0) & (x <= SAFETY.stop_zone_m) & \
+                (np.abs(y) <= SAFETY.footprint_width_m / 2 + SAFETY.zone_margin_m)
+        if armed.is_set() and not seen and bool(in_zone.any()):
+            seen.update(arc=arcs[0], revolutions=len(revs))
         if armed.is_set() and not stop and d.vx == 0.0:
-            stop.update(revolutions=len(revs), at=now, decision=d)
+            stop.update(arc=arcs[0], revolutions=len(revs), at=now, decision=d)
 
     with SimulatedRPLidar(world, scan_hz=SCAN_HZ) as dev:
         cfg = LidarSection(kind="rplidar", port=dev.path, beams=400, sector_deg=5.0, read_timeout_s=0.01)
@@ -59,18 +71,17 @@ def test_an_obstacle_appearing_ahead_stops_forward_motion_within_one_scan_period
         driver.start(lambda scan: None)
         try:
             assert wait_until(lambda: len(revs) >= 2 and safety.last_decision.vx == 0.5, 5.0)  # up to speed
-            rev = len(revs) + 1
-            appear_at[0] = dev.sample_time(rev, dev.samples_per_revolution // 2)  # while the beam looks back
             armed.set()
-            assert wait_until(lambda: bool(stop), 5.0), "forward motion never stopped"
+            appear_at[0] = dev.sample_time(len(revs) + 1, dev.samples_per_revolution // 2)  # while the beam looks back
+            assert wait_until(lambda: bool(stop), 10.0), "forward motion never stopped"
         finally:
             driver.stop()
     d = stop["decision"]
     assert d.limits and d.limits[0].startswith("lidar stop zone: obstacle 0.40 m ahead")
-    # The obstacle appeared during revolution `rev`; the stop came before revolution rev + 1 was complete.
-    assert stop["revolutions"] <= rev, (stop["revolutions"], rev)
+    assert seen and stop["arc"] == seen["arc"], (seen, stop)  # stopped by the arc that first showed it
+    assert stop["revolutions"] == seen["revolutions"]
     print(f"stopped {1000 * (stop['at'] - appear_at[0]):.0f} ms after the obstacle appeared "
-          f"(scan period {1000 / SCAN_HZ:.0f} ms)")
+          f"(scan period {1000 / SCAN_HZ:.0f} ms), on the arc that first showed it")
 
 
 def test_robot_process_publishes_scans_and_holds_the_base_before_an_obstacle():
