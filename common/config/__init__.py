@@ -20,6 +20,7 @@ from common.config.identifier import IdentifierSection
 from common.config.loader import build, describe, given_keys, load, section, with_given
 from common.config.perception import DetectorSection, TrackerSection
 from common.config.recording import RecordingSection
+from common.config.ros import RosSection
 from common.config.robot import BaseSection, CameraSourceSection, LidarSection, RoboClawSection, SafetySection
 from common.config.sim import OracleSection, SimSection
 from common.config.transport import EndpointsSection, RobotSection, ZenohSection
@@ -54,6 +55,7 @@ class HeelerConfig:
     perception: PerceptionSection = section(PerceptionSection, doc="Perception stage: target selection and what the identifier sees")
     control: ControlSection = section(ControlSection, doc="Follow controller: distance, turning, limits, search")
     ui: UiSection = section(UiSection, doc="Browser UI: live view, target selection, e-stop")
+    ros: RosSection = section(RosSection, doc="How heeler appears to ROS 2: key expressions, graph, tf frames")
     # The dotted keys the file and the overrides stated (not a setting): whether the user chose a value
     # (camera.fps for a video) or it is the default. Set by load_config; after dataclasses.replace(), set it
     # again with common.config.loader.with_given.

@@ -56,7 +56,7 @@ def _run_record(args: argparse.Namespace) -> int:
     with connecting(args, duration_s=args.duration) as deadline:  # --duration counts the wait for the robot too
         wire = Wire.open(cfg, "recorder")
     try:
-        recorder = Recorder(wire, args.output, cfg.recording, patterns=args.keys)
+        recorder = Recorder(wire, args.output, cfg.recording, patterns=args.keys, namespaces=cfg.robot.served)
         recorder.start()
         wire.announce("recorder")  # after start: a process that sees it alive knows it is subscribed
         status = StatusReporter(wire, period_s=cfg.status.period_s)
