@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 import threading
@@ -126,7 +127,13 @@ def _invoke(cmd: Command, args: argparse.Namespace) -> int:
         print(f"heeler {cmd.name}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        return 130
+        # Ctrl-C that no handler of the command took (it came while connecting, or before the command installed
+        # its own): end now. Tearing the interpreter down (numpy, Zenoh, OpenCV...) costs seconds of CPU that a
+        # loaded machine gives slowly; the command's own `finally` blocks have already run.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        logging.shutdown()
+        os._exit(130)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

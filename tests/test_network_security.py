@@ -148,12 +148,14 @@ def test_a_viewer_watches_but_its_commands_are_rejected_at_the_robot(secured) ->
     assert viewer.value("robot/access", "peer:viewer") == "viewer"
     # ... and the robot's status counts every refused message, per identity and key (the log also has the lines
     # that fill a key's decision cache, which are not messages). Nobody here subscribes target/select, so the
-    # viewer's Zenoh never sent it: nothing to refuse.
+    # viewer's Zenoh may not send it at all (it does when it has not yet learnt that): 0 or 1 to refuse.
     def counted() -> dict[str, int]:
         return {name: int(viewer.value("robot/acl", f"refused:viewer:robot1/{name}", "0")) for name in refused}
 
     assert wait_until(lambda: counted()[keys.CMD_VEL.name] >= sent, 5), counted()
-    assert counted() == {keys.CMD_VEL.name: sent, keys.ESTOP.name: 1, keys.RESUME.name: 1, keys.SELECT.name: 0}
+    got = counted()
+    assert {k: v for k, v in got.items() if k != keys.SELECT.name} == \
+        {keys.CMD_VEL.name: sent, keys.ESTOP.name: 1, keys.RESUME.name: 1} and got[keys.SELECT.name] <= 1, got
     assert "publication(s) refused by access control: viewer → robot1/cmd_vel" in viewer.message("robot/acl")
     print(f"viewer: {sent} cmd_vel sent, {refused} refusal lines at the robot, {counted()} in its status, "
           "0 reached the base")
