@@ -24,9 +24,11 @@ move anyone: positions are in the odometry frame.
 from __future__ import annotations
 
 import collections
+import statistics
 from typing import Any
 
 import numpy as np
+from scipy.stats import chi2
 
 from common.camera import CameraModel, box_depth_m
 from common.config.appearance import AppearanceSection
@@ -81,11 +83,8 @@ class _FloorTrack:
         self.last_seen_ns = stamp_ns
         self.descriptor: Descriptor | None = None
         self.heights: collections.deque[float] = collections.deque(maxlen=cfg.height_samples)
+        self.height_m = float("nan")          # the median of ``heights``, kept as they come
         self._observe(frame, row)
-
-    @property
-    def height_m(self) -> float:
-        return float(np.median(self.heights)) if self.heights else float("nan")
 
     def predict(self, dt: float) -> None:
         self.age += 1
@@ -128,6 +127,7 @@ class _FloorTrack:
         h = float(frame.floor.height_m[row])
         if np.isfinite(h) and head_clear:
             self.heights.append(h)
+            self.height_m = statistics.median(self.heights)
         if new is not None:
             self.descriptor = new if self.descriptor is None else self.descriptor.blend(new, self.rate)
             self.descriptor = self.descriptor.with_height(self.height_m)
@@ -163,6 +163,8 @@ class FloorTracker:
         self._next_id = 1
         self._last_ns: int | None = None
         self.last_descriptors: Descriptors | None = None  # the last frame's detections' descriptors
+        # The bearing gate: the 1-dof quantile of the floor gate's probability.
+        self._bearing_gate = float(chi2.ppf(chi2.cdf(cfg.gate_chi2, 2), 1))
 
     @classmethod
     def from_config(cls, cfg: Any) -> "FloorTracker":
@@ -183,10 +185,13 @@ class FloorTracker:
         confident = detections.scores >= self.cfg.new_track_score
         recent = [i for i, t in enumerate(self._tracks) if t.misses <= self.cfg.max_misses]
         coasting = [i for i, t in enumerate(self._tracks) if t.misses > self.cfg.max_misses]
-        left, dets = self._match(recent, np.flatnonzero(confident), frame, stamp, self.continuation_cost)
-        waiting, newcomers = self._match(left + coasting, dets, frame, stamp, self.reidentification_cost)
+        near_limit = self.cfg.continue_limit
+        left, dets = self._match(recent, np.flatnonzero(confident), frame, stamp, self.continuation_cost, near_limit)
+        waiting, newcomers = self._match(left + coasting, dets, frame, stamp, self.reidentification_cost,
+                                         self.cfg.cost_limit)
         still_recent = [i for i in waiting if self._tracks[i].misses <= self.cfg.max_misses]
-        left, _ = self._match(still_recent, np.flatnonzero(~confident), frame, stamp, self.continuation_cost)
+        left, _ = self._match(still_recent, np.flatnonzero(~confident), frame, stamp, self.continuation_cost,
+                              near_limit)
         waiting = [i for i in waiting if i not in still_recent] + left
         for i in waiting:
             self._tracks[i].miss()
@@ -245,20 +250,52 @@ class FloorTracker:
     def reidentification_cost(self, track_rows: list[int], det_rows: np.ndarray,
                               frame: _FrameDetections) -> np.ndarray:
         """(T, D) costs of giving a detection to a track by where the person could be and what they look
-        like: the floor distance over its gate, averaged with the appearance distance; inf outside the floor
-        gate, without floor positions, or (for a track unseen for ``max_misses`` frames) for someone who
-        does not look like it (``reid_distance``)."""
+        like: the floor distance over its gate (for a detection without a floor position, the distance of its
+        box's column from a recent track's predicted bearing over that gate: a bearing alone does not bring
+        back a coasting track), averaged with the appearance distance; inf outside the gate, or (for a track
+        unseen for ``max_misses`` frames) for someone who does not look like it (``reid_distance``)."""
         c = self.cfg
         tracks = [self._tracks[i] for i in track_rows]
         d2 = self._mahalanobis(tracks, frame.xy[det_rows], frame.cov[det_rows])
+        # A detection with no floor position still has a bearing: its box's column.
+        bearing = self._bearing_d2(tracks, det_rows, frame)
+        no_floor = ~np.isfinite(frame.xy[det_rows]).all(axis=1)[None, :]
+        gated = np.where(no_floor, bearing / self._bearing_gate, np.nan_to_num(d2, nan=np.inf) / c.gate_chi2)
         app = self._appearance(tracks, det_rows, frame)
         looks = np.isfinite(app)
         stale = np.array([t.misses > c.max_misses for t in tracks])[:, None]
-        total = c.floor_weight * np.minimum(np.nan_to_num(d2, nan=np.inf) / c.gate_chi2, 1.0) \
+        total = c.floor_weight * np.minimum(np.nan_to_num(gated, nan=np.inf), 1.0) \
             + np.where(looks, c.appearance_weight * np.nan_to_num(app), 0.0)
         cost = total / (c.floor_weight + np.where(looks, c.appearance_weight, 0.0))
-        allowed = (d2 <= c.gate_chi2) & (~stale | ~looks | (app < c.reid_distance))
+        allowed = (gated <= 1.0) & (~stale | ~looks | (app < c.reid_distance)) & ~(stale & no_floor)
         return np.where(allowed, cost, np.inf)
+
+    def _bearing_d2(self, tracks: list[_FloorTrack], det_rows: np.ndarray, frame: _FrameDetections) -> np.ndarray:
+        """(T, D) squared Mahalanobis distances in the image column between each track's predicted position
+        and each detection's box centre (1 dof); NaN without a floor state or behind the camera."""
+        out = np.full((len(tracks), len(det_rows)), np.nan)
+        rows = [i for i, t in enumerate(tracks) if t.kalman is not None]
+        if not rows or not len(det_rows):
+            return out
+        k = self.camera.intrinsics
+        xy = np.stack([tracks[i].kalman.x[:2] for i in rows])              # type: ignore[union-attr]
+        cov = np.stack([tracks[i].kalman.P[:2, :2] for i in rows])         # type: ignore[union-attr]
+        rot = frame.pose.rotation()
+        local = frame.pose.to_local(xy) - self.geometry.mount
+        ahead, left = local[:, 0], local[:, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = k.cx - k.fx * left / ahead                                    # a level camera's column
+            jac = np.stack([k.fx * left / ahead ** 2, -k.fx / ahead], axis=1) @ rot.T   # du / d(odom x, y)
+        var_track = np.einsum("ni,nij,nj->n", jac, cov, jac)
+        b = frame.detections.boxes[det_rows]
+        width = b[:, 2] - b[:, 0]
+        side_cut = (b[:, 0] <= self.cfg.cut_margin_px) | (b[:, 2] >= k.width - 1 - self.cfg.cut_margin_px)
+        var_det = np.where(side_cut, width, self.cfg.centre_sigma * width) ** 2
+        gap = (b[:, 0] + b[:, 2])[None, :] / 2.0 - u[:, None]
+        d2 = gap ** 2 / (var_track[:, None] + var_det[None, :])
+        out[rows] = np.where((ahead > 0.3)[:, None], d2, np.nan)
+        return out
+
 
     def _mahalanobis(self, tracks: list[_FloorTrack], xy: np.ndarray, cov: np.ndarray) -> np.ndarray:
         """(T, D) squared Mahalanobis distances; NaN where the track or the detection has no floor position."""
@@ -289,12 +326,12 @@ class FloorTracker:
         return out
 
     def _match(self, track_rows: list[int], det_rows: np.ndarray, frame: _FrameDetections, stamp: int,
-               cost_of: Any) -> tuple[list[int], np.ndarray]:
+               cost_of: Any, limit: float) -> tuple[list[int], np.ndarray]:
         """Assign ``det_rows`` to the tracks ``track_rows`` by ``cost_of``; the tracks and detections left over."""
         if not track_rows or det_rows.size == 0:
             return track_rows, det_rows
         cost = cost_of(track_rows, det_rows, frame)
-        pairs, lone_tracks, lone_dets = assign(cost, self.cfg.cost_limit)
+        pairs, lone_tracks, lone_dets = assign(cost, limit)
         for r, col in pairs:
             t, row = self._tracks[track_rows[r]], int(det_rows[col])
             xy, cov = self._position_for(t, frame, row)
