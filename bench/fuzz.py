@@ -19,9 +19,11 @@ odometry must reach its speed limits and never pass them.
 
 Every payload is also decoded here with the processes' own decoder (``decode_checked``), which says
 how many each process must count as bad input. Prints per key: sent, expected bad, counted bad; the
-processes' RSS at start, before (after a ``--warmup`` round of 500 per key, so that start-up and the
-allocator's first growth are not taken for a leak) and after; the base's peak speeds against its
-limits; and exits 1 if a process
+processes' RSS at start, before and after the measured round — by default after a first, warm-up round
+of as many payloads (``--warmup``): the first storm raises one-time high-water marks (allocator arenas,
+Zenoh's buffers; on the robot ~+13 % during 5,000 e-stop toggles that each publish status at once) that
+a second round of the same does not (0 %), so a leak shows as growth in the second; the base's peak
+speeds against its limits; and exits 1 if a process
 died, stopped publishing status, logged a traceback, let the base exceed its limits, grew its RSS by
 10 % or more, or counted fewer bad payloads than it was sent.
 """
@@ -465,10 +467,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--per-key", type=int, default=10_000, help="payloads per subscribed key (default 10000)")
     ap.add_argument("--seed", type=int, default=15)
-    ap.add_argument("--warmup", type=int, default=500,
-                    help="payloads per key sent first; RSS 'before' is taken after them (default 500; 0: none)")
+    ap.add_argument("--warmup", type=int, default=None,
+                    help="payloads per key sent first, in a round of their own; RSS 'before' is taken after it "
+                         "(default: as many as --per-key, so the growth shown is a second round's; 0: none)")
     args = ap.parse_args()
-    result = run_checked(args.per_key, seed=args.seed, warmup=args.warmup, progress=lambda s: print(s, flush=True))
+    warmup = args.per_key if args.warmup is None else args.warmup
+    result = run_checked(args.per_key, seed=args.seed, warmup=warmup, progress=lambda s: print(s, flush=True))
     print(result.report())
     problems = result.problems()
     for p in problems:
