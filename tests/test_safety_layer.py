@@ -141,3 +141,34 @@ def test_configs_robot_toml_documents_both_devices_and_bad_zone_sizes_are_refuse
         load_config(None, overrides=["roboclaw.address=0x90"])
     with pytest.raises(ConfigError, match="lidar.kind"):
         load_config(None, overrides=['lidar.kind="hokuyo"'])
+
+
+def test_rep_117_readings_never_clear_an_obstacle_the_sensor_cannot_see():
+    """A return in the stop zone, then that beam reads NaN (not measured), -inf or below range_min (too close):
+    no return, so the obstacle stays and forward motion stays stopped; +inf ("nothing within range") clears it.
+    A remembered return closer than a later scan's range_min is not cleared by that scan's +inf."""
+    s = SafetyLayer(CFG, lidar_mount=Pose2D())
+    ahead = (0.25 + 0.4, 0.0)  # 0.4 m beyond the front edge: stop zone
+    s.on_scan(scan_with([ahead]), 0.0)
+    s.on_cmd_vel(0.3, 0.0, 0.0)
+    s.decide(0.0)  # the ramp starts
+    assert s.decide(0.05).limits[0].startswith("lidar stop zone")
+    beam = int(np.argmin(np.abs(np.asarray(scan_with([ahead]).ranges) - 0.65)))
+    for t, reading in ((0.1, np.nan), (0.2, -np.inf), (0.3, 0.05), (0.35, 0.0), (0.4, -0.0)):
+        scan = scan_with([])
+        scan.ranges[beam] = reading
+        s.on_scan(scan, t)
+        s.on_cmd_vel(0.3, 0.0, t)
+        d = s.decide(t)
+        assert d.vx == 0.0 and d.limits[0].startswith("lidar stop zone"), (reading, d)
+    s.on_scan(scan_with([]), 0.45)  # +inf on that beam: nothing within range, it is gone
+    s.on_cmd_vel(0.3, 0.0, 0.45)
+    assert not s.decide(0.45).limits
+    near = scan_with([ahead])
+    near.range_min = 0.1
+    s.on_scan(near, 0.5)
+    far_sighted = scan_with([])
+    far_sighted.range_min = 1.0  # this scan cannot see closer than 1 m: its +inf says nothing about 0.65 m
+    s.on_scan(far_sighted, 0.55)
+    s.on_cmd_vel(0.3, 0.0, 0.55)
+    assert s.decide(0.55).limits[0].startswith("lidar stop zone")
