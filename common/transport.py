@@ -23,6 +23,7 @@ node of the ROS graph with a liveliness token per publisher and subscription
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import logging
 import os
@@ -31,8 +32,10 @@ import struct
 import threading
 import time
 import uuid
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import zenoh
 import zenoh.ext
@@ -42,7 +45,7 @@ from common.acl import access_control_json
 from common.config import HeelerConfig
 from common.config.access import AccessControlSection
 from common.config.transport import EndpointsSection, TlsSection, ZenohSection
-from common.errors import ConfigError, DecodeError, WireError
+from common.errors import ConfigError, ConnectTimeout, DecodeError, WireError
 from common.finite import message_problem
 from common.keys import BridgeKeys, Delivery, KeyStyle, RmwZenohKeys, Topic, alive_key, topic_key
 from common.ros.attachment import Attachment
@@ -128,21 +131,135 @@ def endpoints_of(cfg: HeelerConfig, role: str) -> EndpointsSection:
     return {"robot": cfg.zenoh.robot, "router": cfg.zenoh.router}.get(role, cfg.zenoh.workstation)
 
 
+@dataclass(frozen=True)
+class ConnectWait:
+    """How a connecting process waits for what it connects to (the robot, or a router).
+
+    ``timeout_s``: give up after this long (``--connect-timeout``); ``deadline_s``: a ``time.monotonic()``
+    by which the command's ``--duration`` is over. Either raises :class:`ConnectTimeout` (exit 3); with
+    neither it waits until the other end answers or Ctrl-C. Every ``report_every_s`` it says what it waits for.
+    """
+
+    timeout_s: float | None = None
+    deadline_s: float | None = None
+    report_every_s: float = 5.0
+
+
+_CONNECT_WAIT: ContextVar[ConnectWait] = ContextVar("connect_wait", default=ConnectWait())
+
+
+@contextmanager
+def connect_wait(wait: ConnectWait) -> Iterator[None]:
+    """Sessions opened inside this block wait as ``wait`` says (a command sets it from its options)."""
+    token = _CONNECT_WAIT.set(wait)
+    try:
+        yield
+    finally:
+        _CONNECT_WAIT.reset(token)
+
+
+_RUST_SOURCE = re.compile(r"\s+at\s+\S+\.rs:\d+\.?")
+
+
+def zenoh_error(exc: BaseException) -> str:
+    """The message of a Zenoh error on one line, without the library's Rust source paths."""
+    return " ".join(_RUST_SOURCE.sub("", str(exc)).split())
+
+
+_SECURE_SCHEMES = ("tls", "quic")  # encrypted and authenticated by certificate
+_LOCAL_SCHEMES = ("unixsock-stream", "unixpipe")  # never leave the host
+
+
+def insecure_listen(endpoints: EndpointsSection) -> list[str]:
+    """The listen endpoints other hosts can reach without TLS: a scheme other than tls/quic on an address
+    that is not loopback (0.0.0.0, a LAN address, a host name other than localhost)."""
+    out = []
+    for endpoint in endpoints.listen:
+        scheme, _, rest = endpoint.partition("/")
+        if scheme in _SECURE_SCHEMES or scheme in _LOCAL_SCHEMES:
+            continue
+        host = rest.split("#", 1)[0].split("?", 1)[0].rsplit(":", 1)[0].strip("[]")
+        try:
+            loopback = ipaddress.ip_address(host).is_loopback
+        except ValueError:
+            loopback = host == "localhost"
+        if not loopback:
+            out.append(endpoint)
+    return out
+
+
+def _check_listen(cfg: HeelerConfig, role: str, endpoints: EndpointsSection) -> list[str]:
+    """Refuse to listen without TLS where other hosts can reach us, unless ``zenoh.allow_insecure``; returns
+    the insecure endpoints that were allowed."""
+    insecure = insecure_listen(endpoints)
+    if insecure and not cfg.zenoh.allow_insecure:
+        section = {"robot": "robot", "router": "router"}.get(role, "workstation")
+        raise ConfigError("config", f"zenoh.{section}.listen",
+                          f"= {list(endpoints.listen)}: {', '.join(insecure)} is reachable from the network "
+                          "without TLS, so any host could drive the robot; listen on tls/ (make certificates with "
+                          "`heeler certs`, give them in [zenoh.tls]; README \"Two machines, with TLS\"), or on "
+                          "127.0.0.1, or set zenoh.allow_insecure = true")
+    if insecure:
+        log.warning("%s listens without TLS on %s (zenoh.allow_insecure = true): any host on the network can "
+                    "drive the robot", role, ", ".join(insecure))
+    return insecure
+
+
 def open_session(cfg: HeelerConfig, role: str) -> zenoh.Session:
     """Open the Zenoh session of ``role`` ("robot" and "router" listen; the others use the workstation endpoints).
 
-    With ``RUST_LOG`` set (e.g. ``RUST_LOG=zenoh::net::routing::interceptor::access_control=trace``), Zenoh's own
-    log goes to stdout, as zenohd's would.
+    A client waits for the endpoint it connects to as :func:`connect_wait` says, saying so every 5 s; Ctrl-C
+    stops the wait at once. With ``RUST_LOG`` set (e.g.
+    ``RUST_LOG=zenoh::net::routing::interceptor::access_control=trace``), Zenoh's own log goes to stdout, as
+    zenohd's would.
     """
     zenoh.try_init_log_from_env()
     endpoints = endpoints_of(cfg, role)
-    if endpoints.mode == "client":
-        log.info("%s: connecting to %s (waits until it answers)", role, ", ".join(endpoints.connect) or "nothing")
+    _check_listen(cfg, role, endpoints)
+    conf = zenoh_config(cfg.zenoh, endpoints, access=cfg.access_control)
+    where = f"listen {list(endpoints.listen)}, connect {list(endpoints.connect)}"
+    if endpoints.mode == "client" and endpoints.connect:
+        return _open_waiting(conf, role, endpoints, _CONNECT_WAIT.get(), where)
     try:
-        return zenoh.open(zenoh_config(cfg.zenoh, endpoints, access=cfg.access_control))
+        return zenoh.open(conf)
     except zenoh.ZError as exc:
-        raise WireError(f"cannot open the Zenoh session for {role} "
-                        f"(listen {list(endpoints.listen)}, connect {list(endpoints.connect)}): {exc}") from None
+        raise WireError(f"cannot open the Zenoh session for {role} ({where}): {zenoh_error(exc)}") from None
+
+
+def _open_waiting(conf: zenoh.Config, role: str, endpoints: EndpointsSection, wait: ConnectWait,
+                  where: str) -> zenoh.Session:
+    """``zenoh.open`` of a client, which blocks until its router answers, on a thread of its own: this
+    thread stays free to report, to give up, and to take Ctrl-C (a signal cannot interrupt the library)."""
+    other = "the router" if role == "robot" else "the robot"
+    at = ", ".join(endpoints.connect)
+    log.info("%s: connecting to %s at %s (Ctrl-C stops)", role, other, at)
+    opened: dict[str, Any] = {}
+    done = threading.Event()
+
+    def attempt() -> None:
+        try:
+            opened["session"] = zenoh.open(conf)
+        except Exception as exc:  # handed to the waiting thread
+            opened["error"] = exc
+        finally:
+            done.set()
+
+    threading.Thread(target=attempt, name="zenoh-open", daemon=True).start()
+    start = time.monotonic()
+    report_at = start + wait.report_every_s
+    while not done.wait(0.05):
+        now = time.monotonic()
+        if wait.timeout_s is not None and now - start >= wait.timeout_s:
+            raise ConnectTimeout(f"{other} at {at} did not answer within --connect-timeout {wait.timeout_s:g} s")
+        if wait.deadline_s is not None and now >= wait.deadline_s:
+            raise ConnectTimeout(f"{other} at {at} did not answer within --duration (waited {now - start:.0f} s)")
+        if now >= report_at:
+            log.warning("still waiting for %s at %s (%.0f s)", other, at, now - start)
+            report_at += wait.report_every_s
+    if "error" in opened:
+        exc = opened["error"]
+        raise WireError(f"cannot open the Zenoh session for {role} ({where}): {zenoh_error(exc)}") from None
+    return opened["session"]
 
 
 _QOS: dict[Delivery, dict[str, Any]] = {  # Delivery.LOCAL never reaches the wire
@@ -389,11 +506,15 @@ class Wire:
     """A Zenoh session bound to one robot namespace, speaking heeler's topics."""
 
     def __init__(self, session: zenoh.Session, namespace: str, *, bad_input: BadInput | None = None,
-                 owns_session: bool = True, graph: RosGraph | None = None) -> None:
-        """``graph``: this session's identity in rmw_zenoh's ROS graph, for rmw_zenoh keys (None: bridge keys)."""
+                 owns_session: bool = True, graph: RosGraph | None = None, insecure: tuple[str, ...] = (),
+                 role: str = "") -> None:
+        """``graph``: this session's identity in rmw_zenoh's ROS graph, for rmw_zenoh keys (None: bridge keys).
+        ``insecure``: endpoints this session listens on without TLS (allowed by zenoh.allow_insecure)."""
         self.session = session
         self.namespace = namespace
         self.bad_input = bad_input or BadInput()
+        self.insecure = insecure
+        self.role = role
         self._owns_session = owns_session
         self._graph = graph
         self.keys: KeyStyle = RmwZenohKeys(graph.domain_id) if graph is not None else BridgeKeys()
@@ -413,17 +534,27 @@ class Wire:
             graph = RosGraph(session, domain_id=cfg.ros.domain_id,
                              node_name=cfg.ros.node_prefix + re.sub(r"[^A-Za-z0-9_]", "_", role))
         return cls(session, namespace or cfg.robot.namespace,
-                   bad_input=BadInput(log_period_s=cfg.status.bad_input_log_period_s), graph=graph)
+                   bad_input=BadInput(log_period_s=cfg.status.bad_input_log_period_s), graph=graph,
+                   insecure=tuple(insecure_listen(endpoints_of(cfg, role))), role=role)
 
     def sharing(self, namespace: str) -> "Wire":
         """A Wire for another robot on this Wire's session (closing it leaves the session open)."""
         return Wire(self.session, namespace, bad_input=BadInput(log_period_s=self.bad_input.log_period_s),
-                    owns_session=False, graph=self._graph)
+                    owns_session=False, graph=self._graph, insecure=self.insecure, role=self.role)
 
     @property
     def rmw_zenoh(self) -> bool:
         """Whether keys, attachments and graph tokens are rmw_zenoh_cpp's."""
         return self._graph is not None
+
+    def insecure_status(self) -> Any | None:
+        """A WARN DiagnosticStatus while this session listens without TLS where other hosts reach it, else None."""
+        if not self.insecure:
+            return None
+        return m.diagnostic_status(
+            f"{self.role or 'process'}/security", 1,
+            f"listening without TLS on {', '.join(self.insecure)} (zenoh.allow_insecure = true): any host on the "
+            "network can drive the robot", {"insecure_listen": ", ".join(self.insecure)})
 
     def key(self, topic: Topic) -> str:
         return topic_key(self.keys, self.namespace, topic)
