@@ -19,6 +19,10 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
                             "side_by_side_opposite,pass_between_two,target_hidden_2s)")
     paper.add_argument("--features", type=lambda s: [int(x) for x in s.split(",")], default=[4], metavar="4|2|2,4",
                        help="with --scenarios: the feature sets to run (default 4)")
+    paper.add_argument("--detector", type=lambda s: [d.strip() for d in s.split(",") if d.strip()],
+                       default=["oracle"], metavar="oracle|ssdlite|ssdlite,oracle",
+                       help="the person detector in the loop (default oracle); ssdlite: the packaged model on the "
+                            "rendered frames; both: their tables side by side, same seeds")
     paper.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     paper.add_argument("--json", metavar="OUT", help="write every run and the summary as JSON")
     paper.add_argument("--plots", metavar="DIR", help="write PNG plots like the paper's Figs. 10–14 (seed 0 of each color)")
@@ -39,6 +43,9 @@ def _run(args: argparse.Namespace) -> int:
             args.runs = min(args.runs, 3)
         if args.runs < 1 or args.jobs < 1 or any(f not in (2, 4) for f in args.features):
             raise ConfigError("heeler bench paper", "--runs/--jobs/--features", "runs and jobs ≥ 1, features 2 or 4")
+        if not args.detector or any(d not in ("oracle", "ssdlite") for d in args.detector):
+            raise ConfigError("heeler bench paper", "--detector", f"= {','.join(args.detector)}: oracle, ssdlite "
+                                                                  "or both (comma-separated)")
         return main(args)
     return 2
 

@@ -5,7 +5,9 @@ By default two processes talk over Zenoh on a free loopback port, as on a real r
 oracle detector, the follow controller), the target auto-selected. The demo itself is one more
 client: it reads ``sim/truth``, ``target`` and ``status``, prints live status, and at the end the
 run's column of the paper's table; exit code 0 when the run succeeded. ``--lockstep`` runs the same
-stages in-process on the simulated clock instead (faster than real time, deterministic).
+stages in-process on the simulated clock instead (faster than real time, deterministic): images go to
+perception decoded, as in ``heeler bench paper``; ``--encode`` sends them as the wire carries them
+(JPEG, compressedDepth) and counts their bytes.
 """
 
 from __future__ import annotations
@@ -58,6 +60,7 @@ class Watcher:
         self.wire.announce("viewer")
         self.wire.subscribe(keys.SIM_TRUTH, self._on_truth)
         self.wire.subscribe(keys.TARGET, self._on_target)
+        self.wire.subscribe(keys.DETECTIONS, self._on_detections)
         self.wire.subscribe(keys.STATUS, self._on_status)
 
     def _on_truth(self, msg: Any, info: Any) -> None:
@@ -70,6 +73,10 @@ class Watcher:
             self.target = msg
             self.targets += 1
             self.ev.on_target(msg)
+
+    def _on_detections(self, msg: Any, info: Any) -> None:
+        with self.lock:
+            self.ev.on_detections(msg)
 
     def _on_status(self, msg: Any, info: Any) -> None:
         from common import messages as m
@@ -194,10 +201,13 @@ def run_lockstep(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
             factor = f.time_s / max(time.perf_counter() - t0, 1e-9)
             print(status_line(f.time_s, latest[0], f"{factor:4.1f}x real time", f.truth), flush=True)
 
-    run = lockstep_follow(cfg, encode=True, on_frame=on_frame, on_target=lambda msg: latest.__setitem__(0, msg))
+    run = lockstep_follow(cfg, encode=args.encode, on_frame=on_frame,
+                          on_target=lambda msg: latest.__setitem__(0, msg))
     net = {"placement": args.placement, "bytes_received": sum(n for (d, _), n in run.runner.link.bytes.items()
                                                                if d == "robot→workstation"),
-           "by_key": run.bytes_by_topic(), "sim_s": run.result.sim_s}
+           "by_key": run.bytes_by_topic(), "sim_s": run.result.sim_s,
+           "note": "" if args.encode else "images and sim/truth passed in-process, not counted (--encode counts "
+                                          "what the wire would carry)"}
     return run.row, net
 
 
@@ -207,6 +217,8 @@ def _print_network(net: dict[str, Any]) -> None:
           f"in {secs:.0f} s ({total / secs / 1e3:.1f} kB/s)")
     for key, n in sorted(net["by_key"].items(), key=lambda kv: -kv[1]):
         print(f"  {key:48s} {n / 1e6:9.3f} MB")
+    if net.get("note"):
+        print(f"  ({net['note']})")
 
 
 def _add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -215,6 +227,9 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, help="seed of the run (default: the scenario's)")
     parser.add_argument("--lockstep", action="store_true",
                         help="run in one process on the simulated clock (faster than real time) instead of two over Zenoh")
+    parser.add_argument("--encode", action="store_true",
+                        help="with --lockstep: images cross between the hosts as JPEG/compressedDepth, bytes counted "
+                             "(slower; default: passed decoded, as in `heeler bench paper`)")
     parser.add_argument("--placement", choices=("workstation", "robot"),
                         help="where perception and control run (robot: the robot starts them as its companion; "
                              "default: as --config says, else workstation)")
@@ -236,7 +251,11 @@ def _run(args: argparse.Namespace) -> int:
         from common.errors import ConfigError
 
         raise ConfigError("--ui", args.ui, "the page needs the two-process demo (no --lockstep)")
-    mode = "lockstep" if args.lockstep else "two processes over Zenoh"
+    if args.encode and not args.lockstep:
+        from common.errors import ConfigError
+
+        raise ConfigError("--encode", "", "only with --lockstep (two processes always send what the wire carries)")
+    mode = ("lockstep" + (", images encoded" if args.encode else "")) if args.lockstep else "two processes over Zenoh"
     print(f"heeler demo: {args.scenario}, {args.features} features, perception and control on the {args.placement}, "
           f"{mode}", flush=True)
     row, net = run_lockstep(args) if args.lockstep else run_two_processes(args)

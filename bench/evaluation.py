@@ -174,6 +174,8 @@ class RunEvaluator:
         self.arrived_truth: Any = None
         self.last_named: int | None = None
         self.unmatched = 0  # verdicts whose frame's truth never came
+        # Before a selection, why none happened: verdicts, frames with detections, with people, target detectable.
+        self.waiting = collections.Counter()
         self._moved: list[tuple[float, float]] = []  # (time, odometer) whenever the robot moved
 
     # -- inputs ------------------------------------------------------------------------------------
@@ -208,6 +210,7 @@ class RunEvaluator:
         state = state_name(msg)
         if self.selected_truth is None:
             if state == "waiting":
+                self._note_waiting(msg, truth)
                 return None
             self.selected_truth = truth
         if self.arrived_truth is not None:
@@ -216,6 +219,29 @@ class RunEvaluator:
         rec = self._record(msg, truth, state)
         self.records.append(rec)
         return rec
+
+    def on_detections(self, msg: Any) -> None:
+        """A Detection2DArray: counted while nobody is selected, to say why (optional input)."""
+        if self.selected_truth is None and len(msg.detections):
+            self.waiting["detected"] += 1
+
+    def _note_waiting(self, msg: Any, truth: Any) -> None:
+        w = self.waiting
+        w["verdicts"] += 1
+        w["people"] += bool(len(msg.people))
+        w["target detectable"] += detectable(truth.people[int(truth.target_id)], self.oracle, width=self.image_width)
+
+    def why_not_selected(self) -> str:
+        """Why no target was ever selected, in the words of the run's reason."""
+        w = self.waiting
+        if not w["verdicts"]:
+            return "never selected: perception sent no verdict" + (
+                f" ({self.unmatched} came without their frame's truth)" if self.unmatched else "")
+        seen = f"the target was detectable in {w['target detectable']}"
+        if not w["detected"] and not w["people"]:
+            return f"never selected: no person detected in {w['verdicts']} frames ({seen})"
+        return (f"never selected: a person detected in {w['detected']} and tracked in {w['people']} of "
+                f"{w['verdicts']} frames, none chosen ({seen})")
 
     def _note_named(self, msg: Any, truth: Any) -> None:
         ids, boxes = truth_boxes(truth)
@@ -265,7 +291,7 @@ class RunEvaluator:
                                         and last.goal_y_min <= last.robot_y <= last.goal_y_max)
         reasons = []
         if self.selected_truth is None:
-            reasons.append("never selected")
+            reasons.append(self.why_not_selected())
         if self.arrived_truth is None:
             reasons.append("the target never arrived")
         if not in_goal:

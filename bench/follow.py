@@ -75,17 +75,19 @@ def _hosts(cfg: HeelerConfig, encode: bool, detector: Any) -> tuple[list, list, 
 def lockstep_follow(cfg: HeelerConfig, *, encode: bool = False, keep_people: bool = False,
                     max_s: float | None = None, detector: Any = None,
                     on_frame: Callable[[Any], None] | None = None,
-                    on_target: Callable[[Any], None] | None = None) -> FollowRun:
+                    on_target: Callable[[Any], None] | None = None, timed: bool = False) -> FollowRun:
     """Run ``[sim]``'s scenario until the run can be judged (or its duration, or ``max_s``); judge it.
 
-    ``on_frame(SimFrame)`` after each frame, ``on_target(TargetState)`` for each verdict (live status)."""
+    ``on_frame(SimFrame)`` after each frame, ``on_target(TargetState)`` for each verdict (live status);
+    ``timed``: the runner times every stage and tap too (``run.runner.timing``)."""
     robot, ws, perception, control = _hosts(cfg, encode, detector)
-    runner = LockstepRunner(cfg, robot, workstation_stages=ws, encode=encode)
+    runner = LockstepRunner(cfg, robot, workstation_stages=ws, encode=encode, timed=timed)
     ev = RunEvaluator(cfg.oracle, camera_fps=cfg.camera.fps, image_width=cfg.camera.width,
                       keep_people=keep_people)
     runner.bus.tap(keys.SIM_TRUTH, ev.on_truth)
     assert runner.workstation_bus is not None
     runner.workstation_bus.tap(keys.TARGET, ev.on_target)
+    runner.workstation_bus.tap(keys.DETECTIONS, ev.on_detections)
     if on_target is not None:
         runner.workstation_bus.tap(keys.TARGET, on_target)
     limit = max_s if max_s is not None else runner.world.scenario.spec.duration_s

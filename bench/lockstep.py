@@ -15,7 +15,12 @@ gives the same run, and it runs as fast as the stages allow.
 Two hosts (placement): ``LockstepRunner(cfg, robot_stages, workstation_stages=[...], encode=True)``
 gives the robot and the workstation a Bus each, joined by a :class:`HostLink` that CDR-encodes
 and decodes every message crossing between them — exactly what the wire would carry, images
-as JPEG and compressedDepth — and counts the bytes per topic and direction.
+as JPEG and compressedDepth — and counts the bytes per topic and direction. That is the one
+encoded path (it tests the codecs); without ``encode`` images go to both hosts decoded, and the
+simulator's truth (built wire-exact) by reference, which is what makes lockstep fast.
+
+Only what a consumer takes is rendered: no color or depth image when no stage or tap of either
+host takes the frames (an oracle-only run needs just the truth, and so the id buffer).
 """
 
 from __future__ import annotations
@@ -76,11 +81,18 @@ class _LinkPublisher:
         return self.far.consumes(self.topic) or self.topic.name in self.link.watched.get(self.direction, ())
 
     def publish(self, msg: Any, *, frame: int | None = None) -> int:
-        data = m.encode(msg)
         key = (self.direction, self.topic.name)
+        if self.topic.name in self.link.by_reference:
+            self.link.messages[key] += 1
+            self.far.receive(self.topic, msg)
+            return 0
+        t0 = time.perf_counter()
+        data = m.encode(msg)
         self.link.bytes[key] += len(data)
         self.link.messages[key] += 1
-        self.far.receive(self.topic, m.decode(data, self.topic.type))
+        decoded = m.decode(data, self.topic.type)
+        self.link.wall_s += time.perf_counter() - t0
+        self.far.receive(self.topic, decoded)
         return len(data)
 
 
@@ -102,12 +114,17 @@ class HostLink:
 
     A message crosses when the far host consumes its topic (a stage input or a tap) or watches it
     (``watched``: what the workstation's operator view subscribes to regardless of placement).
+    Topics in ``by_reference`` cross as the same object, not encoded and not counted: only for
+    messages built as the wire carries them (the simulator's truth), so the far host sees the same.
     """
 
-    def __init__(self, robot: Bus, workstation: Bus, *, watched: Sequence[Topic] = WATCHED) -> None:
+    def __init__(self, robot: Bus, workstation: Bus, *, watched: Sequence[Topic] = WATCHED,
+                 by_reference: Sequence[Topic] = ()) -> None:
         self.watched = {"robot→workstation": {t.name for t in watched}}
+        self.by_reference = {t.name for t in by_reference}
         self.bytes: collections.Counter[tuple[str, str]] = collections.Counter()
         self.messages: collections.Counter[tuple[str, str]] = collections.Counter()
+        self.wall_s = 0.0  # spent encoding and decoding
         robot.wire = _LinkEnd(self, workstation, "robot→workstation")  # type: ignore[assignment]
         workstation.wire = _LinkEnd(self, robot, "workstation→robot")  # type: ignore[assignment]
 
@@ -122,25 +139,28 @@ class LockstepRunner:
 
     def __init__(self, cfg: HeelerConfig, stages: Iterable[Stage] = (), *, world: SimWorld | None = None,
                  encode: bool = False, start_ns: int = START_NS,
-                 workstation_stages: Iterable[Stage] | None = None) -> None:
+                 workstation_stages: Iterable[Stage] | None = None, timed: bool = False) -> None:
         """``stages`` run on the robot. ``encode``: publish JPEG/PNG COLOR and DEPTH messages (as the robot
         does; add a FramePairer stage where they are used) instead of decoded frames on ``local/camera/frame``.
-        ``workstation_stages`` (even empty): a second host, linked to the robot's by a :class:`HostLink`."""
+        ``workstation_stages`` (even empty): a second host, linked to the robot's by a :class:`HostLink`.
+        ``timed``: the buses also time each stage and tap (:attr:`timing`)."""
         self.cfg = cfg
         self.world = world or SimWorld.from_config(cfg)
         self.start_ns = start_ns
         self.now_ns = start_ns
-        self.bus = Bus(None, clock_ns=lambda: self.now_ns)
+        self.bus = Bus(None, clock_ns=lambda: self.now_ns, timed=timed)
         for stage in stages:
             self.bus.add(stage)
         self.bus.produces(keys.COLOR, keys.DEPTH, FRAME, keys.SCAN, keys.ODOM, keys.SIM_TRUTH, keys.CAMERA_INFO)
         self.workstation_bus: Bus | None = None
         self.link: HostLink | None = None
         if workstation_stages is not None:
-            self.workstation_bus = Bus(None, clock_ns=lambda: self.now_ns)
+            self.workstation_bus = Bus(None, clock_ns=lambda: self.now_ns, timed=timed)
             for stage in workstation_stages:
                 self.workstation_bus.add(stage)
-            self.link = HostLink(self.bus, self.workstation_bus)
+            # Encoded: everything crosses as CDR, counted. Else the truth (no real robot sends one) is
+            # handed over as built, wire-exact, and only the robot's own messages are coded and counted.
+            self.link = HostLink(self.bus, self.workstation_bus, by_reference=() if encode else (keys.SIM_TRUTH,))
         self.safety = SafetyLayer(cfg.safety, lidar_mount=lidar_mount(cfg.lidar) if cfg.lidar.kind != "none" else None)
         self.base = SimBase(self.world)
         self.base_loop = BaseLoop(None, self.base, self.safety, cfg.base)  # type: ignore[arg-type]  # tick() only
@@ -148,22 +168,45 @@ class LockstepRunner:
         self.codec = ImageCodec.from_config(cfg.codecs) if encode else None
         self.intrinsics = Intrinsics.from_config(cfg.camera)
         # Event -> rate; dict order is the order at equal times. Event k of a kind is at round(k / rate).
-        self._rates = {"base": cfg.base.rate_hz, "odom": cfg.base.odom_rate_hz, "scan": cfg.sim.lidar_rate_hz,
-                       "frame": cfg.camera.fps}
-        self._count = {name: 1 for name in self._rates}  # first events one period after the start
+        rates = {"base": cfg.base.rate_hz, "odom": cfg.base.odom_rate_hz, "scan": cfg.sim.lidar_rate_hz,
+                 "frame": cfg.camera.fps}
+        self._events = list(rates)
+        self._rates = list(rates.values())
+        self._count = [1] * len(self._events)  # first events one period after the start
+        self._next_ns = [round(_NS / r) for r in self._rates]
         self._last_base_ns = 0
         self.frames = 0
         self.scans = 0
         self.last_frame: SimFrame | None = None
-        self.sim_wall_s = 0.0  # wall time spent simulating (kinematics, scans, rendering), not in the stages
+        # Wall seconds per part of the simulation: base (ticks), odom, scan, render (the renderer itself),
+        # truth (the rest of a frame's simulation), camera (encoding images); stages: :attr:`timing`.
+        self.sim_timing: collections.Counter[str] = collections.Counter()
+        self.images: tuple[bool, bool] = (True, True)  # (color, depth) rendered: what a consumer takes
         self._started = False
 
     @property
     def sim_s(self) -> float:
         return (self.now_ns - self.start_ns) / _NS
 
-    def _at(self, name: str) -> int:
-        return round(self._count[name] * _NS / self._rates[name])
+    @property
+    def sim_wall_s(self) -> float:
+        """Wall time spent simulating (kinematics, scans, rendering), not in the stages."""
+        t = self.sim_timing
+        return t["base"] + t["scan"] + t["render"] + t["truth"]
+
+    @property
+    def timing(self) -> collections.Counter[str]:
+        """Wall seconds: the simulation's parts, the link's coding, and (``timed``) each stage and tap."""
+        out = collections.Counter(self.sim_timing)
+        for bus in (self.bus, self.workstation_bus):
+            if bus is not None and bus.timing is not None:
+                out.update(bus.timing)
+        if self.link is not None:
+            out["link"] += self.link.wall_s
+        return out
+
+    def _consumed(self, topic: Topic) -> bool:
+        return any(bus is not None and bus.consumes(topic) for bus in (self.bus, self.workstation_bus))
 
     def _on_cmd_vel(self, msg: Any) -> None:
         self.safety.on_cmd_vel(float(msg.linear.x), float(msg.angular.z), self.sim_s)
@@ -171,55 +214,74 @@ class LockstepRunner:
     def _start(self) -> None:
         self._started = True
         cam = self.cfg.camera
+        if self.codec is not None:
+            self.images = (self._consumed(keys.COLOR), self._consumed(keys.DEPTH))
+        else:
+            self.images = (self._consumed(FRAME),) * 2
         self.bus.publish(keys.CAMERA_INFO, camera_info(self.intrinsics, self.now_ns, cam.frame_id))
 
     def step(self) -> SimFrame:
         """Run events up to and including the next camera frame; return that frame."""
         if not self._started:
             self._start()
-        order = list(self._rates)
+        timing, nxt = self.sim_timing, self._next_ns
         while True:
-            name = min(order, key=lambda k: (self._at(k), order.index(k)))
-            t = self._at(name)
-            self._count[name] += 1
+            k = nxt.index(min(nxt))  # the first of the earliest
+            t = nxt[k]
+            self._count[k] += 1
+            nxt[k] = round(self._count[k] * _NS / self._rates[k])
             self.now_ns = self.start_ns + t
-            if name == "base":
-                t0 = time.perf_counter()
-                self.base_loop.tick(self.sim_s, (t - self._last_base_ns) / _NS)
-                self.sim_wall_s += time.perf_counter() - t0
-                self._last_base_ns = t
-            elif name == "odom":
-                s = self.base_loop.state
-                self.bus.publish(keys.ODOM, m.odometry(self.now_ns, self.cfg.base.odom_frame,
-                                                       self.cfg.base.base_frame, s.x, s.y, s.yaw, s.vx, s.wz))
-            elif name == "scan":
-                self.scans += 1
-                t0 = time.perf_counter()
-                scan = self.world.scan(self.now_ns)
-                self.sim_wall_s += time.perf_counter() - t0
-                self.safety.on_scan(scan, self.sim_s)
-                self.bus.publish(keys.SCAN, scan)
-            else:
+            name = self._events[k]
+            if name == "frame":
                 return self._frame()
+            t0 = time.perf_counter()
+            if name == "base":
+                self.base_loop.tick(self.sim_s, (t - self._last_base_ns) / _NS)
+                self._last_base_ns = t
+                timing["base"] += time.perf_counter() - t0
+                continue
+            if name == "odom":
+                s = self.base_loop.state
+                topic, msg = keys.ODOM, m.odometry(self.now_ns, self.cfg.base.odom_frame, self.cfg.base.base_frame,
+                                                   s.x, s.y, s.yaw, s.vx, s.wz)
+            else:
+                self.scans += 1
+                topic, msg = keys.SCAN, self.world.scan(self.now_ns)
+                self.safety.on_scan(msg, self.sim_s)
+            timing[name] += time.perf_counter() - t0
+            self.bus.publish(topic, msg)
 
     def _frame(self) -> SimFrame:
         t0 = time.perf_counter()
-        f = self.world.render(self.now_ns)
-        self.sim_wall_s += time.perf_counter() - t0
+        color, depth = self.images
+        rendered0 = self.world.render_wall_s
+        f = self.world.render(self.now_ns, color=color, depth=depth)
+        render_s = self.world.render_wall_s - rendered0
+        t1 = time.perf_counter()
+        self.sim_timing["render"] += render_s
+        self.sim_timing["truth"] += t1 - t0 - render_s
         self.frames += 1
         self.last_frame = f
         self.bus.publish(keys.SIM_TRUTH, f.truth)  # before the images, so an oracle has it in time
         cam = self.cfg.camera
         if self.codec is not None:
             # Depth first: a FramePairer then pairs on the color, even before it has seen any depth.
-            self.bus.publish(keys.DEPTH, self.codec.depth_message(f.depth_mm, self.now_ns, cam.frame_id))
-            self.bus.publish(keys.COLOR, self.codec.color_message(f.color, self.now_ns, cam.frame_id))
-        else:  # decoded frames are local to a host: hand them to both (no bytes counted for them)
+            if depth:
+                self._publish_encoded(keys.DEPTH, self.codec.depth_message, f.depth_mm)
+            if color:
+                self._publish_encoded(keys.COLOR, self.codec.color_message, f.color)
+        elif color:  # decoded frames are local to a host: hand them to both (no bytes counted for them)
             frame = CameraFrame(self.now_ns, f.frame, f.color, f.depth_mm, cam.frame_id)
             self.bus.publish(FRAME, frame)
             if self.workstation_bus is not None:
                 self.workstation_bus.publish(FRAME, frame)
         return f
+
+    def _publish_encoded(self, topic: Topic, encode: Callable[[Any, int, str], Any], image: Any) -> None:
+        t0 = time.perf_counter()
+        msg = encode(image, self.now_ns, self.cfg.camera.frame_id)
+        self.sim_timing["camera"] += time.perf_counter() - t0
+        self.bus.publish(topic, msg)
 
     def run(self, *, frames: int | None = None, seconds: float | None = None,
             until: Callable[[SimFrame], bool] | None = None,

@@ -2,8 +2,10 @@
 
 Groups (13 seeded runs each by default): corridor_blue, corridor_white and corridor_black with four
 features, and corridor_black with two (color + height, paper §4.3.2). Every run is a lockstep
-run of the simulated robot and heeler's perception and control (oracle detector), judged by
-:mod:`bench.evaluation`. Runs go to ``--jobs`` worker processes; the same seed is always the same run.
+run of the simulated robot and heeler's perception and control (oracle detector, or with
+``--detector ssdlite`` the packaged detector on the rendered frames: its groups are labelled
+``[ssdlite]`` and run the same seeds), judged by :mod:`bench.evaluation`. Runs go to ``--jobs``
+worker processes; the same seed is always the same run.
 """
 
 from __future__ import annotations
@@ -33,10 +35,16 @@ class Job:
     keep_people: bool = False
     config: str | None = None
     overrides: tuple[str, ...] = ()
+    detector: str = "oracle"
 
     @property
     def group(self) -> str:
-        return f"{self.scenario}/{self.features}"
+        return f"{self.scenario}/{self.features}" + ("" if self.detector == "oracle" else f" [{self.detector}]")
+
+
+def paper_group(group: str) -> dict | None:
+    """The paper's figures for a group, whichever detector ran it."""
+    return PAPER.get(group.split(" [")[0])
 
 
 def run_job(job: Job) -> tuple[Job, RunRow, list | None]:
@@ -47,21 +55,22 @@ def run_job(job: Job) -> tuple[Job, RunRow, list | None]:
 
     cv2.setNumThreads(1)  # the workers are the parallelism
     cfg = follow_config(job.config, scenario=job.scenario, seed=job.seed, features=job.features,
-                        overrides=job.overrides)
+                        detector=job.detector, overrides=("detector.threads=1", *job.overrides))
     run = lockstep_follow(cfg, keep_people=job.keep_people)
     return job, run.row, (run.evaluator.records if job.keep_people else None)
 
 
 def jobs_for(groups: Sequence[tuple[str, int]], runs: int, *, plots: bool, config: str | None = None,
-             overrides: Sequence[str] = ()) -> list[Job]:
+             overrides: Sequence[str] = (), detectors: Sequence[str] = ("oracle",)) -> list[Job]:
     plotted: set[str] = set()
     out = []
-    for scenario, features in groups:
-        for seed in range(runs):
-            keep = plots and seed == PLOT_SEED and features == 4 and scenario not in plotted
-            if keep:
-                plotted.add(scenario)
-            out.append(Job(scenario, features, seed, keep, config, tuple(overrides)))
+    for detector in detectors:
+        for scenario, features in groups:
+            for seed in range(runs):
+                keep = plots and seed == PLOT_SEED and features == 4 and scenario not in plotted
+                if keep:
+                    plotted.add(scenario)
+                out.append(Job(scenario, features, seed, keep, config, tuple(overrides), detector))
     return out
 
 
@@ -156,7 +165,7 @@ def _fmt(x: float | None, key: str = "") -> str:
 
 def group_table(group: str, rows: Sequence[RunRow]) -> str:
     """One group as the paper prints it (runs as columns), with heeler's and the paper's total/average/std."""
-    paper = PAPER.get(group)
+    paper = paper_group(group)
     title = f"{group} ({len(rows)} runs)" + (f" — paper Table {paper['table']}" if paper else "")
     head = ["Parameters"] + [f"s{r.seed}" for r in rows] + ["Total", "Average", "Std"]
     if paper:
@@ -187,20 +196,23 @@ def group_table(group: str, rows: Sequence[RunRow]) -> str:
 
 def table1(groups: dict[str, list[RunRow]]) -> str:
     """Table 1: successful experiments per feature set and shirt color, heeler against the paper."""
-    lines = ["Table 1 — successful experiments", f"{'features':<22}{'shirt':<8}{'heeler':>10}{'paper':>10}"
+    w = 18 if any(" [" in g for g in groups) else 8  # room for "black [ssdlite]"
+    lines = ["Table 1 — successful experiments", f"{'features':<22}{'shirt':<{w}}{'heeler':>10}{'paper':>10}"
              f"{'tracking rate':>15}"]
+    shown = set()
     for group, feats, shirt in TABLE1:
-        rows = groups.get(group)
-        if rows is None:
-            continue
-        s = summary(rows)
-        paper = PAPER[group]
-        lines.append(f"{feats:<22}{shirt:<8}{s['successes']:>7}/{s['runs']:<2}{paper['successes']:>7}/{paper['runs']:<2}"
-                     f"{s['tracking_rate']:>15.3f}")
-    others = [g for g in groups if g not in PAPER]
+        # The oracle's row, then a detector's beside it.
+        for g in sorted((k for k in groups if paper_group(k) is PAPER[group]), key=lambda k: " [" in k):
+            shown.add(g)
+            s = summary(groups[g])
+            paper = PAPER[group]
+            label = f"{shirt} {g[len(group) + 1:]}".strip()
+            lines.append(f"{feats:<22}{label:<{w}}{s['successes']:>7}/{s['runs']:<2}"
+                         f"{paper['successes']:>7}/{paper['runs']:<2}{s['tracking_rate']:>15.3f}")
+    others = [g for g in groups if g not in shown]
     for g in others:
         s = summary(groups[g])
-        lines.append(f"{g:<30}{s['successes']:>7}/{s['runs']:<2}{'':>10}{s['tracking_rate']:>15.3f}")
+        lines.append(f"{g:<{22 + w}}{s['successes']:>7}/{s['runs']:<2}{'':>10}{s['tracking_rate']:>15.3f}")
     return "\n".join(lines)
 
 
@@ -211,15 +223,16 @@ def report(results: Sequence[tuple[Job, RunRow, list | None]]) -> tuple[str, dic
         groups.setdefault(job.group, []).append(row)
     text = "\n\n".join([group_table(g, rows) for g, rows in groups.items()] + [table1(groups)])
     doc = {"runs": [{**r.as_dict(), "group": j.group} for j, r, _ in results],
-           "summary": {g: {**summary(rows), **({"paper_successes": PAPER[g]["successes"]} if g in PAPER else {})}
-                       for g, rows in groups.items()}}
+           "summary": {g: {**summary(rows), **({"paper_successes": paper_group(g)["successes"]}
+                                               if paper_group(g) else {})} for g, rows in groups.items()}}
     return text, doc
 
 
 def main(args: Any) -> int:
     groups = DEFAULT_GROUPS if not args.scenarios else tuple(
         (s.strip(), f) for s in args.scenarios.split(",") if s.strip() for f in args.features)
-    jobs = jobs_for(groups, args.runs, plots=args.plots is not None, config=args.config, overrides=args.overrides)
+    jobs = jobs_for(groups, args.runs, plots=args.plots is not None, config=args.config, overrides=args.overrides,
+                    detectors=args.detector)
     t0 = time.monotonic()
     results = run_all(jobs, workers=args.jobs, progress=not args.no_progress)
     text, doc = report(results)

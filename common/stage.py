@@ -11,6 +11,7 @@ drives the same stages with no wire at all.
 
 from __future__ import annotations
 
+import collections
 import logging
 import threading
 import time
@@ -59,10 +60,15 @@ class Bus:
     that nothing in this process produces.
     """
 
-    def __init__(self, wire: Wire | None = None, *, clock_ns: Any = None, observer: Any = None) -> None:
+    def __init__(self, wire: Wire | None = None, *, clock_ns: Any = None, observer: Any = None,
+                 timed: bool = False) -> None:
         self.wire = wire
+        # ``timed``: wall seconds spent in each stage's handle and each tap, by name (benchmarks; off in
+        # the processes). A stage's time leaves out its outputs' delivery, so the figures add up.
+        self.timing: collections.Counter[str] | None = collections.Counter() if timed else None
         self._observer = observer  # called as observer(topic, msg, info) for every sample from the wire
         self._slots: list[_Slot] = []
+        self._routes: dict[str, list[_Slot]] = {}  # topic name -> the slots taking it, in order (built on use)
         self._produced: set[str] = set()
         self._taps: dict[str, list[Any]] = {}
         self._clock = clock_ns or time.time_ns
@@ -70,6 +76,7 @@ class Bus:
     def add(self, stage: Stage) -> Stage:
         """Run ``stage`` in this process."""
         self._slots.append(_Slot(stage))
+        self._routes.clear()
         self._produced.update(t.name for t in stage.outputs)
         return stage
 
@@ -87,8 +94,14 @@ class Bus:
 
     def consumes(self, topic: Topic) -> bool:
         """Whether a stage or a tap of this process takes ``topic``."""
-        return bool(self._taps.get(topic.name)) or any(
-            any(t.name == topic.name for t in slot.stage.inputs) for slot in self._slots)
+        return bool(self._taps.get(topic.name)) or bool(self._route(topic.name))
+
+    def _route(self, name: str) -> list[_Slot]:
+        """The slots whose stage takes topic ``name`` (a stage's inputs are fixed once it is added)."""
+        route = self._routes.get(name)
+        if route is None:
+            route = self._routes[name] = [s for s in self._slots if any(t.name == name for t in s.stage.inputs)]
+        return route
 
     def receive(self, topic: Topic, msg: Any, info: SampleInfo | None = None) -> None:
         """A message from another process: to this process's stages and taps only (never back out)."""
@@ -142,12 +155,15 @@ class Bus:
         self._deliver(topic, msg, now, None)
 
     def _deliver(self, topic: Topic, msg: Any, now: int, info: SampleInfo | None) -> None:
+        timing = self.timing
         for cb in self._taps.get(topic.name, ()):
+            t0 = time.perf_counter() if timing is not None else 0.0
             cb(msg)
-        for slot in self._slots:
-            if not any(t.name == topic.name for t in slot.stage.inputs):
-                continue
+            if timing is not None:
+                timing[f"tap {getattr(cb, '__qualname__', 'tap')}"] += time.perf_counter() - t0
+        for slot in self._route(topic.name):
             with slot.lock:
+                t0 = time.perf_counter() if timing is not None else 0.0
                 try:
                     outputs = list(slot.stage.handle(topic, msg, now) or ())
                 except WireError as exc:
@@ -157,5 +173,8 @@ class Bus:
                     else:
                         log.warning("%s refused a message of %s: %s", slot.stage.name, topic.name, exc)
                     continue
+                finally:
+                    if timing is not None:
+                        timing[slot.stage.name] += time.perf_counter() - t0
             for out_topic, out_msg in outputs:
                 self.publish(out_topic, out_msg)

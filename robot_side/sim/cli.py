@@ -21,7 +21,21 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--frames", type=int, help="with --look: this many frames (default: the whole scenario)")
     parser.add_argument("--every", type=int, default=1, help="with --look: keep every n-th frame")
     parser.add_argument("--sheet", metavar="PNG", type=Path, help="write a contact sheet of the scenarios and exit")
+    parser.add_argument("--at", metavar="T1,T2,...", type=_times,
+                        help="with --sheet: the moments to show, in simulated seconds (default: the start and three "
+                             "points of the target's walk)")
     parser.add_argument("--list", action="store_true", help="list the shipped scenarios and exit")
+
+
+def _times(text: str) -> list[float]:
+    """``--at``: comma-separated simulated times, each a finite number of seconds ≥ 0."""
+    try:
+        times = [float(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give times in seconds, e.g. 2,10.5,30") from None
+    if not times or not all(0.0 <= t < float("inf") for t in times):
+        raise argparse.ArgumentTypeError(f"{text!r}: give one or more times in seconds, each 0 or more")
+    return times
 
 
 def _sets(args: argparse.Namespace, *, as_robot: bool) -> list[str]:
@@ -50,12 +64,14 @@ def _run(args: argparse.Namespace) -> int:
         return 0
     if args.every < 1:
         raise ConfigError("--every", str(args.every), "must be >= 1")
+    if args.at and not args.sheet:
+        raise ConfigError("--at", ",".join(f"{t:g}" for t in args.at), "only with --sheet")
     if args.sheet:
         from robot_side.sim.looks import contact_sheet
 
         cfg = _config(args, as_robot=False)
         names = args.scenario.split(",") if args.scenario else scenario_names()
-        print(contact_sheet(cfg, names, args.sheet))
+        print(contact_sheet(cfg, names, args.sheet, times=args.at))
         return 0
     if args.look:
         from robot_side.sim.looks import write_look

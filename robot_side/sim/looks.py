@@ -81,19 +81,25 @@ def sheet_times(world: SimWorld) -> list[float]:
 
 
 def contact_sheet(cfg: HeelerConfig, scenarios: Sequence[str], out: Path, *, scale: float = 0.3,
-                  trail_m: float = 2.6) -> Path:
-    """One row per scenario: four moments, color and depth side by side, the robot ``trail_m`` behind the target."""
+                  trail_m: float = 2.6, times: Sequence[float] | None = None) -> Path:
+    """One row per scenario: its moments (``times`` in seconds, else :func:`sheet_times`), color and depth
+    side by side, the robot ``trail_m`` behind the target. A time past a scenario's end is a ConfigError."""
     rows = []
     for name in scenarios:
         world = SimWorld.from_config(cfg, scenario=name)
         rig = TrailRig(world, distance_m=trail_m)
+        duration = world.scenario.spec.duration_s
+        late = [t for t in times or () if t > duration]
+        if late:
+            raise ConfigError("--at", ",".join(f"{t:g}" for t in late),
+                              f"{name} lasts {duration:g} s: give times from 0 to {duration:g}")
         tiles = []
-        for t in sheet_times(world):
+        for t in sorted(times) if times else sheet_times(world):
             world.advance(t - world.time_s)
             rig.place()
             f = world.render(m.now_ns())
             tile = cv2.resize(side_by_side(f), None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
-            cv2.putText(tile, f"t={t:.0f}s", (4, tile.shape[0] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1)
+            cv2.putText(tile, f"t={t:.3g}s", (4, tile.shape[0] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1)
             tiles.append(tile)
         row = np.hstack(tiles)
         label = np.zeros((18, row.shape[1], 3), dtype=np.uint8)

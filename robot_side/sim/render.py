@@ -93,8 +93,8 @@ class PersonView:
 class Rendered:
     """One rendered frame."""
 
-    color: np.ndarray  # (H, W, 3) uint8 BGR
-    depth_mm: np.ndarray  # (H, W) uint16, 0 = invalid
+    color: np.ndarray | None  # (H, W, 3) uint8 BGR; None when not asked for
+    depth_mm: np.ndarray | None  # (H, W) uint16, 0 = invalid; None when not asked for
     ids: np.ndarray  # (H, W) int16 person index, -1 = no person
     views: list[PersonView]
     exposure: float
@@ -150,8 +150,12 @@ class Renderer:
 
     # -- the frame ----------------------------------------------------------------------------
     def render(self, pose: tuple[float, float, float], looks: list[PersonLook], states: list[PersonState],
-               frame: int) -> Rendered:
-        """Render the view from the robot pose (x, y, yaw) with people in the given states."""
+               frame: int, *, color: bool = True, depth: bool = True) -> Rendered:
+        """Render the view from the robot pose (x, y, yaw) with people in the given states.
+
+        ``color``/``depth`` False: that output is None and not finished (no sensor noise); the id buffer
+        and the views are the same either way."""
+        want_color, want_depth = color, depth
         rng = np.random.default_rng([self.seed, frame, 0xF4A3E])
         cam = np.array(pose[:2], dtype=np.float64)
         fwd = np.array([math.cos(pose[2]), math.sin(pose[2])])
@@ -177,7 +181,9 @@ class Renderer:
         for view, rows, cols in drawn:
             self._measure(view, ids[rows, cols], rows, cols)
         views.sort(key=lambda v: v.index)
-        depth_mm = self._depth_out(depth, ids, hole_p, drawn, rng)
+        depth_mm = self._depth_out(depth, ids, hole_p, drawn, rng) if want_depth else None
+        if not want_color:
+            return Rendered(None, depth_mm, ids, views, gain)
         if self.noise and self.sensors.color_noise > 0:
             dy, dx = rng.integers(0, _PAD, size=2)
             cv2.add(color, self._noise_pos[dy:dy + self.H, dx:dx + self.W], dst=color)

@@ -4,11 +4,18 @@ Per person: the visible box from the id buffer, the visibility (visible over uno
 unclipped silhouette pixels), height, distance and pose; per run: the target, the robot's
 pose and odometer, the destination region, the target's path length and progress, and
 the collisions so far.
+
+The message is built as the wire carries it: its float32 fields hold float32 values, so a
+reader in the same process (the lockstep evaluator, an oracle handed it by reference) sees
+exactly what a reader over Zenoh decodes.
 """
 
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from common import messages as m
 from robot_side.sim.people import PersonState
@@ -17,18 +24,31 @@ from robot_side.sim.render import Rendered
 if TYPE_CHECKING:
     from robot_side.sim.world import SimWorld
 
+PERSON = "heeler_msgs/msg/SimPerson"
+
+
+@functools.cache
+def float32_fields(typename: str) -> tuple[str, ...]:
+    """The scalar float32 fields of a message type, from its definition in the typestore."""
+    _consts, fields = m.typestore().fielddefs[typename]
+    return tuple(name for name, (_node, spec) in fields if spec == ("float32", 0))
+
 
 def truth_message(world: "SimWorld", out: Rendered, states: list[PersonState], pose: tuple[float, float, float],
                   t: float, stamp_ns: int, frame: int) -> Any:
-    person_t = m.msg_class("heeler_msgs/msg/SimPerson")
+    person_t = m.msg_class(PERSON)
     people = []
     for i, (look, st, view) in enumerate(zip(world.looks, states, out.views)):
         box = view.box if view.visible_px else (0.0, 0.0, 0.0, 0.0)
-        people.append(person_t(
+        people.append(dict(
             id=i, u_min=box[0], v_min=box[1], u_max=box[2], v_max=box[3], visibility=view.visibility,
             height_m=look.height_m, distance_m=max(0.0, view.distance_m), x=st.x, y=st.y, yaw=st.heading,
             top_m=st.top_m, full_u_min=view.full_box[0], full_v_min=view.full_box[1], full_u_max=view.full_box[2],
-            full_v_max=view.full_box[3], in_image=view.in_image, speed_mps=st.speed, walked_m=st.walked_m, role=look.role, name=look.name))
+            full_v_max=view.full_box[3], in_image=view.in_image, speed_mps=st.speed, walked_m=st.walked_m,
+            role=look.role, name=look.name))
+    narrow = float32_fields(PERSON)
+    as_sent = np.array([[p[k] for k in narrow] for p in people], dtype=np.float32).reshape(-1, len(narrow)).tolist()
+    people = [person_t(**{**p, **dict(zip(narrow, row))}) for p, row in zip(people, as_sent)]
     sc = world.scenario
     goal, robot = sc.spec.goal, world.robot
     target = sc.target_index

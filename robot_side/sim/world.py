@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -35,8 +36,8 @@ class SimFrame:
     frame: int
     time_s: float
     stamp_ns: int
-    color: np.ndarray
-    depth_mm: np.ndarray
+    color: np.ndarray | None  # None when it was not asked for
+    depth_mm: np.ndarray | None
     ids: np.ndarray
     truth: Any  # heeler_msgs/SimTruth
     rendered: Rendered
@@ -62,6 +63,8 @@ class SimWorld:
         self.time_s = 0.0
         self.frames = 0
         self.scans = 0
+        self.render_wall_s = 0.0  # wall time inside the renderer (benchmarks split it from the rest)
+        self._states: tuple[float, list[PersonState]] = (math.nan, [])  # the last time asked for, and its states
         self._lock = threading.RLock()
 
     @classmethod
@@ -87,8 +90,14 @@ class SimWorld:
 
     # -- reading the world -----------------------------------------------------------------
     def states(self, t: float | None = None) -> list[PersonState]:
+        """Everyone at time t (default now). People are functions of time: the states of the time last
+        asked for are kept, so the frames and scans at a tick's time reuse the tick's."""
         t = self.time_s if t is None else t
-        return [person_state(w, look, t) for w, look in zip(self.walks, self.looks)]
+        cached_t, states = self._states
+        if t != cached_t:
+            states = [person_state(w, look, t) for w, look in zip(self.walks, self.looks)]
+            self._states = (t, states)
+        return list(states)
 
     def pose(self) -> tuple[float, float, float]:
         with self._lock:
@@ -98,11 +107,16 @@ class SimWorld:
         with self._lock:
             return self.time_s, (self.robot.x, self.robot.y, self.robot.yaw), self.states()
 
-    def render(self, stamp_ns: int) -> SimFrame:
-        """Render the camera at the current time; its truth carries the same stamp."""
+    def render(self, stamp_ns: int, *, color: bool = True, depth: bool = True) -> SimFrame:
+        """Render the camera at the current time; its truth carries the same stamp.
+
+        ``color``/``depth``: render that image (False: None, and its cost is saved); the id buffer and
+        the truth are always made."""
         t, pose, states = self._snapshot()
         self.frames += 1
-        out = self.renderer.render(pose, self.looks, states, self.frames)
+        t0 = time.perf_counter()
+        out = self.renderer.render(pose, self.looks, states, self.frames, color=color, depth=depth)
+        self.render_wall_s += time.perf_counter() - t0
         truth = truth_message(self, out, states, pose, t, stamp_ns, self.frames)
         return SimFrame(self.frames, t, stamp_ns, out.color, out.depth_mm, out.ids, truth, out)
 

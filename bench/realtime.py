@@ -1,0 +1,110 @@
+"""Lockstep real-time factor on one core, and where a frame's wall time goes.
+
+    python bench/realtime.py [--scenario corridor_blue] [--seed 0] [--detector oracle,ssdlite]
+                             [--seconds 20] [--encode] [--profile DIR]
+
+Per detector, one following run as ``heeler bench paper`` runs it (two hosts, perception and
+control, the evaluator; ``--encode``: images as JPEG/PNG across the link, as ``heeler demo
+--lockstep --encode``), on one core (OpenCV and onnxruntime on one thread); then the simulator
+with only the oracle stage (what the simulator alone costs). Each prints its real-time factor
+and the wall ms per frame split into the renderer, the rest of the simulation, each stage, the
+evaluator, the link's CDR coding and the loop itself (Bus dispatch, message routing).
+``--profile DIR`` also writes a cProfile of each run (``python -m pstats DIR/oracle.prof``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import sys
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import cv2  # noqa: E402
+
+from bench.follow import follow_config, lockstep_follow  # noqa: E402
+from bench.lockstep import LockstepResult, LockstepRunner  # noqa: E402
+from common import keys  # noqa: E402
+from common.config import HeelerConfig  # noqa: E402
+from workstation_side.detection.oracle import OracleDetector  # noqa: E402
+
+SIM_PARTS = ("render", "truth", "base", "odom", "scan", "camera")
+
+
+class OracleOnly:
+    """Stage: the oracle's detections of every frame, and nothing else (the simulator's own cost)."""
+
+    name, inputs, outputs = "oracle only", (keys.SIM_TRUTH,), ()
+
+    def __init__(self, cfg: HeelerConfig) -> None:
+        self.oracle, self.boxes = OracleDetector(cfg.oracle), 0
+
+    def handle(self, topic: Any, msg: Any, now_ns: int) -> tuple:
+        self.boxes += len(self.oracle.detect(msg))
+        return ()
+
+
+def split(runner: LockstepRunner, wall_s: float, frames: int) -> list[tuple[str, float]]:
+    """(part, ms per frame) of a run, the loop's own share last; they add up to the wall time."""
+    timing = runner.timing
+    parts = [(name, timing[name]) for name in SIM_PARTS if timing[name] > 0]
+    parts += sorted(((n, s) for n, s in timing.items() if n not in SIM_PARTS), key=lambda kv: -kv[1])
+    parts.append(("loop, bus dispatch", wall_s - sum(s for _, s in parts)))
+    return [(name, 1000.0 * s / max(frames, 1)) for name, s in parts]
+
+
+def _profiled(profile: Path | None, name: str, fn: Any) -> Any:
+    if profile is None:
+        return fn()
+    prof = cProfile.Profile()
+    out = prof.runcall(fn)
+    profile.mkdir(parents=True, exist_ok=True)
+    prof.dump_stats(profile / f"{name}.prof")
+    return out
+
+
+def follow_run(args: argparse.Namespace, detector: str) -> tuple[str, LockstepRunner, LockstepResult, str]:
+    cfg = follow_config(scenario=args.scenario, seed=args.seed, detector=detector,
+                        overrides=["detector.threads=1", *args.overrides])
+    run = _profiled(args.profile, detector,
+                    lambda: lockstep_follow(cfg, encode=args.encode, max_s=args.seconds, timed=True))
+    note = f"{run.row.status} ({run.row.reason}), tracking rate {run.row.rate:.3f}"
+    return f"follow, {detector}" + (", encoded" if args.encode else ""), run.runner, run.result, note
+
+
+def oracle_only_run(args: argparse.Namespace) -> tuple[str, LockstepRunner, LockstepResult, str]:
+    cfg = follow_config(scenario=args.scenario, seed=args.seed, overrides=args.overrides)
+    stage = OracleOnly(cfg)
+    runner = LockstepRunner(cfg, [stage], timed=True)
+    res = _profiled(args.profile, "oracle_only", lambda: runner.run(seconds=args.seconds or 20.0))
+    color, depth = runner.images
+    return "simulator + oracle stage only", runner, res, f"images rendered: color {color}, depth {depth}"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="corridor_blue")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--detector", default="oracle,ssdlite", help="comma-separated: oracle, ssdlite")
+    ap.add_argument("--seconds", type=float, help="simulated seconds per run (default: the whole run)")
+    ap.add_argument("--encode", action="store_true", help="images as JPEG/PNG across the link")
+    ap.add_argument("--profile", type=Path, metavar="DIR", help="write a cProfile of each run here")
+    ap.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides")
+    args = ap.parse_args()
+    cv2.setNumThreads(1)
+    runs = [follow_run(args, d.strip()) for d in args.detector.split(",") if d.strip()] + [oracle_only_run(args)]
+    print(f"heeler lockstep real-time factor: {args.scenario} seed {args.seed}, one core"
+          + (" (cProfile on: slower)" if args.profile else ""))
+    for title, runner, res, note in runs:
+        parts = split(runner, res.wall_s, res.frames)
+        total = sum(ms for _, ms in parts)
+        print(f"\n{title}: {res.sim_s:.1f} s simulated, {res.frames} frames, real-time factor "
+              f"{res.realtime_factor:.2f}x ({total:.2f} ms per frame); {note}")
+        for name, ms in parts:
+            print(f"  {name:34s} {ms:7.2f} ms/frame  {100 * ms / total:5.1f} %")
+
+
+if __name__ == "__main__":
+    main()
