@@ -44,3 +44,11 @@ def test_with_perception_on_the_robot_no_image_crosses_the_network(runs) -> None
     assert ws[(up, keys.COLOR.name)] > 0 and ws[(up, keys.DEPTH.name)] > 0
     assert {name for (_d, name) in robot} == {keys.TARGET.name, keys.DETECTIONS.name, keys.ODOM.name}
     assert runs["robot"].bytes_crossed() * 50 < runs["workstation"].bytes_crossed()
+
+
+def test_a_run_whose_detector_sees_nobody_says_so_instead_of_a_bare_never_selected() -> None:
+    blind = lockstep_follow(follow_config(scenario="short_follow", overrides=["oracle.miss_rate=1.0"]), max_s=2.0)
+    reason = blind.row.reason
+    assert not blind.row.success and reason.startswith("never selected: no person detected in 60 frames"), reason
+    detectable = int(reason.split("the target was detectable in ")[1].split(")")[0])
+    assert detectable > 50  # the target stood in plain view: the detector is what failed

@@ -154,3 +154,65 @@ def test_lockstep_with_encoded_streams_pairs_them_back_into_frames():
     LockstepRunner(world.cfg, [FramePairer(), Sink()], world=world, encode=True).run(frames=3)
     assert len(got) == 3 and got[0].depth is not None and got[0].color.shape == (480, 640, 3)
     assert abs(int(got[0].depth[300, 320]) - 2885) < 10  # lossless depth: the torso 3 m - 0.115 m ahead
+
+
+def test_an_oracle_only_run_renders_no_images_and_its_truth_is_the_same():
+    cfg = load_config(None, overrides=["sim.seed=5"])
+
+    class Boxes:
+        name, outputs = "boxes", ()
+
+        def __init__(self, *inputs) -> None:
+            self.inputs, self.truths = inputs, []
+
+        def handle(self, topic, msg, now_ns):
+            if topic.name == keys.SIM_TRUTH.name:
+                self.truths.append(msg)
+            return ()
+
+    only, framed = Boxes(keys.SIM_TRUTH), Boxes(keys.SIM_TRUTH, FRAME)
+    bare = LockstepRunner(cfg, [only])
+    bare.run(frames=12)
+    full = LockstepRunner(cfg, [framed])
+    full.run(frames=12)
+    assert bare.images == (False, False) and bare.last_frame.color is None and bare.last_frame.depth_mm is None
+    assert full.images == (True, True) and full.last_frame.color.shape == (480, 640, 3)
+    assert only.truths == framed.truths and any(p.u_max > p.u_min for p in only.truths[-1].people)
+
+
+def test_the_truth_a_far_host_is_handed_is_what_the_wire_would_carry():
+    from bench.follow import follow_config, lockstep_follow
+
+    run = lockstep_follow(follow_config(scenario="short_follow", seed=2), max_s=1.0)
+    truth = run.evaluator.last_truth
+    assert run.runner.link.messages[("robot→workstation", keys.SIM_TRUTH.name)] == run.result.frames
+    assert m.decode(m.encode(truth), m.SIM_TRUTH) == truth  # float32 fields already hold float32 values
+    assert truth.people[truth.target_id].visibility > 0.5
+
+
+def test_a_walk_is_the_piecewise_linear_path_smoothed_exactly_as_numpy_computes_it():
+    """Walk.at in Python floats gives np.interp's and ndarray.mean's numbers to the bit (runs reproduce)."""
+    import math
+
+    from robot_side.sim.people import SMOOTH_S, Walk
+    from robot_side.sim.scenario import load_scenario, scenario_names
+
+    def numpy_at(w: Walk, t: float) -> tuple:
+        tt = t + SMOOTH_S
+        xs, ys = np.interp(tt, w.t, w.x), np.interp(tt, w.t, w.y)
+        vx, vy = (xs[-1] - xs[0]) / (tt[-1] - tt[0]), (ys[-1] - ys[0]) / (tt[-1] - tt[0])
+        speed = math.hypot(vx, vy)
+        k = int(np.searchsorted(w.t, t, side="right")) - 1
+        heading = math.atan2(vy, vx) if speed > 0.08 else float(w.heading_knots[max(0, min(k, len(w.t) - 1))])
+        return float(xs.mean()), float(ys.mean()), heading, speed, float(np.interp(t, w.t, w.s))
+
+    checked = 0
+    for name in scenario_names():
+        scenario = load_scenario(name)
+        for person in scenario.people:
+            w = Walk(person)
+            knots = np.concatenate([w.t, w.t - 0.35, w.t + 0.175])  # window edges on knots: the exact cases
+            for t in np.concatenate([np.arange(-0.5, scenario.spec.duration_s + 1.0, 0.37), knots]).tolist():
+                assert w.at(t) == numpy_at(w, t), (name, person.name, t)
+                checked += 1
+    assert checked > 2000

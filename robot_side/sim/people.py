@@ -9,6 +9,7 @@ of vertical elliptic cylinders in height bands; the renderer and the LiDAR both 
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -87,20 +88,51 @@ class Walk:
         self.heading_knots = np.array(heads)
         self.length_m = s
         self.end_s = float(self.t[-1])
+        # The knots as Python floats: at() runs at the base's rate for everyone, where numpy's per-call
+        # overhead on five points costs more than the arithmetic.
+        self._knots = (self.t.tolist(), self.x.tolist(), self.y.tolist(), self.s.tolist(), self.heading_knots.tolist())
 
     def at(self, t: float) -> tuple[float, float, float, float, float]:
-        """(x, y, heading, speed, walked metres) at time t, smoothed."""
-        tt = t + SMOOTH_S
-        xs, ys = np.interp(tt, self.t, self.x), np.interp(tt, self.t, self.y)
-        walked = float(np.interp(t, self.t, self.s))
-        vx, vy = (xs[-1] - xs[0]) / (tt[-1] - tt[0]), (ys[-1] - ys[0]) / (tt[-1] - tt[0])
+        """(x, y, heading, speed, walked metres) at time t, smoothed: the mean over ``SMOOTH_S`` around t of
+        the piecewise-linear path. The same numbers as ``np.interp`` and ``ndarray.mean`` give (its formula,
+        its summation order), in Python floats."""
+        ts, xk, yk, sk, hk = self._knots
+        tt = [t + o for o in _SMOOTH]
+        js = [bisect.bisect_right(ts, q) - 1 for q in tt]
+        xs = [_interp(ts, xk, q, j) for q, j in zip(tt, js)]
+        ys = [_interp(ts, yk, q, j) for q, j in zip(tt, js)]
+        k = bisect.bisect_right(ts, t) - 1
+        walked = _interp(ts, sk, t, k)
+        span = tt[-1] - tt[0]
+        vx, vy = (xs[-1] - xs[0]) / span, (ys[-1] - ys[0]) / span
         speed = math.hypot(vx, vy)
         if speed > 0.08:
             heading = math.atan2(vy, vx)
         else:  # standing: face the way of the last leg walked (or the initial facing)
-            k = int(np.searchsorted(self.t, t, side="right")) - 1
-            heading = float(self.heading_knots[max(0, min(k, len(self.heading_knots) - 1))])
-        return float(xs.mean()), float(ys.mean()), heading, speed, walked
+            heading = hk[max(0, min(k, len(hk) - 1))]
+        return _mean(xs), _mean(ys), heading, speed, walked
+
+
+_SMOOTH = SMOOTH_S.tolist()
+
+
+def _interp(ts: list[float], fs: list[float], q: float, j: int) -> float:
+    """np.interp(q, ts, fs) given j = bisect_right(ts, q) - 1: its cases and its slope formula."""
+    if j < 0:
+        return fs[0]
+    if j >= len(ts) - 1:
+        return fs[-1]
+    if ts[j] == q:
+        return fs[j]
+    return (fs[j + 1] - fs[j]) / (ts[j + 1] - ts[j]) * (q - ts[j]) + fs[j]
+
+
+def _mean(values: list[float]) -> float:
+    """The mean summed in order, as numpy sums a few values."""
+    total = values[0]
+    for v in values[1:]:
+        total += v
+    return total / len(values)
 
 
 @dataclass(frozen=True)

@@ -63,35 +63,45 @@ class RobotBody:
         """Advance by dt at time t; refuse a move into a wall or a person (positions (P, 2))."""
         vx, wz = self._ramp.step(self.vx, self.wz, dt)
         x, y, yaw = integrate_pose(self.x, self.y, self.yaw, vx, wz, dt)
-        hits = self.contacts(x, y, people_xy, names)
+        there = self._gaps(x, y, people_xy)  # each distance once per step: the base ticks at 50 Hz
+        hits = self._touched(there, names)
         for what in sorted(hits - self._touching):
             self.collisions.append(Collision(t, what, x, y))
             log.warning("sim: robot collided with %s at (%.2f, %.2f), t = %.2f s", what, x, y, t)
         self._touching |= hits
-        if hits and self._clearance(x, y, people_xy) < self._clearance(self.x, self.y, people_xy):
+        clearance = self._clear(there)
+        here = self._clear(self._gaps(self.x, self.y, people_xy)) if hits else clearance
+        if hits and clearance < here:
             self.vx = self.wz = 0.0  # blocked: stays where it was (backing away stays possible)
+            clearance = here
         else:
             self.travelled_m += math.hypot(x - self.x, y - self.y)
             self.x, self.y, self.yaw, self.vx, self.wz = x, y, yaw, vx, wz
-        if self._clearance(self.x, self.y, people_xy) > CONTACT_RELEASE_M:
+        if clearance > CONTACT_RELEASE_M:
             self._touching = set()  # clear of everything: a new contact is a new collision
 
     def contacts(self, x: float, y: float, people_xy: np.ndarray, names: list[str]) -> set[str]:
         """What the footprint at (x, y) touches."""
-        hits: set[str] = set()
-        p = np.array([x, y])
-        if point_segment_distance(p, self._plan.segments).min() < self.radius_m:
-            hits.add("wall")
-        if len(people_xy):
-            d = np.hypot(people_xy[:, 0] - x, people_xy[:, 1] - y)
-            hits.update(f"person:{names[i]}" for i in np.flatnonzero(d < self.radius_m + BODY_RADIUS_M))
+        return self._touched(self._gaps(x, y, people_xy), names)
+
+    def _gaps(self, x: float, y: float, people_xy: np.ndarray) -> tuple[float, np.ndarray]:
+        """Distance from (x, y) to the nearest wall, and to each person's centre."""
+        wall = float(point_segment_distance(np.array([x, y]), self._plan.segments).min())
+        people = np.hypot(people_xy[:, 0] - x, people_xy[:, 1] - y) if len(people_xy) else np.zeros(0)
+        return wall, people
+
+    def _touched(self, gaps: tuple[float, np.ndarray], names: list[str]) -> set[str]:
+        wall, people = gaps
+        hits = {"wall"} if wall < self.radius_m else set()
+        hits.update(f"person:{names[i]}" for i in np.flatnonzero(people < self.radius_m + BODY_RADIUS_M))
         return hits
 
-    def _clearance(self, x: float, y: float, people_xy: np.ndarray) -> float:
-        p = np.array([x, y])
-        d = point_segment_distance(p, self._plan.segments).min() - self.radius_m
-        if len(people_xy):
-            d = min(d, float(np.hypot(people_xy[:, 0] - x, people_xy[:, 1] - y).min()) - self.radius_m - BODY_RADIUS_M)
+    def _clear(self, gaps: tuple[float, np.ndarray]) -> float:
+        """How far the footprint is from touching anything."""
+        wall, people = gaps
+        d = wall - self.radius_m
+        if len(people):
+            d = min(d, float(people.min()) - self.radius_m - BODY_RADIUS_M)
         return float(d)
 
     def odom(self) -> OdomState:
