@@ -46,11 +46,17 @@ TRUTH_TOLERANCE_NS = 15_000_000  # a live frame's truth is at most this far from
 
 def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """IoU of one box ``a`` with each row of ``b`` (u_min, v_min, u_max, v_max)."""
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
-    iw = np.clip(np.minimum(a[2], b[:, 2]) - np.maximum(a[0], b[:, 0]), 0, None)
-    ih = np.clip(np.minimum(a[3], b[:, 3]) - np.maximum(a[1], b[:, 1]), 0, None)
+    return iou_matrix(np.asarray(a, dtype=np.float64).reshape(1, 4), b)[0]
+
+
+def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of each row of ``a`` (A, 4) with each row of ``b`` (B, 4): (A, B)."""
+    a = np.asarray(a, dtype=np.float64)[:, None, :]
+    b = np.asarray(b, dtype=np.float64).reshape(1, -1, 4)
+    iw = np.clip(np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]), 0, None)
+    ih = np.clip(np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]), 0, None)
     inter = iw * ih
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) - inter
+    union = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1]) + (b[..., 2] - b[..., 0]) * (b[..., 3] - b[..., 1]) - inter
     return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
 
 
@@ -63,11 +69,16 @@ def truth_boxes(truth: Any) -> tuple[np.ndarray, np.ndarray]:
 
 def who(box: np.ndarray, ids: np.ndarray, boxes: np.ndarray) -> int:
     """The true person a box shows (-1: nobody — a false positive)."""
-    if not len(ids):
-        return -1
-    iou = box_iou(np.asarray(box, dtype=np.float64), boxes)
-    k = int(np.argmax(iou))
-    return int(ids[k]) if iou[k] >= MATCH_IOU else -1
+    return int(whose(np.asarray(box, dtype=np.float64)[None, :], ids, boxes)[0])
+
+
+def whose(shown: np.ndarray, ids: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """:func:`who` of each row of ``shown`` (B, 4) at once: one IoU matrix per frame, not one per box."""
+    if not len(ids) or not len(shown):
+        return np.full(len(shown), -1, dtype=np.int64)
+    iou = iou_matrix(shown, boxes)
+    k = np.argmax(iou, axis=1)
+    return np.where(iou[np.arange(len(shown)), k] >= MATCH_IOU, ids[k], -1)
 
 
 def detectable(p: Any, oracle: OracleSection, *, width: int = 640) -> bool:
@@ -252,16 +263,17 @@ class RunEvaluator:
         ids, boxes = truth_boxes(truth)
         tid = int(truth.target_id)
         target = truth.people[tid]
-        box = np.array([msg.u_min, msg.v_min, msg.u_max, msg.v_max])
-        named = who(box, ids, boxes) if has_target(msg) else None
+        shown = np.array([[msg.u_min, msg.v_min, msg.u_max, msg.v_max]]
+                         + [[p.u_min, p.v_min, p.u_max, p.v_max] for p in msg.people], dtype=np.float64)
+        whom = whose(shown, ids, boxes).tolist()  # the target's box, then each person's
+        named = whom[0] if has_target(msg) else None
         if named is not None:
             self.last_named = named
         visible = detectable(target, self.oracle, width=self.image_width)
         if msg.predicted:  # the tracker bridging a detector miss: on the target if its prediction is
-            named = tid if (not visible or who(box, ids, boxes) == tid) else who(box, ids, boxes)
+            named = tid if (not visible or whom[0] == tid) else whom[0]
         in_model, people = False, []
-        for p in msg.people:
-            pid = who(np.array([p.u_min, p.v_min, p.u_max, p.v_max]), ids, boxes)
+        for p, pid in zip(msg.people, whom[1:]):
             if pid == tid and math.isfinite(p.distance_m):
                 in_model = True
             if self.keep_people:
