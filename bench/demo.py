@@ -206,19 +206,20 @@ def run_lockstep(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
     net = {"placement": args.placement, "bytes_received": sum(n for (d, _), n in run.runner.link.bytes.items()
                                                                if d == "robot→workstation"),
            "by_key": run.bytes_by_topic(), "sim_s": run.result.sim_s,
-           "note": "" if args.encode else "images and sim/truth passed in-process, not counted (--encode counts "
-                                          "what the wire would carry)"}
+           "note": "" if args.encode else "in one process the hosts hand over images and messages as they are "
+                                          "(--encode sends and counts what the wire would carry)"}
     return run.row, net
 
 
 def _print_network(net: dict[str, Any]) -> None:
+    if net.get("note"):
+        print(f"\nnetwork ({net['placement']} placement): not measured — {net['note']}")
+        return
     total, secs = net["bytes_received"], max(net.get("sim_s", 0.0), 1e-9)
     print(f"\nnetwork ({net['placement']} placement): the workstation received {total / 1e6:.2f} MB "
           f"in {secs:.0f} s ({total / secs / 1e3:.1f} kB/s)")
     for key, n in sorted(net["by_key"].items(), key=lambda kv: -kv[1]):
         print(f"  {key:48s} {n / 1e6:9.3f} MB")
-    if net.get("note"):
-        print(f"  ({net['note']})")
 
 
 def _add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -16,8 +16,9 @@ Two hosts (placement): ``LockstepRunner(cfg, robot_stages, workstation_stages=[.
 gives the robot and the workstation a Bus each, joined by a :class:`HostLink` that CDR-encodes
 and decodes every message crossing between them — exactly what the wire would carry, images
 as JPEG and compressedDepth — and counts the bytes per topic and direction. That is the one
-encoded path (it tests the codecs); without ``encode`` images go to both hosts decoded, and the
-simulator's truth (built wire-exact) by reference, which is what makes lockstep fast.
+encoded path (it tests the codecs); without ``encode`` images go to both hosts decoded, and every
+message that CDR would give back unchanged (the truth is built so) by reference, uncounted: what
+makes lockstep fast.
 
 Only what a consumer takes is rendered: no color or depth image when no stage or tap of either
 host takes the frames (an oracle-only run needs just the truth, and so the id buffer).
@@ -75,6 +76,7 @@ class _LinkPublisher:
 
     def __init__(self, link: "HostLink", topic: Topic, far: Bus, direction: str) -> None:
         self.link, self.topic, self.far, self.direction = link, topic, far, direction
+        self.by_reference = not link.counted and (topic.name in link.exact or m.cdr_exact(topic.type))
 
     @property
     def has_subscribers(self) -> bool:
@@ -82,7 +84,7 @@ class _LinkPublisher:
 
     def publish(self, msg: Any, *, frame: int | None = None) -> int:
         key = (self.direction, self.topic.name)
-        if self.topic.name in self.link.by_reference:
+        if self.by_reference:
             self.link.messages[key] += 1
             self.far.receive(self.topic, msg)
             return 0
@@ -114,14 +116,16 @@ class HostLink:
 
     A message crosses when the far host consumes its topic (a stage input or a tap) or watches it
     (``watched``: what the workstation's operator view subscribes to regardless of placement).
-    Topics in ``by_reference`` cross as the same object, not encoded and not counted: only for
-    messages built as the wire carries them (the simulator's truth), so the far host sees the same.
+    ``counted`` False: a message that CDR would give back unchanged (:func:`common.messages.cdr_exact`,
+    or a topic in ``exact``, built as the wire carries it) crosses as the same object, neither coded
+    nor counted; the far host sees what it would have decoded, and the rest is coded as before.
     """
 
     def __init__(self, robot: Bus, workstation: Bus, *, watched: Sequence[Topic] = WATCHED,
-                 by_reference: Sequence[Topic] = ()) -> None:
+                 counted: bool = True, exact: Sequence[Topic] = ()) -> None:
         self.watched = {"robot→workstation": {t.name for t in watched}}
-        self.by_reference = {t.name for t in by_reference}
+        self.counted = counted
+        self.exact = {t.name for t in exact}
         self.bytes: collections.Counter[tuple[str, str]] = collections.Counter()
         self.messages: collections.Counter[tuple[str, str]] = collections.Counter()
         self.wall_s = 0.0  # spent encoding and decoding
@@ -158,9 +162,9 @@ class LockstepRunner:
             self.workstation_bus = Bus(None, clock_ns=lambda: self.now_ns, timed=timed)
             for stage in workstation_stages:
                 self.workstation_bus.add(stage)
-            # Encoded: everything crosses as CDR, counted. Else the truth (no real robot sends one) is
-            # handed over as built, wire-exact, and only the robot's own messages are coded and counted.
-            self.link = HostLink(self.bus, self.workstation_bus, by_reference=() if encode else (keys.SIM_TRUTH,))
+            # Encoded: everything crosses as CDR, counted. Else what CDR would give back unchanged is handed
+            # over as it is (odom, cmd_vel, and the truth, built wire-exact), and the rest is coded.
+            self.link = HostLink(self.bus, self.workstation_bus, counted=encode, exact=(keys.SIM_TRUTH,))
         self.safety = SafetyLayer(cfg.safety, lidar_mount=lidar_mount(cfg.lidar) if cfg.lidar.kind != "none" else None)
         self.base = SimBase(self.world)
         self.base_loop = BaseLoop(None, self.base, self.safety, cfg.base)  # type: ignore[arg-type]  # tick() only

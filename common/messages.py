@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 
 from common.errors import DecodeError
@@ -62,6 +63,28 @@ def msg_text(typename: str) -> str:
 def msg_class(typename: str) -> type:
     """The message class of ``typename``, e.g. ``msg_class(TWIST)(linear=..., angular=...)``."""
     return typestore().types[typename]
+
+
+@functools.cache
+def float32_fields(typename: str) -> tuple[str, ...]:
+    """The scalar float32 fields of ``typename`` itself (not of the messages it holds)."""
+    return tuple(name for name, (node, spec) in typestore().fielddefs[typename][1]
+                 if node is Nodetype.BASE and spec[0] == "float32")
+
+
+@functools.cache
+def cdr_exact(typename: str) -> bool:
+    """Whether CDR gives a message of this type back value for value: no float32 anywhere in it (a Python
+    float in a float32 field comes back rounded; float64, integers, strings and arrays of their own dtype
+    come back unchanged)."""
+    def exact(node: Nodetype, spec: Any) -> bool:
+        if node is Nodetype.BASE:
+            return spec[0] != "float32"
+        if node is Nodetype.NAME:
+            return cdr_exact(spec)
+        return exact(*spec[0])  # ARRAY, SEQUENCE: their element
+
+    return all(exact(node, spec) for _name, (node, spec) in typestore().fielddefs[typename][1])
 
 
 def encode(msg: Any) -> bytes:

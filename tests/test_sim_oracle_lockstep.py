@@ -180,14 +180,24 @@ def test_an_oracle_only_run_renders_no_images_and_its_truth_is_the_same():
     assert only.truths == framed.truths and any(p.u_max > p.u_min for p in only.truths[-1].people)
 
 
-def test_the_truth_a_far_host_is_handed_is_what_the_wire_would_carry():
+def test_what_a_far_host_is_handed_by_reference_is_what_the_wire_would_carry():
     from bench.follow import follow_config, lockstep_follow
 
     run = lockstep_follow(follow_config(scenario="short_follow", seed=2), max_s=1.0)
-    truth = run.evaluator.last_truth
-    assert run.runner.link.messages[("robot→workstation", keys.SIM_TRUTH.name)] == run.result.frames
+    truth, link = run.evaluator.last_truth, run.runner.link
+    assert link.messages[("robot→workstation", keys.SIM_TRUTH.name)] == run.result.frames
+    assert link.messages[("robot→workstation", keys.ODOM.name)] > 0 and not link.bytes  # nothing needed coding
     assert m.decode(m.encode(truth), m.SIM_TRUTH) == truth  # float32 fields already hold float32 values
     assert truth.people[truth.target_id].visibility > 0.5
+    odom = m.odometry(5, "odom", "base_link", 0.1, 0.2, 0.3, 0.4, 0.5)
+    back = m.decode(m.encode(odom), m.ODOMETRY)
+    assert m.cdr_exact(m.ODOMETRY) and back.pose.pose == odom.pose.pose and back.twist.twist == odom.twist.twist
+    assert np.array_equal(back.pose.covariance, odom.pose.covariance) and back.header == odom.header
+    target = m.msg_class(m.TARGET_STATE)(header=m.header(5), frame=1, state=2, track_id=3, u_min=0.1, v_min=0.2,
+                                         u_max=0.3, v_max=0.4, distance_m=1.1, angle_rad=0.1, confidence=0.7,
+                                         people=[], target_height_m=1.7, frames_lost=0, selection_epoch=0,
+                                         predicted=False)
+    assert not m.cdr_exact(m.TARGET_STATE) and m.decode(m.encode(target), m.TARGET_STATE).u_min != 0.1
 
 
 def test_a_walk_is_the_piecewise_linear_path_smoothed_exactly_as_numpy_computes_it():

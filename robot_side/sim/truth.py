@@ -12,7 +12,6 @@ exactly what a reader over Zenoh decodes.
 
 from __future__ import annotations
 
-import functools
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -27,13 +26,6 @@ if TYPE_CHECKING:
 PERSON = "heeler_msgs/msg/SimPerson"
 
 
-@functools.cache
-def float32_fields(typename: str) -> tuple[str, ...]:
-    """The scalar float32 fields of a message type, from its definition in the typestore."""
-    _consts, fields = m.typestore().fielddefs[typename]
-    return tuple(name for name, (_node, spec) in fields if spec == ("float32", 0))
-
-
 def truth_message(world: "SimWorld", out: Rendered, states: list[PersonState], pose: tuple[float, float, float],
                   t: float, stamp_ns: int, frame: int) -> Any:
     person_t = m.msg_class(PERSON)
@@ -46,7 +38,7 @@ def truth_message(world: "SimWorld", out: Rendered, states: list[PersonState], p
             top_m=st.top_m, full_u_min=view.full_box[0], full_v_min=view.full_box[1], full_u_max=view.full_box[2],
             full_v_max=view.full_box[3], in_image=view.in_image, speed_mps=st.speed, walked_m=st.walked_m,
             role=look.role, name=look.name))
-    narrow = float32_fields(PERSON)
+    narrow = m.float32_fields(PERSON)
     as_sent = np.array([[p[k] for k in narrow] for p in people], dtype=np.float32).reshape(-1, len(narrow)).tolist()
     people = [person_t(**{**p, **dict(zip(narrow, row))}) for p, row in zip(people, as_sent)]
     sc = world.scenario
