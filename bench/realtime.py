@@ -2,6 +2,7 @@
 
     python bench/realtime.py [--scenario corridor_blue] [--seed 0] [--detector oracle,ssdlite]
                              [--seconds 20] [--encode] [--profile DIR]
+    python bench/realtime.py --against OLD_CHECKOUT [--repeat 3] [...]
 
 Per detector, one following run as ``heeler bench paper`` runs it (two hosts, perception and
 control, the evaluator; ``--encode``: images as JPEG/PNG across the link, as ``heeler demo
@@ -10,12 +11,20 @@ with only the oracle stage (what the simulator alone costs). Each prints its rea
 and the wall ms per frame split into the renderer, the rest of the simulation, each stage, the
 evaluator, the link's CDR coding and the loop itself (Bus dispatch, message routing).
 ``--profile DIR`` also writes a cProfile of each run (``python -m pstats DIR/oracle.prof``).
+
+``--against DIR`` compares this checkout with another (e.g. ``git worktree add /tmp/old main``): the
+same runs, each in a fresh process of either checkout in turn, ``--repeat`` times, and prints both
+real-time factors (medians) and their ratio — side by side in one run, as timings on a shared machine
+must be. Only what both checkouts have is used (``follow_config``, ``lockstep_follow``, the runner).
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
+import json
+import statistics
+import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -83,6 +92,53 @@ def oracle_only_run(args: argparse.Namespace) -> tuple[str, LockstepRunner, Lock
     return "simulator + oracle stage only", runner, res, f"images rendered: color {color}, depth {depth}"
 
 
+# One run in a fresh process of a checkout (its cwd): only APIs that older checkouts have too.
+_ONE_RUN = """
+import json, sys, time
+import cv2
+cv2.setNumThreads(1)
+from bench.follow import follow_config, lockstep_follow
+from bench.lockstep import LockstepRunner
+from common import keys, messages
+from workstation_side.detection.oracle import OracleDetector
+kind, scenario, seed, seconds, sets = json.loads(sys.argv[1])
+messages.typestore()  # built once per process: not part of a run
+cfg = follow_config(scenario=scenario, seed=seed, detector="oracle" if kind == "oracle only" else kind,
+                    overrides=["detector.threads=1", *sets])
+if kind == "oracle only":
+    class Only:
+        name, inputs, outputs = "oracle only", (keys.SIM_TRUTH,), ()
+        def __init__(self): self.oracle = OracleDetector(cfg.oracle)
+        def handle(self, topic, msg, now_ns):
+            self.oracle.detect(msg)
+            return ()
+    res = LockstepRunner(cfg, [Only()]).run(seconds=seconds or 20.0)
+else:
+    res = lockstep_follow(cfg, max_s=seconds).result
+print(json.dumps([res.sim_s, res.wall_s, res.frames]))
+"""
+
+
+def compare(args: argparse.Namespace, kinds: list[str]) -> None:
+    """Each run alternately in the other checkout and this one; medians of the real-time factors."""
+    here = Path(__file__).resolve().parent.parent
+    print(f"heeler lockstep real-time factor, {args.against} (before) against {here} (after): {args.scenario} "
+          f"seed {args.seed}, one core, median of {args.repeat}")
+    for kind in kinds:
+        spec = json.dumps([kind, args.scenario, args.seed, args.seconds, args.overrides])
+        factors: dict[str, list[float]] = {"before": [], "after": []}
+        for _ in range(args.repeat):
+            for name, tree in (("before", args.against), ("after", here)):
+                out = subprocess.run([sys.executable, "-c", _ONE_RUN, spec], cwd=tree, capture_output=True,
+                                     text=True, check=True)
+                sim_s, wall_s, frames = json.loads(out.stdout.strip().splitlines()[-1])
+                factors[name].append(sim_s / wall_s)
+        before, after = (statistics.median(factors[k]) for k in ("before", "after"))
+        print(f"  {kind:12s} before {before:5.2f}x  after {after:5.2f}x  ratio {after / before:4.2f}  "
+              f"({frames} frames; before {', '.join(f'{f:.2f}' for f in factors['before'])}; "
+              f"after {', '.join(f'{f:.2f}' for f in factors['after'])})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="corridor_blue")
@@ -92,9 +148,15 @@ def main() -> None:
     ap.add_argument("--encode", action="store_true", help="images as JPEG/PNG across the link")
     ap.add_argument("--profile", type=Path, metavar="DIR", help="write a cProfile of each run here")
     ap.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides")
+    ap.add_argument("--against", type=Path, metavar="DIR", help="compare with the checkout in DIR (before)")
+    ap.add_argument("--repeat", type=int, default=3, help="with --against: runs per checkout (default 3)")
     args = ap.parse_args()
+    kinds = [d.strip() for d in args.detector.split(",") if d.strip()]
+    if args.against is not None:
+        compare(args, kinds + ["oracle only"])
+        return
     cv2.setNumThreads(1)
-    runs = [follow_run(args, d.strip()) for d in args.detector.split(",") if d.strip()] + [oracle_only_run(args)]
+    runs = [follow_run(args, d) for d in kinds] + [oracle_only_run(args)]
     print(f"heeler lockstep real-time factor: {args.scenario} seed {args.seed}, one core"
           + (" (cProfile on: slower)" if args.profile else ""))
     for title, runner, res, note in runs:
