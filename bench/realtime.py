@@ -9,7 +9,9 @@ control, the evaluator; ``--encode``: images as JPEG/PNG across the link, as ``h
 --lockstep --encode``), on one core (OpenCV and onnxruntime on one thread); then the simulator
 with only the oracle stage (what the simulator alone costs). Each prints its real-time factor
 and the wall ms per frame split into the renderer, the rest of the simulation, each stage, the
-evaluator, the link's CDR coding and the loop itself (Bus dispatch, message routing).
+evaluator, the link's CDR coding and the loop itself (Bus dispatch, message routing). On a shared
+machine wall time counts other jobs' time slices too, so the factor is also given per CPU second of
+this process (``time.process_time``; one thread: the one-core figure), which load changes far less.
 ``--profile DIR`` also writes a cProfile of each run (``python -m pstats DIR/oracle.prof``).
 
 ``--against DIR`` compares this checkout with another (e.g. ``git worktree add /tmp/old main``): the
@@ -23,9 +25,11 @@ from __future__ import annotations
 import argparse
 import cProfile
 import json
+import os
 import statistics
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +44,7 @@ from common.config import HeelerConfig  # noqa: E402
 from workstation_side.detection.oracle import OracleDetector  # noqa: E402
 
 SIM_PARTS = ("render", "truth", "base", "odom", "scan", "camera")
+ONE_THREAD = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}  # numpy's BLAS too
 
 
 class OracleOnly:
@@ -74,22 +79,29 @@ def _profiled(profile: Path | None, name: str, fn: Any) -> Any:
     return out
 
 
-def follow_run(args: argparse.Namespace, detector: str) -> tuple[str, LockstepRunner, LockstepResult, str]:
+Run = tuple[str, LockstepRunner, LockstepResult, float, str]  # title, runner, result, CPU seconds, note
+
+
+def follow_run(args: argparse.Namespace, detector: str) -> Run:
     cfg = follow_config(scenario=args.scenario, seed=args.seed, detector=detector,
                         overrides=["detector.threads=1", *args.overrides])
+    cpu0 = time.process_time()
     run = _profiled(args.profile, detector,
                     lambda: lockstep_follow(cfg, encode=args.encode, max_s=args.seconds, timed=True))
+    cpu = time.process_time() - cpu0
     note = f"{run.row.status} ({run.row.reason}), tracking rate {run.row.rate:.3f}"
-    return f"follow, {detector}" + (", encoded" if args.encode else ""), run.runner, run.result, note
+    return f"follow, {detector}" + (", encoded" if args.encode else ""), run.runner, run.result, cpu, note
 
 
-def oracle_only_run(args: argparse.Namespace) -> tuple[str, LockstepRunner, LockstepResult, str]:
+def oracle_only_run(args: argparse.Namespace) -> Run:
     cfg = follow_config(scenario=args.scenario, seed=args.seed, overrides=args.overrides)
     stage = OracleOnly(cfg)
     runner = LockstepRunner(cfg, [stage], timed=True)
+    cpu0 = time.process_time()
     res = _profiled(args.profile, "oracle_only", lambda: runner.run(seconds=args.seconds or 20.0))
+    cpu = time.process_time() - cpu0
     color, depth = runner.images
-    return "simulator + oracle stage only", runner, res, f"images rendered: color {color}, depth {depth}"
+    return "simulator + oracle stage only", runner, res, cpu, f"images rendered: color {color}, depth {depth}"
 
 
 # One run in a fresh process of a checkout (its cwd): only APIs that older checkouts have too.
@@ -105,6 +117,7 @@ kind, scenario, seed, seconds, sets = json.loads(sys.argv[1])
 messages.typestore()  # built once per process: not part of a run
 cfg = follow_config(scenario=scenario, seed=seed, detector="oracle" if kind == "oracle only" else kind,
                     overrides=["detector.threads=1", *sets])
+cpu0 = time.process_time()
 if kind == "oracle only":
     class Only:
         name, inputs, outputs = "oracle only", (keys.SIM_TRUTH,), ()
@@ -115,7 +128,7 @@ if kind == "oracle only":
     res = LockstepRunner(cfg, [Only()]).run(seconds=seconds or 20.0)
 else:
     res = lockstep_follow(cfg, max_s=seconds).result
-print(json.dumps([res.sim_s, res.wall_s, res.frames]))
+print(json.dumps([res.sim_s, res.wall_s, time.process_time() - cpu0, res.frames]))
 """
 
 
@@ -126,17 +139,20 @@ def compare(args: argparse.Namespace, kinds: list[str]) -> None:
           f"seed {args.seed}, one core, median of {args.repeat}")
     for kind in kinds:
         spec = json.dumps([kind, args.scenario, args.seed, args.seconds, args.overrides])
-        factors: dict[str, list[float]] = {"before": [], "after": []}
+        got: dict[tuple[str, str], list[float]] = {}
         for _ in range(args.repeat):
             for name, tree in (("before", args.against), ("after", here)):
                 out = subprocess.run([sys.executable, "-c", _ONE_RUN, spec], cwd=tree, capture_output=True,
-                                     text=True, check=True)
-                sim_s, wall_s, frames = json.loads(out.stdout.strip().splitlines()[-1])
-                factors[name].append(sim_s / wall_s)
-        before, after = (statistics.median(factors[k]) for k in ("before", "after"))
-        print(f"  {kind:12s} before {before:5.2f}x  after {after:5.2f}x  ratio {after / before:4.2f}  "
-              f"({frames} frames; before {', '.join(f'{f:.2f}' for f in factors['before'])}; "
-              f"after {', '.join(f'{f:.2f}' for f in factors['after'])})")
+                                     text=True, check=True, env={**os.environ, **ONE_THREAD})
+                sim_s, wall_s, cpu_s, frames = json.loads(out.stdout.strip().splitlines()[-1])
+                got.setdefault((name, "wall"), []).append(sim_s / wall_s)
+                got.setdefault((name, "cpu"), []).append(sim_s / cpu_s)
+        for clock in ("cpu", "wall"):
+            before, after = (statistics.median(got[(k, clock)]) for k in ("before", "after"))
+            print(f"  {kind:12s} per {clock:4s} s: before {before:5.2f}x  after {after:5.2f}x  ratio "
+                  f"{after / before:4.2f}  ({frames} frames; runs: before "
+                  f"{', '.join(f'{f:.2f}' for f in got[('before', clock)])}; after "
+                  f"{', '.join(f'{f:.2f}' for f in got[('after', clock)])})")
 
 
 def main() -> None:
@@ -159,11 +175,12 @@ def main() -> None:
     runs = [follow_run(args, d) for d in kinds] + [oracle_only_run(args)]
     print(f"heeler lockstep real-time factor: {args.scenario} seed {args.seed}, one core"
           + (" (cProfile on: slower)" if args.profile else ""))
-    for title, runner, res, note in runs:
+    for title, runner, res, cpu, note in runs:
         parts = split(runner, res.wall_s, res.frames)
         total = sum(ms for _, ms in parts)
         print(f"\n{title}: {res.sim_s:.1f} s simulated, {res.frames} frames, real-time factor "
-              f"{res.realtime_factor:.2f}x ({total:.2f} ms per frame); {note}")
+              f"{res.realtime_factor:.2f}x wall, {res.sim_s / cpu:.2f}x per CPU second ({total:.2f} wall ms per "
+              f"frame); {note}")
         for name, ms in parts:
             print(f"  {name:34s} {ms:7.2f} ms/frame  {100 * ms / total:5.1f} %")
 
