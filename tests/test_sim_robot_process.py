@@ -65,3 +65,15 @@ def test_heeler_sim_rejects_a_bad_scenario_in_one_line():
     out = subprocess.run([sys.executable, "-m", "common.cli", "sim", "--scenario", "nowhere", "--look", "/tmp/x"],
                          cwd=REPO, capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "no such scenario" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_heeler_sim_sheet_shows_the_moments_asked_for_and_refuses_one_past_the_end(tmp_path):
+    out = tmp_path / "sheet.png"
+    ok = subprocess.run([sys.executable, "-m", "common.cli", "sim", "--sheet", str(out), "--scenario", "short_follow",
+                         "--at", "1,6.5"], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert ok.returncode == 0, ok.stderr
+    sheet = cv2.imread(str(out))
+    assert sheet.shape[1] == 2 * 384  # two moments, each color | depth at 0.3 scale
+    late = subprocess.run([sys.executable, "-m", "common.cli", "sim", "--sheet", str(out), "--scenario", "short_follow",
+                           "--at", "2,99"], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert late.returncode == 2 and "short_follow lasts 15 s" in late.stderr and "Traceback" not in late.stderr
