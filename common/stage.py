@@ -15,6 +15,7 @@ import collections
 import logging
 import threading
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Protocol, Sequence
 
@@ -162,7 +163,9 @@ class Bus:
             if timing is not None:
                 timing[f"tap {getattr(cb, '__qualname__', 'tap')}"] += time.perf_counter() - t0
         for slot in self._route(topic.name):
-            with slot.lock:
+            # A stage that says it is ``concurrent`` locks what it shares itself (the FramePairer
+            # decodes color and depth at once on their two delivering threads).
+            with nullcontext() if getattr(slot.stage, "concurrent", False) else slot.lock:
                 t0 = time.perf_counter() if timing is not None else 0.0
                 try:
                     outputs = list(slot.stage.handle(topic, msg, now) or ())
