@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -146,21 +147,23 @@ def test_a_recorded_sim_run_holds_the_published_bytes_and_every_message_decodes_
     assert "messages" in sim_run["record_out"]
     with Reader(bag) as reader:  # SIGINT closed it: metadata.yaml and summaries are there
         recorded = {c.topic: c.msgcount for c in reader.connections}
-    for topic in (keys.COLOR, keys.DEPTH, keys.CAMERA_INFO, keys.SCAN, keys.ODOM, keys.SIM_TRUTH, keys.STATUS):
+    for topic in (keys.COLOR, keys.DEPTH, keys.CAMERA_INFO, keys.DEPTH_CAMERA_INFO, keys.SCAN, keys.ODOM, keys.TF,
+                  keys.TF_STATIC, keys.SIM_TRUTH, keys.STATUS):
         assert recorded.get(topic.ros_name("robot1"), 0) > 0, topic.name
     ours = list(Bag(bag).messages())
     published = {k: set(v) for k, v in sim_run["published"].items()}
-    # Every message is byte for byte one that was published on its key, but the latched camera_info the
-    # recorder asked for at its start (a query reply, never published) and images the probe did not get
-    # (best effort: each subscriber may lose its own), which the probe then has no other bytes for.
+    # Every message is byte for byte one that was published on its key, but images the probe did not get
+    # (best effort: each subscriber may lose its own), which the probe then has no other bytes for, and
+    # tf_static if the probe missed its one publication (the recorder asked for it: latched).
     image_stamps = {k: {header_stamp_ns(d) for d in v} for k, v in sim_run["published"].items()
                     if k.endswith(("compressed", "compressedDepth"))}
     unpublished = [msg for msg in ours if msg.data not in published.get(msg.key, ())]
     for msg in unpublished:
         if msg.key in image_stamps:
             assert header_stamp_ns(msg.data) not in image_stamps[msg.key], f"{msg.topic}: other bytes than sent"
-    assert [x.topic for x in unpublished if x.key not in image_stamps] in ([], [keys.CAMERA_INFO.ros_name("robot1")])
-    assert len(unpublished) <= 3
+    assert [x.topic for x in unpublished if x.key not in image_stamps] in ([], [keys.TF_STATIC.ros_name("robot1")])
+    images = sum(1 for msg in ours if msg.key in image_stamps)
+    assert len(unpublished) <= max(3, images // 10)  # the probe's own losses, at most a tenth on a loaded machine
     n = 0
     for path in sorted(bag.glob("*.mcap")):
         with path.open("rb") as fh:
@@ -176,6 +179,84 @@ def test_a_recorded_sim_run_holds_the_published_bytes_and_every_message_decodes_
                     assert to_plain(decoded, schema.name) == to_plain(m.decode(mine.data, schema.name), schema.name)
                 n += 1
     assert n == len(ours) == sum(recorded.values())
+
+
+def _read_with_rosbags(bag: Path) -> dict[str, list[Any]]:
+    """Every message of the bag, deserialised by rosbags' AnyReader, per topic in bag order."""
+    from rosbags.highlevel import AnyReader
+
+    out: dict[str, list[Any]] = {}
+    with AnyReader([bag], default_typestore=m.typestore()) as reader:
+        for conn, _t, raw in reader.messages():
+            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    return out
+
+
+def test_the_recorded_sim_run_has_the_tf_tree_and_a_camera_info_with_every_image(sim_run) -> None:
+    """Issue 19: tf (odom → base_link) with every odometry message, tf_static with every sensor frame,
+    a camera_info with each colour and each depth image at its stamp, all read back through rosbags."""
+    got = _read_with_rosbags(sim_run["bag"])
+    ns = "robot1"
+    odoms, tfs = got[f"/{ns}/odom"], got[f"/{ns}/tf"]
+    odom_at = {m.stamp_ns(o.header.stamp): o for o in odoms}
+    # One tf per odometry message; both are reliable but dropped under congestion (a loaded machine loses a few).
+    assert len(odoms) >= 10 and abs(len(tfs) - len(odoms)) <= max(1, len(odoms) // 10)
+    for msg in tfs:
+        (t,) = msg.transforms
+        assert (t.header.frame_id, t.child_frame_id) == (f"{ns}/odom", f"{ns}/base_link")
+        o = odom_at.get(m.stamp_ns(t.header.stamp))
+        if o is None:  # the odometry of the recorder's very first or last instant
+            continue
+        p = o.pose.pose
+        assert (t.transform.translation.x, t.transform.translation.y) == (p.position.x, p.position.y)
+        assert (t.transform.rotation.z, t.transform.rotation.w) == (p.orientation.z, p.orientation.w)
+    assert sum(m.stamp_ns(t.transforms[0].header.stamp) in odom_at for t in tfs) >= 0.9 * min(len(tfs), len(odoms))
+
+    (static,) = {tuple((t.header.frame_id, t.child_frame_id) for t in x.transforms) for x in got[f"/{ns}/tf_static"]}
+    parents = dict((child, parent) for parent, child in static)
+    sensor_frames = {f"{ns}/laser", f"{ns}/camera_link", f"{ns}/camera_color_optical_frame",
+                     f"{ns}/camera_depth_optical_frame"}
+    assert set(parents) == sensor_frames
+
+    def root(frame: str) -> str:
+        while frame in parents:
+            frame = parents[frame]
+        return frame
+
+    color, depth = got[keys.COLOR.ros_name(ns)], got[keys.DEPTH.ros_name(ns)]
+    scan_frames = {x.header.frame_id for x in got[keys.SCAN.ros_name(ns)]}
+    truth_frames = {x.header.frame_id for x in got[keys.SIM_TRUTH.ros_name(ns)]}
+    for frame in {x.header.frame_id for x in color + depth} | scan_frames | truth_frames:
+        assert root(frame) == f"{ns}/base_link", f"{frame} is not in the robot's tree"
+    camera_link = next(x for x in got[f"/{ns}/tf_static"][0].transforms if x.child_frame_id == f"{ns}/camera_link")
+    assert camera_link.transform.translation.z == pytest.approx(sim_run["cfg"].camera.mount_height_m)
+
+    # The simulator stamps each frame's truth (reliable) with the frame's stamp: the frames the robot sent.
+    frames_sent = sorted(m.stamp_ns(x.header.stamp) for x in got[keys.SIM_TRUTH.ros_name(ns)])
+    for images, info_topic in ((color, keys.CAMERA_INFO), (depth, keys.DEPTH_CAMERA_INFO)):
+        infos = got[info_topic.ros_name(ns)]
+        info_stamps = [m.stamp_ns(i.header.stamp) for i in infos]
+        assert len(set(info_stamps)) == len(info_stamps), f"{info_topic.name}: one per image, not more"
+        frame_of = {m.stamp_ns(i.header.stamp): i.header.frame_id for i in infos}
+        # Every recorded image has its camera_info, at its stamp, in its frame (the info goes first: an image
+        # of the recorder's first instant may have come without it).
+        for image in images:
+            if m.stamp_ns(image.header.stamp) >= min(info_stamps):
+                assert frame_of.get(m.stamp_ns(image.header.stamp)) == image.header.frame_id
+        assert sum(m.stamp_ns(x.header.stamp) < min(info_stamps) for x in images) <= 1
+        # camera_info is reliable (images are best effort and may be lost on the way): one for every frame sent,
+        # but at the recorder's first and last instants (it may start or stop between a frame's truth and info)
+        lo, hi = max(min(info_stamps), frames_sent[0]), min(max(info_stamps), frames_sent[-1])
+        assert sorted(t for t in info_stamps if lo <= t <= hi) == [t for t in frames_sent if lo <= t <= hi]
+        assert len([t for t in frames_sent if lo <= t <= hi]) >= len(frames_sent) - 2
+    assert {x.header.frame_id for x in depth} == {f"{ns}/camera_depth_optical_frame"}
+
+    first, last = (np.array(o.pose.covariance).reshape(6, 6) for o in (odoms[0], odoms[-1]))
+    assert np.allclose(last, last.T) and np.all(np.linalg.eigvalsh(last) > 0)
+    moved = math.hypot(odoms[-1].pose.pose.position.x - odoms[0].pose.pose.position.x,
+                       odoms[-1].pose.pose.position.y - odoms[0].pose.pose.position.y)
+    if moved > 0.1:  # the robot drove: dead reckoning has grown less certain
+        assert last[0, 0] + last[1, 1] > first[0, 0] + first[1, 1]
 
 
 def test_bag_info_shows_every_topic_with_its_count(sim_run) -> None:
@@ -197,8 +278,10 @@ def test_lockstep_replays_of_a_sim_run_are_identical_and_take_every_image(sim_ru
                 if x.topic in images]
     assert first["acks"] == second["acks"] == expected  # every image, in recorded order, none skipped
     assert "0 ack timeout(s)" in first["out"] and "0 ack timeout(s)" in second["out"]
-    colors = sum(1 for name, _s in expected if name == keys.COLOR.name)
-    assert len([f for f in first["frames"] if f.endswith("_color.png")]) >= colors - 1
+    # Every colour image that has its depth in the bag makes a frame (depth the recorder lost, best effort, does not).
+    stamps = {name: {s for n, s in expected if n == name} for name in (keys.COLOR.name, keys.DEPTH.name)}
+    paired = len(stamps[keys.COLOR.name] & stamps[keys.DEPTH.name])
+    assert len([f for f in first["frames"] if f.endswith("_color.png")]) >= paired - 1
     assert first["frames"] == second["frames"]  # the decoded frames, bit for bit
 
 
