@@ -13,7 +13,7 @@ import math
 import threading
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -36,7 +36,7 @@ class SimFrame:
     frame: int
     time_s: float
     stamp_ns: int
-    color: np.ndarray | None  # None when it was not asked for
+    color: np.ndarray | None  # None when not rendered (SimWorld.render(color=False))
     depth_mm: np.ndarray | None
     ids: np.ndarray
     truth: Any  # heeler_msgs/SimTruth
@@ -107,15 +107,17 @@ class SimWorld:
         with self._lock:
             return self.time_s, (self.robot.x, self.robot.y, self.robot.yaw), self.states()
 
-    def render(self, stamp_ns: int, *, color: bool = True, depth: bool = True) -> SimFrame:
-        """Render the camera at the current time; its truth carries the same stamp.
-
-        ``color``/``depth``: render that image (False: None, and its cost is saved); the id buffer and
-        the truth are always made."""
+    def render(self, stamp_ns: int, *, color: bool = True, depth: bool = True,
+               color_regions: Sequence[tuple[int, int, int, int]] | None = None,
+               depth_regions: Sequence[tuple[int, int, int, int]] | None = None) -> SimFrame:
+        """Render the camera at the current time; its truth carries the same stamp. ``color``/``depth`` False leave
+        that image out (None); ``color_regions``/``depth_regions`` render it only in those boxes (see
+        Renderer.render)."""
         t, pose, states = self._snapshot()
         self.frames += 1
         t0 = time.perf_counter()
-        out = self.renderer.render(pose, self.looks, states, self.frames, color=color, depth=depth)
+        out = self.renderer.render(pose, self.looks, states, self.frames, color=color, depth=depth,
+                                   color_regions=color_regions, depth_regions=depth_regions)
         self.render_wall_s += time.perf_counter() - t0
         truth = truth_message(self, out, states, pose, t, stamp_ns, self.frames)
         return SimFrame(self.frames, t, stamp_ns, out.color, out.depth_mm, out.ids, truth, out)
@@ -123,7 +125,7 @@ class SimWorld:
     def scan(self, stamp_ns: int) -> Any:
         """One LiDAR revolution at the current time, as a LaserScan."""
         _, pose, states = self._snapshot()
-        legs, radii = leg_circles(self.looks, states)
+        legs, radii = leg_circles(self.looks, states, self.cfg.sim.lidar_height_m)
         self.scans += 1
         return self.lidar.message(self.lidar.ranges(pose, legs, radii, self.scans), stamp_ns)
 
