@@ -113,7 +113,7 @@ from bench.follow import follow_config, lockstep_follow
 from bench.lockstep import LockstepRunner
 from common import keys, messages
 from workstation_side.detection.oracle import OracleDetector
-kind, scenario, seed, seconds, sets = json.loads(sys.argv[1])
+kind, scenario, seed, seconds, sets, encode = json.loads(sys.argv[1])
 messages.typestore()  # built once per process: not part of a run
 cfg = follow_config(scenario=scenario, seed=seed, detector="oracle" if kind == "oracle only" else kind,
                     overrides=["detector.threads=1", *sets])
@@ -127,7 +127,7 @@ if kind == "oracle only":
             return ()
     res = LockstepRunner(cfg, [Only()]).run(seconds=seconds or 20.0)
 else:
-    res = lockstep_follow(cfg, max_s=seconds).result
+    res = lockstep_follow(cfg, max_s=seconds, encode=encode).result
 print(json.dumps([res.sim_s, res.wall_s, time.process_time() - cpu0, res.frames]))
 """
 
@@ -136,9 +136,9 @@ def compare(args: argparse.Namespace, kinds: list[str]) -> None:
     """Each run alternately in the other checkout and this one; medians of the real-time factors."""
     here = Path(__file__).resolve().parent.parent
     print(f"heeler lockstep real-time factor, {args.against} (before) against {here} (after): {args.scenario} "
-          f"seed {args.seed}, one core, median of {args.repeat}")
+          f"seed {args.seed}, one core, median of {args.repeat}" + (", images encoded" if args.encode else ""))
     for kind in kinds:
-        spec = json.dumps([kind, args.scenario, args.seed, args.seconds, args.overrides])
+        spec = json.dumps([kind, args.scenario, args.seed, args.seconds, args.overrides, args.encode])
         got: dict[tuple[str, str], list[float]] = {}
         for _ in range(args.repeat):
             for name, tree in (("before", args.against), ("after", here)):
