@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -62,6 +63,8 @@ class SimWorld:
         self.time_s = 0.0
         self.frames = 0
         self.scans = 0
+        self.render_wall_s = 0.0  # wall time inside the renderer (benchmarks split it from the rest)
+        self._states: tuple[float, list[PersonState]] = (math.nan, [])  # the last time asked for, and its states
         self._lock = threading.RLock()
 
     @classmethod
@@ -87,8 +90,14 @@ class SimWorld:
 
     # -- reading the world -----------------------------------------------------------------
     def states(self, t: float | None = None) -> list[PersonState]:
+        """Everyone at time t (default now). People are functions of time: the states of the time last
+        asked for are kept, so the frames and scans at a tick's time reuse the tick's."""
         t = self.time_s if t is None else t
-        return [person_state(w, look, t) for w, look in zip(self.walks, self.looks)]
+        cached_t, states = self._states
+        if t != cached_t:
+            states = [person_state(w, look, t) for w, look in zip(self.walks, self.looks)]
+            self._states = (t, states)
+        return list(states)
 
     def pose(self) -> tuple[float, float, float]:
         with self._lock:
@@ -106,8 +115,10 @@ class SimWorld:
         Renderer.render)."""
         t, pose, states = self._snapshot()
         self.frames += 1
+        t0 = time.perf_counter()
         out = self.renderer.render(pose, self.looks, states, self.frames, color=color, depth=depth,
                                    color_regions=color_regions, depth_regions=depth_regions)
+        self.render_wall_s += time.perf_counter() - t0
         truth = truth_message(self, out, states, pose, t, stamp_ns, self.frames)
         return SimFrame(self.frames, t, stamp_ns, out.color, out.depth_mm, out.ids, truth, out)
 
