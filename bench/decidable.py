@@ -119,17 +119,18 @@ def follower(start: tuple[float, float], target: Walk, t: np.ndarray, lag_m: flo
 def seen_shares(scenario: Scenario, tracks: Tracks, rules: Rules = Rules()) -> np.ndarray:
     """(L, P, K) share of each person's width each nominal camera sees (all samples at once)."""
     n_lag = tracks.cams.shape[0]
-    return np.stack([_shares_from(scenario.plan.segments, tracks.cams[li], tracks.heading[li], tracks.xy, rules)
+    return np.stack([shares_from(scenario.plan.segments, tracks.cams[li], tracks.heading[li], tracks.xy, rules)
                      for li in range(n_lag)])
 
 
 def robot_shares(scenario: Scenario, tracks: Tracks, rules: Rules = Rules()) -> np.ndarray:
     """(1, P, K) the same from the nominal robot at ``robot_lag_m`` (what an occluder is measured by)."""
-    return _shares_from(scenario.plan.segments, tracks.robot, tracks.robot_heading, tracks.xy, rules)[None]
+    return shares_from(scenario.plan.segments, tracks.robot, tracks.robot_heading, tracks.xy, rules)[None]
 
 
-def _shares_from(segs: np.ndarray, cam: np.ndarray, heading: np.ndarray, xy: np.ndarray, rules: Rules) -> np.ndarray:
-    """(P, K) seen share of each person from a camera at ``cam`` (K, 2) facing ``heading`` (K,)."""
+def shares_from(segs: np.ndarray, cam: np.ndarray, heading: np.ndarray, xy: np.ndarray, rules: Rules = Rules()
+                ) -> np.ndarray:
+    """(P, K) seen share of each person ``xy`` (P, K, 2) from a camera at ``cam`` (K, 2) facing ``heading`` (K,)."""
     r = rules.body_radius_m
     rel = xy - cam[None, :, :]                                            # (P, K, 2)
     dist = np.hypot(rel[..., 0], rel[..., 1])
@@ -259,8 +260,12 @@ def hidden_stretches(scenario: Scenario, tracks: Tracks, shares: np.ndarray,
     """(start, end) seconds of the target hidden from any of the cameras of ``shares`` (L, P, K) until it arrives."""
     ti, end = scenario.target_index, tracks.end_k
     hidden = ~(shares[:, ti, :end] >= rules.seen_share).all(axis=0)
-    return [(float(tracks.t[a]), float(tracks.t[min(b, len(tracks.t) - 1)]))
-            for a, b in _stretches(hidden, merge=round(rules.merge_s / rules.dt_s))]
+    return stretches_s(hidden, tracks.t, rules)
+
+
+def stretches_s(mask: np.ndarray, t: np.ndarray, rules: Rules = Rules()) -> list[tuple[float, float]]:
+    """(start, end) seconds of the stretches where ``mask`` (over ``t``) holds, short gaps bridged."""
+    return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in _stretches(mask, merge=round(rules.merge_s / rules.dt_s))]
 
 
 # -- helpers ------------------------------------------------------------------------------------------

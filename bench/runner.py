@@ -25,7 +25,9 @@ import json
 import math
 import multiprocessing as mp
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any, Callable, Generic, Protocol, Sequence, TypeVar
@@ -201,6 +203,8 @@ def _run_parallel(jobs: Sequence[J], work: Callable[[J, Report], R], workers: in
     pool = ctx.Pool(min(workers, len(jobs)), initializer=_init_worker, initargs=(q,))
     pending = {i: pool.apply_async(_call, (work, i, job)) for i, job in enumerate(jobs)}
     clean = False
+    # A bench killed with SIGTERM (a timeout, `kill PID`) ends its workers too, through the finally below.
+    previous = signal.signal(signal.SIGTERM, _exit) if threading.current_thread() is threading.main_thread() else None
     try:
         while pending:
             time.sleep(POLL_S)
@@ -216,6 +220,12 @@ def _run_parallel(jobs: Sequence[J], work: Callable[[J, Report], R], workers: in
             pool.terminate()
         pool.join()
         q.close()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _exit(signum: int, frame: Any) -> None:
+    raise SystemExit(128 + signum)
 
 
 def _drain(q: Any, bar: Progress) -> None:

@@ -148,8 +148,10 @@ class _Draw:
         return options[int(self.rng.integers(len(options)))]
 
     # -- placing people ---------------------------------------------------------------------------
-    def place(self, what: str, make: Callable[[], tuple[dict, str] | None]) -> str | None:
-        """Draw a person with ``make`` until they fit; their name (None: they did not fit, left out)."""
+    def place(self, what: str, make: Callable[[], tuple[dict, str] | None],
+              accept: Callable[[dict, np.ndarray], bool] | None = None) -> str | None:
+        """Draw a person with ``make`` until they fit (and ``accept(person, walk)`` if given); their name
+        (None: they did not fit, left out)."""
         for _ in range(PLACE_TRIES):
             made = make()
             if made is None:
@@ -158,7 +160,9 @@ class _Draw:
             person = _rounded(person)
             xy = decidable.walk_xy(Walk(PersonSpec(name="?", **_spec_kwargs(person))), self.t)
             robot = self.robot if person["role"] != "target" else None
-            if not decidable.clearance_problems("?", xy, self.tracks, self._segs, self.t, self.rules, robot=robot):
+            if decidable.clearance_problems("?", xy, self.tracks, self._segs, self.t, self.rules, robot=robot):
+                continue
+            if accept is None or accept(person, xy):
                 name = next(self._letters)
                 self.people.append({"name": name, **person})
                 self.comments.append(comment)
@@ -174,7 +178,12 @@ class _Draw:
         companion = self.rng.random() < 0.5 and not self.short
         same = companion and self.rng.random() < 0.5
         placed = 0
-        # Standing people first, then those who walk among them, the occluder and the crossers last.
+        # The companion first (it has the fewest ways to fit), then the people standing, then those who walk
+        # among them, the occluder and the crossers last.
+        if companion:
+            took = self.companion(target, lookalike=same) is not None
+            placed += took and same
+            same = same and took  # a look-alike companion that did not fit stands somewhere instead
         kinds = [self.pick(("door", "end")) if self.short else
                  "walker" if self.rng.random() < 0.15 else self.pick(("door", "side", "end")) for _ in range(n_look - same)]
         for kind in sorted(kinds, key=lambda k: k == "walker"):
@@ -184,8 +193,6 @@ class _Draw:
         if not self.short:
             for _ in range(int(self.rng.integers(0, 3))):
                 self.passerby(target)
-            if companion:
-                placed += (self.companion(target, lookalike=same) is not None) and same
             if self.rng.random() < 0.6:
                 self.occluder(target)
             for _ in range(int(self.rng.choice([0, 1, 1, 2]))):
@@ -252,8 +259,9 @@ class _Draw:
         target = _Target("A", looks, spec, {k: round(v, 2) for k, v in robot.items()})
         self.duration_s = round(target.walk.end_s + SETTLE_S + 8.0, 1)
         self.t = decidable.time_grid(self.duration_s, self.rules)
-        self.robot = decidable.follower((rx, ry), target.walk, self.t, self.rules.robot_lag_m)[0]
-        self.robot = self.robot[:int(np.searchsorted(self.t, target.walk.end_s, side="right"))]
+        end = int(np.searchsorted(self.t, target.walk.end_s, side="right"))
+        robot, heading = decidable.follower((rx, ry), target.walk, self.t, self.rules.robot_lag_m)
+        self.robot, self.robot_heading = robot[:end], heading[:end]
         name = self.place("target", lambda: (person, f"the target ({looks['height_cm']} cm, {shirt}; {stops} stop(s))"))
         assert name == target.name
         self.features.update(target_shirt=shirt, stops=stops, target_speed=round(speed, 2))
@@ -360,7 +368,7 @@ class _Draw:
             ey = target.lane_at(ex) + self.u(-0.2, 0.2)
             gap = self.u(0.6, 0.9)                               # the target this far ahead when it steps in
             speed = target.speed * self.u(0.98, 1.02)
-            along = target.speed * self.u(0.7, 3.2)
+            along = target.speed * self.u(0.3, 3.0)
             wall = _wall_side(self, ey)
             start, door = self._inside(room), [xd, THRESHOLD_Y[side]]
             walk_in = (math.dist(start, door) + math.dist(door, (ex, ey))) / speed
@@ -369,9 +377,23 @@ class _Draw:
                      "path": path, **looks},
                     f"occluder from room {room}: steps in front of the robot, walks {along:.1f} m, steps aside")
 
-        name = self.place("occluder", make)
+        hides: list[float] = []
+
+        def hides_the_target(person: dict, xy: np.ndarray) -> bool:
+            """It hides the target for HIDE_S from the nominal robot while it walks (with everyone placed so far)."""
+            everyone = np.stack([self.tracks[target.name], xy, *(v for k, v in self.tracks.items() if k != target.name)])
+            end = len(self.robot)
+            seen = decidable.shares_from(self._segs, self.robot, self.robot_heading, everyone[:, :end], self.rules)[0]
+            walk = Walk(PersonSpec(name="?", **_spec_kwargs(person)))
+            spans = decidable.stretches_s(seen < self.rules.seen_share, self.t[:end], self.rules)
+            longest = max((b - a for a, b in spans if b > walk.t[1] and a < walk.end_s), default=0.0)
+            hides[:] = [longest]
+            return HIDE_S[0] <= longest <= HIDE_S[1]
+
+        name = self.place("occluder", make, hides_the_target)
         if name is not None:
             self.features["occluder"] = name
+            self.comments[-1] += f" (hides the target {hides[0]:.1f} s from 2 m behind)"
         return name
 
     def crosser(self, target: "_Target") -> str | None:

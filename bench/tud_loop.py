@@ -4,7 +4,7 @@
 
 179 frames (640×480, no depth) of ten people walking, many in similar dark jackets, with MOT15 ground
 truth (``../shared/data/tud_stadtmitte``). The per-frame loop is heeler's own, through public APIs
-only — ``make_detector`` → ``Tracker.update`` → the confirmed tracks seen in the frame (as perception
+only — ``make_detector`` → ``make_tracker(cfg).update`` → the confirmed tracks seen in the frame (as perception
 gives them) → ``TargetIdentifier.select``/``update`` — so a product command (``heeler track``) can wrap
 :func:`people_in_frame` and :func:`identify` as they are. Detection and tracking do not depend on who is
 followed, so they run once; the identifier then follows each person in a pass of its own.
@@ -51,10 +51,13 @@ Frames = dict[int, tuple[np.ndarray, np.ndarray]]  # frame → (ids (N,), boxes 
 
 # -- the per-frame loop (public APIs only) ---------------------------------------------------------
 
-def people_in_frame(detector: Any, tracker: Any, image: np.ndarray, *, confirmed_only: bool = True
+def people_in_frame(detector: Any, tracker: Any, image: np.ndarray, stamp_ns: int, *, confirmed_only: bool = True
                     ) -> tuple[np.ndarray, np.ndarray]:
-    """Detect and track one frame; the ids and boxes of the tracks seen in it (what the identifier gets)."""
-    tracks = tracker.update(detector.detect(image))
+    """Detect and track one frame of a camera without depth that does not move; the ids and boxes of the tracks
+    seen in it (what the identifier gets)."""
+    from workstation_side.tracking import FrameContext
+
+    tracks = tracker.update(detector.detect(image), FrameContext(stamp_ns, image, None, None))
     people = [t for t in tracks if t.visible and (t.confirmed or not confirmed_only)]
     return (np.array([t.track_id for t in people], dtype=np.int64),
             np.array([t.box for t in people], dtype=np.float64).reshape(-1, 4))
@@ -69,7 +72,7 @@ def identify(cfg: HeelerConfig, images: Mapping[int, np.ndarray], people: Frames
     named: dict[int, int | None] = {}
     for f in sorted(k for k in people if k >= start):
         ids, boxes = people[f]
-        obs = Observation(images[f], None, ids, boxes, stamp_ns=round(f * 1e9 / fps))
+        obs = Observation(images[f], None, ids, boxes, stamp_ns=_stamp(f, fps))
         verdict = ident.select(obs, track_id=track_id) if f == start else ident.update(obs)
         named[f] = verdict.target_track_id
     return named
@@ -153,7 +156,7 @@ def load(folder: Path = DATA) -> tuple[dict[int, np.ndarray], Frames]:
     """The frames (BGR) and the ground truth of TUD-Stadtmitte."""
     import cv2
 
-    from workstation_side.tracking.evaluation import read_mot
+    from bench.mot_metrics import read_mot
 
     truth = read_mot(folder / "gt.txt")
     images = {}
@@ -168,11 +171,15 @@ def load(folder: Path = DATA) -> tuple[dict[int, np.ndarray], Frames]:
 def detected_people(cfg: HeelerConfig, images: Mapping[int, np.ndarray]) -> Frames:
     """The packaged detector and the tracker over every frame, in order."""
     from workstation_side.detection import make_detector
-    from workstation_side.tracking import Tracker
+    from workstation_side.tracking import make_tracker
 
-    detector, tracker = make_detector(cfg.detector), Tracker(cfg.tracker)
-    return {f: people_in_frame(detector, tracker, images[f], confirmed_only=cfg.perception.confirmed_only)
+    detector, tracker = make_detector(cfg.detector), make_tracker(cfg)
+    return {f: people_in_frame(detector, tracker, images[f], _stamp(f), confirmed_only=cfg.perception.confirmed_only)
             for f in sorted(images)}
+
+
+def _stamp(frame: int, fps: float = FPS) -> int:
+    return round(frame * 1e9 / fps)
 
 
 def evaluate(cfg: HeelerConfig, images: Mapping[int, np.ndarray], truth: Frames, *, gt: bool = False,

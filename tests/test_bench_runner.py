@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import re
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -82,3 +83,66 @@ def test_json_has_null_for_nan_and_short_labels_for_scenario_paths(tmp_path) -> 
     assert runner.group_label("/tmp/stress/s017.toml") == "s017"
     assert runner.group_label("configs/scenarios/corridor_blue.toml") == "corridor_blue"
     assert runner.group_label("corridor_blue") == "corridor_blue"
+
+
+def test_a_bench_killed_with_sigterm_ends_its_workers(tmp_path) -> None:
+    import os
+    import signal
+    import subprocess
+    import time
+
+    repo = str(Path(runner.__file__).resolve().parents[1])
+    script = tmp_path / "bench.py"
+    script.write_text(
+        f"import sys\nsys.path.insert(0, {repo!r})\n"
+        "from bench import runner\n"
+        "from tests.test_bench_runner import _sleeper\n"
+        "if __name__ == '__main__':\n"
+        f"    runner.run_pool([{str(tmp_path)!r} + '/a', {str(tmp_path)!r} + '/b'], _sleeper, workers=2,\n"
+        "                    expected_s=lambda j: 1.0, label=lambda j, r: '', progress=False)\n")
+    proc = subprocess.Popen([sys.executable, str(script)], cwd=repo)
+    pids: list[int] = []
+    try:
+        deadline = time.monotonic() + 60
+        while len(pids) < 2 and time.monotonic() < deadline:  # each worker writes who it is, then sleeps
+            time.sleep(0.1)
+            pids = [int(p.read_text()) for p in tmp_path.glob("*.pid") if p.read_text().strip()]
+        assert len(pids) == 2, "the workers never started"
+        os.kill(proc.pid, signal.SIGTERM)
+        assert proc.wait(timeout=30) == 128 + signal.SIGTERM
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and any(_alive(p) for p in pids):
+            time.sleep(0.1)
+        assert not any(_alive(p) for p in pids)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for p in pids:
+            if _alive(p):
+                os.kill(p, signal.SIGKILL)
+
+
+def _sleeper(job: str, report) -> str:
+    """A job that says which process runs it (job.pid) and sleeps."""
+    import os
+    import time
+
+    tmp = Path(f"{job}.tmp")
+    tmp.write_text(str(os.getpid()))
+    tmp.rename(f"{job}.pid")
+    time.sleep(60)
+    return job
+
+
+def _alive(pid: int) -> bool:
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie (ended, not yet reaped by its parent) is not running
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(") ", 1)[1][0] != "Z"
+    except OSError:
+        return False
