@@ -56,6 +56,7 @@ class Bench:
 BENCHES = [
     Bench("wire", "wire.py", "--frames 2000 --rounds 9"),
     Bench("detector", "detector.py", "--frames 20 --rounds 3 --perception-frames 40"),
+    Bench("tud_loop", "tud_loop.py", "--both"),
 ]
 
 #: Figures of the run itself.

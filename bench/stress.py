@@ -27,7 +27,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from bench.evaluation import RunRow
 from bench.runner import Report, run_pool, write_json_atomic
@@ -95,30 +95,44 @@ def failure_cause(row: RunRow, ev: Any, lookalikes: set[int], target: int) -> tu
     recs = ev.records
     if ev.selected_truth is None:
         return "other", row.reason
-    if recs and recs[0].named is not None and recs[0].named != target:
+    if recs and recs[0].named not in (None, target):
         return "other", f"person {recs[0].named} selected at the start"
     fps = row.camera_fps if row.camera_fps > 0 else 30.0
-    end = ev.last_named
-    for kind, who in (("took a look-alike", lookalikes), ("took someone else", None)):
-        wrong = (lambda n: n in lookalikes) if who is not None else (lambda n: n not in lookalikes and n not in (None, target, -1))
-        runs = _longest_runs(recs, wrong)
-        if (end is not None and wrong(end)) or any(n >= WRONG_S * fps for n in runs.values()):
-            pid, n = max(runs.items(), key=lambda kv: kv[1]) if runs else (end, 0)
-            first = next((r.time_s for r in recs if r.named == pid), math.nan)
-            at_end = f"; named at the end: person {end}" if end is not None and end != target else ""
-            return kind, f"person {pid} named from t = {first:.1f} s, for up to {n / fps:.1f} s in a row{at_end}"
+
+    def someone_else(n: int) -> bool:
+        return n not in lookalikes and n not in (target, -1)
+
+    for cause, wrong in (("took a look-alike", lookalikes.__contains__), ("took someone else", someone_else)):
+        taken = _taken(recs, ev.last_named, wrong, target, min_frames=WRONG_S * fps, fps=fps)
+        if taken:
+            return cause, taken
     if row.collisions:
         return "collision", row.reason
-    if end is None:
+    if ev.last_named is None:
         last = next((r.time_s for r in reversed(recs) if r.named == target), math.nan)
         return "lost and stopped", (f"target last named at t = {last:.1f} s; the robot ended "
                                     f"{row.final_distance_m:.1f} m from it")
-    if end == target:
+    if ev.last_named == target:
         return "stuck", row.reason
     return "other", row.reason
 
 
-def _longest_runs(recs: Sequence[Any], wrong: Any) -> dict[int, int]:
+def _taken(recs: Sequence[Any], end: int | None, wrong: Callable[[int], bool], target: int, *, min_frames: float,
+           fps: float) -> str:
+    """How a wrong person (``wrong(id)``) was taken: named at the end, or ``min_frames`` in a row ("" if not)."""
+    runs = _longest_runs(recs, wrong)
+    at_end = end is not None and wrong(end)
+    if not at_end and not any(n >= min_frames for n in runs.values()):
+        return ""
+    tail = f"named at the end: person {end}" if end is not None and end != target else ""
+    if not runs:
+        return tail
+    pid, n = max(runs.items(), key=lambda kv: kv[1])
+    first = next(r.time_s for r in recs if r.named == pid)
+    return f"person {pid} named from t = {first:.1f} s, for up to {n / fps:.1f} s in a row" + (f"; {tail}" if tail else "")
+
+
+def _longest_runs(recs: Sequence[Any], wrong: Callable[[int], bool]) -> dict[int, int]:
     """Per wrongly named person, the longest run of consecutive frames they were named."""
     best: dict[int, int] = {}
     cur, n = None, 0

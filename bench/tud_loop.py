@@ -1,6 +1,6 @@
 """TUD-Stadtmitte in the loop: the packaged detector and tracker feeding the identifier on real street frames.
 
-    python bench/tud_loop.py [--gt] [--json OUT] [--set KEY=VALUE ...]
+    python bench/tud_loop.py [--gt | --both] [--json OUT] [--set KEY=VALUE ...]
 
 179 frames (640×480, no depth) of ten people walking, many in similar dark jackets, with MOT15 ground
 truth (``../shared/data/tud_stadtmitte``). The per-frame loop is heeler's own, through public APIs
@@ -45,6 +45,11 @@ DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "tud_sta
 FPS = 25.0            # TUD-Stadtmitte's frame rate (MOT15 seqinfo)
 MIN_FRAMES = 30       # ids in view for fewer frames are listed but left out of the summary
 GOAL_NAMED, GOAL_WRONG = 0.8, 0.05
+
+#: Figures this bench reports with --both (bench/all.py checks them; README figures name these keys).
+FIGURES = {f"tud_loop.{mode}.{key}": fmt for mode in ("detector", "gt") for key, fmt in (
+    ("named_of_ceiling", "{:.3f}"), ("wrong_of_visible", "{:.3f}"), ("ceiling_of_visible", "{:.3f}"),
+    ("named_out_of_view", "{:.0f}"))}
 
 Frames = dict[int, tuple[np.ndarray, np.ndarray]]  # frame → (ids (N,), boxes (N, 4))
 
@@ -227,8 +232,9 @@ def table(results: Sequence[PersonResult], truth: Frames) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--gt", action="store_true", help="ground-truth boxes and ids instead of the detector and tracker")
+    ap.add_argument("--both", action="store_true", help="the detector and tracker, then the ground-truth boxes")
     ap.add_argument("--data", type=Path, default=DATA, help=f"the sequence folder (default {DATA})")
-    ap.add_argument("--json", metavar="OUT", help="write the per-id results and the summary as JSON")
+    ap.add_argument("--json", metavar="OUT", help="write the per-id results, the summaries and the figures as JSON")
     ap.add_argument("--config", metavar="FILE", help="base TOML configuration")
     ap.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides")
     args = ap.parse_args(argv)
@@ -237,13 +243,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     cfg = load_config(args.config, overrides=args.overrides)
     images, truth = load(args.data)
-    results = evaluate(cfg, images, truth, gt=args.gt)
-    source = "ground-truth boxes" if args.gt else f"detector {cfg.detector.kind} + tracker"
-    print(f"TUD-Stadtmitte in the loop ({source}), {len(images)} frames")
-    print(table(results, truth))
+    doc: dict[str, Any] = {"command": " ".join(sys.argv), "figures": {}}
+    for gt in ((False, True) if args.both else (args.gt,)):
+        mode = "gt" if gt else "detector"
+        results = evaluate(cfg, images, truth, gt=gt)
+        source = "ground-truth boxes" if gt else f"detector {cfg.detector.kind} + tracker {cfg.tracker.kind}"
+        print(f"\nTUD-Stadtmitte in the loop ({source}), {len(images)} frames")
+        print(table(results, truth))
+        s = summarise(results, truth)
+        doc[mode] = {"source": source, "persons": [asdict(r) for r in results], "summary": s}
+        doc["figures"].update({f"tud_loop.{mode}.{k}": s[k] for k in
+                               ("named_of_ceiling", "wrong_of_visible", "ceiling_of_visible", "named_out_of_view")})
     if args.json:
-        doc = {"source": source, "command": " ".join(sys.argv), "persons": [asdict(r) for r in results],
-               "summary": summarise(results, truth)}
         Path(args.json).write_text(json.dumps(doc, indent=1))
         print(f"wrote {args.json}")
     return 0
