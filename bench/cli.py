@@ -41,6 +41,8 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     stress.add_argument("--save", metavar="DIR", help="keep the scenario files here (replay: heeler demo --scenario FILE)")
     stress.add_argument("--features", type=lambda s: [int(s)], default=[4], metavar="4|2", help="identifier features (default 4)")
     stress.add_argument("--short", action="store_true", help="short walks (to x 9.5-11 m) with look-alikes only: a quick look")
+    stress.add_argument("--only", type=lambda s: [int(x) for x in s.split(",")], metavar="I,J,...",
+                        help="run only these scenarios of the seed (e.g. the failures of a run, after a change)")
     stress.add_argument("--no-progress", action="store_true", help="no progress bar")
     stress.add_argument("--config", metavar="FILE", help="base TOML configuration (default: built-in defaults)")
     stress.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
@@ -61,9 +63,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.bench == "stress":
         from bench.stress import main as stress_main
 
-        if args.n < 1 or args.jobs < 1 or args.seed < 0 or args.features[0] not in (2, 4):
-            raise ConfigError("heeler bench stress", "--n/--jobs/--seed/--features",
-                              "n and jobs ≥ 1, seed ≥ 0, features 2 or 4")
+        if (args.n < 1 or args.jobs < 1 or args.seed < 0 or args.features[0] not in (2, 4)
+                or any(i < 0 for i in args.only or ())):
+            raise ConfigError("heeler bench stress", "--n/--jobs/--seed/--features/--only",
+                              "n and jobs ≥ 1, seed ≥ 0, features 2 or 4, indices ≥ 0")
         return stress_main(args)
     return 2
 

@@ -142,8 +142,9 @@ def test_failure_causes_follow_their_definitions() -> None:
     assert failure_cause(_row(), _ev([0] * 30 + [5] * 60, 5), look, 0)[0] == "took someone else"
     # A collision while following the right person.
     assert failure_cause(_row(collisions=1), _ev([0] * 60, 0), look, 0)[0] == "collision"
-    # The right person named at the end, the robot not there.
-    assert failure_cause(_row(), _ev([0] * 60, 0), look, 0)[0] == "stuck"
+    # The right person named at the end, the robot not there (it never moved in these 2 s).
+    cause, detail = failure_cause(_row(), _ev([0] * 60, 0), look, 0)
+    assert cause == "stuck" and "stood for 2.0 s, 1.0 m from it" in detail
     # Someone else selected at the start; never selected.
     assert failure_cause(_row(), _ev([4] * 10 + [0] * 50, 0), look, 0) == ("other", "person 4 selected at the start")
     assert failure_cause(_row(), _ev([], None, selected=False), look, 0)[0] == "other"
