@@ -30,6 +30,7 @@ from typing import Any, Callable
 import numpy as np
 
 from bench import decidable
+from bench.evaluation import SETTLE_S
 from common.config.loader import build
 from robot_side.sim.floorplan import floor_plan
 from robot_side.sim.people import Walk
@@ -43,15 +44,13 @@ SKIN = ("light", "medium", "dark")
 
 # The paper's map (robot_side/sim/floorplan.py paper_fig9): corridor y 6.2..8.4, doorways (centre x).
 WALL_SOUTH_Y, WALL_NORTH_Y = 6.62, 7.98   # standing against a corridor wall (0.42 m off it)
-LAB_DOOR_X = 5.7
 ROOM_DOORS = {"N1": (13.5, "north"), "S1": (15.1, "south"), "N2": (22.0, "north")}
 THRESHOLD_Y = {"north": 8.5, "south": 6.1}   # in the doorway
-INSIDE_Y = {"north": 10.0, "south": 4.0}     # inside the room, out of sight
 GLASS_X = 31.5
 
 MAX_ATTEMPTS = 400
-SETTLE_S = 4.0     # bench.evaluation.SETTLE_S: the run is judged this long after the target arrives
 HIDE_S = (0.5, 3.0)  # what an occluder hides the target for, from the follower 2 m behind
+MARGIN_S = 8.0       # a run lasts until the target's arrival + the judging's settle time + this
 
 
 @dataclass
@@ -257,7 +256,7 @@ class _Draw:
         person = _rounded({"role": "target", "speed": speed, "start_s": self.u(2.5, 3.5), "path": path, **looks})
         spec = PersonSpec(name="?", **_spec_kwargs(person))
         target = _Target("A", looks, spec, {k: round(v, 2) for k, v in robot.items()})
-        self.duration_s = round(target.walk.end_s + SETTLE_S + 8.0, 1)
+        self.duration_s = round(target.walk.end_s + SETTLE_S + MARGIN_S, 1)
         self.t = decidable.time_grid(self.duration_s, self.rules)
         end = int(np.searchsorted(self.t, target.walk.end_s, side="right"))
         robot, heading = decidable.follower((rx, ry), target.walk, self.t, self.rules.robot_lag_m)
