@@ -173,6 +173,7 @@ class RunEvaluator:
         self.selected_truth: Any = None
         self.arrived_truth: Any = None
         self.last_named: int | None = None
+        self.after_arrival: list[int | None] = []  # who each verdict after the target's arrival named (None: nobody)
         self.unmatched = 0  # verdicts whose frame's truth never came
         self._moved: list[tuple[float, float]] = []  # (time, odometer) whenever the robot moved
 
@@ -219,8 +220,10 @@ class RunEvaluator:
 
     def _note_named(self, msg: Any, truth: Any) -> None:
         ids, boxes = truth_boxes(truth)
-        if has_target(msg):
-            self.last_named = who(np.array([msg.u_min, msg.v_min, msg.u_max, msg.v_max]), ids, boxes)
+        named = who(np.array([msg.u_min, msg.v_min, msg.u_max, msg.v_max]), ids, boxes) if has_target(msg) else None
+        self.after_arrival.append(named)
+        if named is not None:
+            self.last_named = named
 
     def _record(self, msg: Any, truth: Any, state: str) -> FrameRecord:
         ids, boxes = truth_boxes(truth)

@@ -104,19 +104,30 @@ def failure_cause(row: RunRow, ev: Any, lookalikes: set[int], target: int) -> tu
     def someone_else(n: int) -> bool:
         return n not in lookalikes and n not in (target, -1)
 
+    end = named_at_the_end(ev)
     for cause, wrong in (("took a look-alike", lookalikes.__contains__), ("took someone else", someone_else)):
-        taken = _taken(recs, ev.last_named, wrong, target, min_frames=WRONG_S * fps, fps=fps)
+        taken = _taken(recs, end, wrong, target, min_frames=WRONG_S * fps, fps=fps)
         if taken:
             return cause, taken
     if row.collisions:
         return "collision", row.reason
-    if ev.last_named is None:
+    if end is None:
         last = next((r.time_s for r in reversed(recs) if r.named == target), math.nan)
         return "lost and stopped", (f"target last named at t = {last:.1f} s; the robot ended "
                                     f"{row.final_distance_m:.1f} m from it")
-    if ev.last_named == target:
+    if end == target:
         return "stuck", f"{row.reason}; {_standing(recs)}"
     return "other", row.reason
+
+
+def named_at_the_end(ev: Any) -> int | None:
+    """Whom the identifier named in most verdicts from the target's arrival to the judging (None: nobody);
+    without such verdicts, in the last second before the arrival."""
+    named = list(ev.after_arrival) or [r.named for r in ev.records[-round(ev.camera_fps):]]
+    if not named:
+        return None
+    counts = collections.Counter(named)
+    return max(counts, key=lambda n: (counts[n], n is None))
 
 
 def _standing(recs: Sequence[Any]) -> str:

@@ -125,9 +125,11 @@ def _row(**kw) -> RunRow:
     return RunRow(**{**base, **kw})
 
 
-def _ev(named: list, last_named, *, selected: bool = True):
+def _ev(named: list, at_end, *, selected: bool = True):
+    """An evaluator's records naming ``named`` frame by frame, then ``at_end`` over the 4 s after the arrival."""
     recs = [FrameRecord(k, k / 30.0, "tracking", n, True, True, n == 0, (0.0, 0.0), (1.0, 0.0)) for k, n in enumerate(named)]
-    return SimpleNamespace(records=recs, last_named=last_named, selected_truth=object() if selected else None)
+    return SimpleNamespace(records=recs, after_arrival=[at_end] * 120, camera_fps=30.0,
+                           selected_truth=object() if selected else None)
 
 
 def test_failure_causes_follow_their_definitions() -> None:
@@ -149,6 +151,10 @@ def test_failure_causes_follow_their_definitions() -> None:
     assert failure_cause(_row(), _ev([4] * 10 + [0] * 50, 0), look, 0) == ("other", "person 4 selected at the start")
     assert failure_cause(_row(), _ev([], None, selected=False), look, 0)[0] == "other"
     assert failure_cause(_row(success=True), _ev([0] * 60, 0), look, 0) == ("", "")
+    # Lost before the arrival and named only now and then after it: lost, however the last verdict went.
+    ev = _ev([0] * 30 + [None] * 60, None)
+    ev.after_arrival[50] = 0
+    assert failure_cause(_row(), ev, look, 0)[0] == "lost and stopped"
 
 
 def test_bench_stress_smoke_run_writes_runs_and_the_scenario_to_replay(tmp_path) -> None:
