@@ -1,7 +1,7 @@
 """Is a scenario fair? Physically valid, and decidable by a careful person watching the robot's camera.
 
 The stress bench (bench/stress.py) generates scenarios at random; every one passes these checks or is
-regenerated. They work on the people's walks alone (the sim's :class:`robot_side.sim.people.Walk`,
+drawn again. They work on the people's walks alone (the sim's :class:`robot_side.sim.people.Walk` knots,
 sampled every ``dt_s``) and on *nominal followers*: a camera on the target's own trail ``lag_m`` behind
 it (several lags, since a real robot falls behind at the door and in crowds), looking at the target.
 
@@ -10,7 +10,7 @@ a ``body_radius_m`` disc) reaches them: not blocked by a wall or a nearer person
 field of view, within ``max_range_m``. The target is *hidden* while it is unseen from *any* of the lags
 (so: hidden from some plausible robot); a look-alike is *unseen* likewise.
 
-**Physically valid** (:func:`physical_problems`):
+**Physically valid** (:func:`physical_problems`, :func:`clearance_problems` for one person):
 
 * no walk leaves ``wall_clear_m`` of clearance to a wall (the loader already refuses legs through walls);
 * no two people come closer than ``people_clear_m`` (nobody walks through a standing or walking person);
@@ -18,20 +18,23 @@ field of view, within ``max_range_m``. The target is *hidden* while it is unseen
   in the simulator do not avoid the robot; a run judged on a collision someone walked into is unfair).
 
 **Decidable** (:func:`decidability_problems`), for each look-alike L (the target's shirt) and each
-stretch the target is hidden (from ``grace_s`` before to ``grace_s`` after it):
+stretch the target is hidden (judged from ``grace_s`` before to ``grace_s`` after it). Everyone's
+*plausible region* after being last seen is where they were, moved on at their velocity then (over
+``velocity_s``), widened by ``noise_m`` + ``speed_change_mps`` per second since (a person may stop,
+slow down, turn). Refused when (:func:`self_or_other`):
 
-* **close** — L comes within ``close_m`` of the target within ``close_s`` of the target being hidden:
-  two people in one shirt side by side, one of them hidden, cannot be told apart by where they are;
-* **appears where the target could be** — L, unseen at some moment of the stretch (or new), is seen
-  again inside the target's *plausible region*: its last seen position moved on at its last seen
-  velocity, widened by ``noise_m`` + ``speed_change_mps`` per second since (a person may stop, slow
-  down, turn);
-* **the target appears where L could be** — the same the other way: the target is seen again inside
-  L's plausible region while L was unseen in the stretch.
+* L is seen again (or for the first time) while the target is hidden, inside the target's region, and is
+  explained by the target no worse than by itself (squared distances over half the radii, within
+  ``swap_margin``); a newcomer inside it is always refused — a look-alike stepping out where the hidden
+  target would be;
+* the target is seen again while L, seen in the stretch, is still unseen, and the target is explained by
+  L no worse than by itself: the two may have swapped.
 
-A look-alike seen throughout the target's absence is never a reason to reject: a careful watcher keeps
+A look-alike seen throughout the target's absence is never a reason to refuse: a careful watcher keeps
 them apart by continuity, and so must heeler (the issue's example: a look-alike standing 4 m from where
-the hidden target walked). Every number is a field of :class:`Rules` with its reason.
+the hidden target walked). A look-alike whose path crosses the target's while one of them is out of
+sight is refused by these tests, since a crossing makes the swapped assignment as plausible as the true
+one. Every number is a field of :class:`Rules` with its reason.
 """
 
 from __future__ import annotations
