@@ -158,6 +158,15 @@ class RunRow:
         return d
 
 
+@dataclass(frozen=True)
+class Contact:
+    """A collision as it began: when, with what (``wall`` or ``person:NAME``), how fast the robot was driving."""
+
+    time_s: float
+    what: str
+    robot_speed: float  # m/s over the 0.3 s before (about 0: something walked into the standing robot)
+
+
 class RunEvaluator:
     """Collects truth and verdicts of one run and judges it."""
 
@@ -176,6 +185,7 @@ class RunEvaluator:
         self.after_arrival: list[int | None] = []  # who each verdict after the target's arrival named (None: nobody)
         self.unmatched = 0  # verdicts whose frame's truth never came
         self._moved: list[tuple[float, float]] = []  # (time, odometer) whenever the robot moved
+        self.contacts: list[Contact] = []
 
     # -- inputs ------------------------------------------------------------------------------------
     def on_truth(self, truth: Any) -> None:
@@ -188,8 +198,16 @@ class RunEvaluator:
         self.last_truth = truth
         if prev is not None and truth.robot_travelled_m > prev.robot_travelled_m + 1e-4:
             self._moved.append((truth.sim_time_s, truth.robot_travelled_m))
+        if prev is not None and truth.collisions > prev.collisions:
+            self.contacts.append(Contact(float(truth.sim_time_s), str(truth.last_collision), self._robot_speed(truth)))
         if self.arrived_truth is None and self.selected_truth is not None and self._arrived(truth):
             self.arrived_truth = truth
+
+    def _robot_speed(self, truth: Any, over_s: float = 0.3) -> float:
+        """The robot's speed over the last ``over_s`` of truths (its odometer)."""
+        early = next((t for t in self._truth.values() if t.sim_time_s >= truth.sim_time_s - over_s), truth)
+        dt = truth.sim_time_s - early.sim_time_s
+        return (truth.robot_travelled_m - early.robot_travelled_m) / dt if dt > 0 else 0.0
 
     def truth_of(self, stamp_ns: int) -> Any:
         """The truth of the frame stamped ``stamp_ns``: the same stamp in lockstep; from a live robot the

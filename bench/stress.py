@@ -36,6 +36,7 @@ from bench.runner import Report, run_pool, write_json_atomic
 
 CAUSES = ("took a look-alike", "took someone else", "collision", "lost and stopped", "stuck", "other")
 WRONG_S = 1.0  # naming someone else this long without a break is taking them
+STANDING_MPS = 0.05  # a robot slower than this when it touched someone was standing: they walked into it
 
 
 @dataclass(frozen=True)
@@ -110,7 +111,7 @@ def failure_cause(row: RunRow, ev: Any, lookalikes: set[int], target: int) -> tu
         if taken:
             return cause, taken
     if row.collisions:
-        return "collision", row.reason
+        return "collision", _contacts(ev)
     if end is None:
         last = next((r.time_s for r in reversed(recs) if r.named == target), math.nan)
         return "lost and stopped", (f"target last named at t = {last:.1f} s; the robot ended "
@@ -118,6 +119,14 @@ def failure_cause(row: RunRow, ev: Any, lookalikes: set[int], target: int) -> tu
     if end == target:
         return "stuck", f"{row.reason}; {_standing(recs)}"
     return "other", row.reason
+
+
+def _contacts(ev: Any) -> str:
+    """What the robot touched, when, and whether it was driving or stood (then someone walked into it)."""
+    out = [f"{c.what} at t = {c.time_s:.1f} s, the robot "
+           + (f"driving at {c.robot_speed:.2f} m/s" if c.robot_speed >= STANDING_MPS else "standing: walked into")
+           for c in getattr(ev, "contacts", [])]
+    return "; ".join(out) or "a collision"
 
 
 def named_at_the_end(ev: Any) -> int | None:

@@ -14,7 +14,7 @@ from types import SimpleNamespace
 import pytest
 
 from bench import decidable
-from bench.evaluation import FrameRecord, RunRow
+from bench.evaluation import Contact, FrameRecord, RunRow
 from bench.stress import failure_cause
 from bench.stress_scenarios import generate, write
 from robot_side.sim.scenario import PersonSpec, load_scenario, make_scenario
@@ -142,8 +142,12 @@ def test_failure_causes_follow_their_definitions() -> None:
     assert failure_cause(_row(), _ev([0] * 30, 3), look, 0)[0] == "took a look-alike"
     # Someone in another shirt for 2 s.
     assert failure_cause(_row(), _ev([0] * 30 + [5] * 60, 5), look, 0)[0] == "took someone else"
-    # A collision while following the right person.
-    assert failure_cause(_row(collisions=1), _ev([0] * 60, 0), look, 0)[0] == "collision"
+    # A collision while following the right person: driving into someone, or someone walking into it.
+    ev = _ev([0] * 60, 0)
+    ev.contacts = [Contact(12.5, "person:F", 0.61)]
+    assert failure_cause(_row(collisions=1), ev, look, 0) == ("collision", "person:F at t = 12.5 s, the robot driving at 0.61 m/s")
+    ev.contacts = [Contact(12.5, "person:F", 0.0)]
+    assert failure_cause(_row(collisions=1), ev, look, 0)[1] == "person:F at t = 12.5 s, the robot standing: walked into"
     # The right person named at the end, the robot not there (it never moved in these 2 s).
     cause, detail = failure_cause(_row(), _ev([0] * 60, 0), look, 0)
     assert cause == "stuck" and "stood for 2.0 s, 1.0 m from it" in detail
@@ -174,3 +178,23 @@ def test_bench_stress_smoke_run_writes_runs_and_the_scenario_to_replay(tmp_path)
     assert (run["cause"] == "") == run["success"]
     assert doc["summary"]["runs"] == 1 and set(doc["summary"]["causes"]) >= {"took a look-alike", "stuck"}
     assert "failures by cause" in out.stdout
+
+
+def test_the_evaluator_notes_each_contact_and_whether_the_robot_was_driving() -> None:
+    from common.config.sim import OracleSection
+    from bench.evaluation import RunEvaluator
+
+    ev = RunEvaluator(OracleSection())
+
+    def truth(k: int, travelled: float, collisions: int, what: str = ""):
+        t = k / 30.0
+        return SimpleNamespace(header=SimpleNamespace(stamp=SimpleNamespace(sec=int(t), nanosec=round((t % 1) * 1e9))),
+                               sim_time_s=t, robot_travelled_m=travelled, collisions=collisions, last_collision=what)
+
+    for k in range(30):        # driving at 0.6 m/s, touching a wall at frame 20
+        ev.on_truth(truth(k, 0.02 * k, int(k >= 20), "wall"))
+    for k in range(30, 60):    # standing, and someone walks into it at frame 50
+        ev.on_truth(truth(k, 0.58, 1 + int(k >= 50), "person:F" if k >= 50 else "wall"))
+    assert [(c.what, round(c.time_s, 2)) for c in ev.contacts] == [("wall", 0.67), ("person:F", 1.67)]
+    assert ev.contacts[0].robot_speed == pytest.approx(0.6, abs=0.01)
+    assert ev.contacts[1].robot_speed == pytest.approx(0.0, abs=1e-9)
