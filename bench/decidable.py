@@ -14,8 +14,10 @@ field of view, within ``max_range_m``. The target is *hidden* while it is unseen
 
 * no walk leaves ``wall_clear_m`` of clearance to a wall (the loader already refuses legs through walls);
 * no two people come closer than ``people_clear_m`` (nobody walks through a standing or walking person);
-* nobody but the target comes within ``robot_clear_m`` of the nominal robot at ``robot_lag_m`` (people
-  in the simulator do not avoid the robot; a run judged on a collision someone walked into is unfair).
+* nobody but the target comes within ``robot_clear_m`` of anywhere a robot following the target may be:
+  on its trail from ``robot_band_m[0]`` to ``robot_band_m[1]`` behind it (people in the simulator do not
+  avoid the robot, which keeps 2 m but falls 3–4.5 m behind after the door; a crosser stepping into its
+  way is no test of following).
 
 **Decidable** (:func:`decidability_problems`), for each look-alike L (the target's shirt) and each
 stretch the target is hidden (judged from ``grace_s`` before to ``grace_s`` after it). Everyone's
@@ -63,6 +65,8 @@ class Rules:
     wall_clear_m: float = 0.28              # BODY_RADIUS_M 0.22 and a margin: walks keep off the walls
     people_clear_m: float = 0.55            # two bodies (2 × 0.22) and a margin
     robot_lag_m: float = 2.0                # where the robot is expected (control.follow_distance_m)
+    robot_band_m: tuple[float, float] = (1.5, 4.5)  # where it may be: measured 2.9-4.4 m behind in the corridor
+    robot_band_step_m: float = 0.25
     robot_clear_m: float = 0.6              # robot radius 0.25 + body 0.22 + a margin
     grace_s: float = 1.0                    # a hidden stretch is judged from this long before to this long after
     merge_s: float = 0.3                    # hidden stretches closer than this are one
@@ -82,6 +86,7 @@ class Tracks:
     heading: np.ndarray      # (L, K): nominal camera headings (toward the target)
     robot: np.ndarray        # (K, 2): the nominal robot at ``robot_lag_m``
     robot_heading: np.ndarray  # (K,)
+    robot_band: np.ndarray   # (B, K, 2): the robot anywhere in ``robot_band_m`` behind the target
     end_k: int               # the target's arrival sample (nothing is judged after it)
 
 
@@ -96,7 +101,14 @@ def sample(scenario: Scenario, rules: Rules = Rules()) -> Tracks:
     robot, robot_heading = follower((r.x, r.y), target, t, rules.robot_lag_m)
     end_k = int(np.searchsorted(t, target.end_s, side="right"))
     return Tracks(t, xy, np.stack([c for c, _ in followers]), np.stack([h for _, h in followers]), robot,
-                  robot_heading, min(end_k, len(t)))
+                  robot_heading, robot_band((r.x, r.y), target, t, rules), min(end_k, len(t)))
+
+
+def robot_band(start: tuple[float, float], target: Walk, t: np.ndarray, rules: Rules = Rules()) -> np.ndarray:
+    """(B, K, 2) the robot at every ``robot_band_step_m`` of the band behind the target it may follow in."""
+    lo, hi = rules.robot_band_m
+    lags = np.arange(lo, hi + 1e-9, rules.robot_band_step_m)
+    return np.stack([follower(start, target, t, lag)[0] for lag in lags])
 
 
 def time_grid(duration_s: float, rules: Rules = Rules()) -> np.ndarray:
@@ -174,18 +186,18 @@ def lookalikes(scenario: Scenario) -> list[int]:
 def physical_problems(scenario: Scenario, tracks: Tracks, rules: Rules = Rules()) -> list[str]:
     """What makes the scenario physically impossible (empty: valid)."""
     names = [p.name for p in scenario.people]
-    robot = tracks.robot
     problems = []
     for i, name in enumerate(names):
         problems += clearance_problems(name, tracks.xy[i], {n: tracks.xy[j] for j, n in enumerate(names) if j > i},
                                        scenario.plan.segments, tracks.t, rules,
-                                       robot=None if i == scenario.target_index else robot[:tracks.end_k])
+                                       robot=None if i == scenario.target_index else tracks.robot_band[:, :tracks.end_k])
     return problems
 
 
 def clearance_problems(name: str, xy: np.ndarray, others: dict[str, np.ndarray], segs: np.ndarray, t: np.ndarray,
                        rules: Rules = Rules(), *, robot: np.ndarray | None = None) -> list[str]:
-    """Why one person's walk ``xy`` (K, 2) is impossible: too near a wall, another person, or the robot."""
+    """Why one person's walk ``xy`` (K, 2) is impossible: too near a wall, another person, or the robot
+    (``robot`` (B, K', 2): wherever it may be at each of the first K' samples)."""
     problems = []
     d = _wall_distance(xy, segs)
     k = int(np.argmin(d))
@@ -196,8 +208,9 @@ def clearance_problems(name: str, xy: np.ndarray, others: dict[str, np.ndarray],
         k = int(np.argmin(d))
         if d[k] < rules.people_clear_m:
             problems.append(f"{name} and {other} come {d[k]:.2f} m apart at t = {t[k]:.1f} s")
-    if robot is not None and len(robot):
-        d = np.hypot(*(xy[:len(robot)] - robot).T)
+    if robot is not None and robot.shape[1]:
+        rel = xy[None, :robot.shape[1]] - robot
+        d = np.hypot(rel[..., 0], rel[..., 1]).min(axis=0)
         k = int(np.argmin(d))
         if d[k] < rules.robot_clear_m:
             problems.append(f"{name} walks into the following robot ({d[k]:.2f} m) at t = {t[k]:.1f} s")

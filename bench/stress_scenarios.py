@@ -158,7 +158,7 @@ class _Draw:
             person, comment = made
             person = _rounded(person)
             xy = decidable.walk_xy(Walk(PersonSpec(name="?", **_spec_kwargs(person))), self.t)
-            robot = self.robot if person["role"] != "target" else None
+            robot = self.robot_band if person["role"] != "target" else None
             if decidable.clearance_problems("?", xy, self.tracks, self._segs, self.t, self.rules, robot=robot):
                 continue
             if accept is None or accept(person, xy):
@@ -261,6 +261,7 @@ class _Draw:
         end = int(np.searchsorted(self.t, target.walk.end_s, side="right"))
         robot, heading = decidable.follower((rx, ry), target.walk, self.t, self.rules.robot_lag_m)
         self.robot, self.robot_heading = robot[:end], heading[:end]
+        self.robot_band = decidable.robot_band((rx, ry), target.walk, self.t, self.rules)[:, :end]
         name = self.place("target", lambda: (person, f"the target ({looks['height_cm']} cm, {shirt}; {stops} stop(s))"))
         assert name == target.name
         self.features.update(target_shirt=shirt, stops=stops, target_speed=round(speed, 2))
