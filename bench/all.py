@@ -58,6 +58,7 @@ BENCHES = [
     Bench("detector", "detector.py", "--frames 20 --rounds 3 --perception-frames 40"),
     Bench("boosting", "boosting.py", "--quick --rounds 7"),
     Bench("identifier", "identifier.py", "--frames 20 --learners 40 --repeat 5"),
+    Bench("tud_loop", "tud_loop.py", "--both"),
 ]
 
 #: Figures of the run itself.

@@ -169,6 +169,15 @@ class RunRow:
         return d
 
 
+@dataclass(frozen=True)
+class Contact:
+    """A collision as it began: when, with what (``wall`` or ``person:NAME``), how fast the robot was driving."""
+
+    time_s: float
+    what: str
+    robot_speed: float  # m/s over the 0.3 s before (about 0: something walked into the standing robot)
+
+
 class RunEvaluator:
     """Collects truth and verdicts of one run and judges it."""
 
@@ -184,10 +193,12 @@ class RunEvaluator:
         self.selected_truth: Any = None
         self.arrived_truth: Any = None
         self.last_named: int | None = None
+        self.after_arrival: list[int | None] = []  # who each verdict after the target's arrival named (None: nobody)
         self.unmatched = 0  # verdicts whose frame's truth never came
         # Before a selection, why none happened: verdicts, frames with detections, with people, target detectable.
         self.waiting = collections.Counter()
         self._moved: list[tuple[float, float]] = []  # (time, odometer) whenever the robot moved
+        self.contacts: list[Contact] = []
 
     # -- inputs ------------------------------------------------------------------------------------
     def on_truth(self, truth: Any) -> None:
@@ -200,8 +211,16 @@ class RunEvaluator:
         self.last_truth = truth
         if prev is not None and truth.robot_travelled_m > prev.robot_travelled_m + 1e-4:
             self._moved.append((truth.sim_time_s, truth.robot_travelled_m))
+        if prev is not None and truth.collisions > prev.collisions:
+            self.contacts.append(Contact(float(truth.sim_time_s), str(truth.last_collision), self._robot_speed(truth)))
         if self.arrived_truth is None and self.selected_truth is not None and self._arrived(truth):
             self.arrived_truth = truth
+
+    def _robot_speed(self, truth: Any, over_s: float = 0.3) -> float:
+        """The robot's speed over the last ``over_s`` of truths (its odometer)."""
+        early = next((t for t in self._truth.values() if t.sim_time_s >= truth.sim_time_s - over_s), truth)
+        dt = truth.sim_time_s - early.sim_time_s
+        return (truth.robot_travelled_m - early.robot_travelled_m) / dt if dt > 0 else 0.0
 
     def truth_of(self, stamp_ns: int) -> Any:
         """The truth of the frame stamped ``stamp_ns``: the same stamp in lockstep; from a live robot the
@@ -256,8 +275,10 @@ class RunEvaluator:
 
     def _note_named(self, msg: Any, truth: Any) -> None:
         ids, boxes = truth_boxes(truth)
-        if has_target(msg):
-            self.last_named = who(np.array([msg.u_min, msg.v_min, msg.u_max, msg.v_max]), ids, boxes)
+        named = who(np.array([msg.u_min, msg.v_min, msg.u_max, msg.v_max]), ids, boxes) if has_target(msg) else None
+        self.after_arrival.append(named)
+        if named is not None:
+            self.last_named = named
 
     def _record(self, msg: Any, truth: Any, state: str) -> FrameRecord:
         ids, boxes = truth_boxes(truth)
