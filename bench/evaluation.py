@@ -46,11 +46,17 @@ TRUTH_TOLERANCE_NS = 15_000_000  # a live frame's truth is at most this far from
 
 def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """IoU of one box ``a`` with each row of ``b`` (u_min, v_min, u_max, v_max)."""
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
-    iw = np.clip(np.minimum(a[2], b[:, 2]) - np.maximum(a[0], b[:, 0]), 0, None)
-    ih = np.clip(np.minimum(a[3], b[:, 3]) - np.maximum(a[1], b[:, 1]), 0, None)
+    return iou_matrix(np.asarray(a, dtype=np.float64).reshape(1, 4), b)[0]
+
+
+def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of each row of ``a`` (A, 4) with each row of ``b`` (B, 4): (A, B)."""
+    a = np.asarray(a, dtype=np.float64)[:, None, :]
+    b = np.asarray(b, dtype=np.float64).reshape(1, -1, 4)
+    iw = np.clip(np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]), 0, None)
+    ih = np.clip(np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]), 0, None)
     inter = iw * ih
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) - inter
+    union = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1]) + (b[..., 2] - b[..., 0]) * (b[..., 3] - b[..., 1]) - inter
     return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
 
 
@@ -63,11 +69,16 @@ def truth_boxes(truth: Any) -> tuple[np.ndarray, np.ndarray]:
 
 def who(box: np.ndarray, ids: np.ndarray, boxes: np.ndarray) -> int:
     """The true person a box shows (-1: nobody — a false positive)."""
-    if not len(ids):
-        return -1
-    iou = box_iou(np.asarray(box, dtype=np.float64), boxes)
-    k = int(np.argmax(iou))
-    return int(ids[k]) if iou[k] >= MATCH_IOU else -1
+    return int(whose(np.asarray(box, dtype=np.float64)[None, :], ids, boxes)[0])
+
+
+def whose(shown: np.ndarray, ids: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """:func:`who` of each row of ``shown`` (B, 4) at once: one IoU matrix per frame, not one per box."""
+    if not len(ids) or not len(shown):
+        return np.full(len(shown), -1, dtype=np.int64)
+    iou = iou_matrix(shown, boxes)
+    k = np.argmax(iou, axis=1)
+    return np.where(iou[np.arange(len(shown)), k] >= MATCH_IOU, ids[k], -1)
 
 
 def detectable(p: Any, oracle: OracleSection, *, width: int = 640) -> bool:
@@ -158,6 +169,15 @@ class RunRow:
         return d
 
 
+@dataclass(frozen=True)
+class Contact:
+    """A collision as it began: when, with what (``wall`` or ``person:NAME``), how fast the robot was driving."""
+
+    time_s: float
+    what: str
+    robot_speed: float  # m/s over the 0.3 s before (about 0: something walked into the standing robot)
+
+
 class RunEvaluator:
     """Collects truth and verdicts of one run and judges it."""
 
@@ -173,8 +193,12 @@ class RunEvaluator:
         self.selected_truth: Any = None
         self.arrived_truth: Any = None
         self.last_named: int | None = None
+        self.after_arrival: list[int | None] = []  # who each verdict after the target's arrival named (None: nobody)
         self.unmatched = 0  # verdicts whose frame's truth never came
+        # Before a selection, why none happened: verdicts, frames with detections, with people, target detectable.
+        self.waiting = collections.Counter()
         self._moved: list[tuple[float, float]] = []  # (time, odometer) whenever the robot moved
+        self.contacts: list[Contact] = []
 
     # -- inputs ------------------------------------------------------------------------------------
     def on_truth(self, truth: Any) -> None:
@@ -187,8 +211,16 @@ class RunEvaluator:
         self.last_truth = truth
         if prev is not None and truth.robot_travelled_m > prev.robot_travelled_m + 1e-4:
             self._moved.append((truth.sim_time_s, truth.robot_travelled_m))
+        if prev is not None and truth.collisions > prev.collisions:
+            self.contacts.append(Contact(float(truth.sim_time_s), str(truth.last_collision), self._robot_speed(truth)))
         if self.arrived_truth is None and self.selected_truth is not None and self._arrived(truth):
             self.arrived_truth = truth
+
+    def _robot_speed(self, truth: Any, over_s: float = 0.3) -> float:
+        """The robot's speed over the last ``over_s`` of truths (its odometer)."""
+        early = next((t for t in self._truth.values() if t.sim_time_s >= truth.sim_time_s - over_s), truth)
+        dt = truth.sim_time_s - early.sim_time_s
+        return (truth.robot_travelled_m - early.robot_travelled_m) / dt if dt > 0 else 0.0
 
     def truth_of(self, stamp_ns: int) -> Any:
         """The truth of the frame stamped ``stamp_ns``: the same stamp in lockstep; from a live robot the
@@ -208,6 +240,7 @@ class RunEvaluator:
         state = state_name(msg)
         if self.selected_truth is None:
             if state == "waiting":
+                self._note_waiting(msg, truth)
                 return None
             self.selected_truth = truth
         if self.arrived_truth is not None:
@@ -217,25 +250,51 @@ class RunEvaluator:
         self.records.append(rec)
         return rec
 
+    def on_detections(self, msg: Any) -> None:
+        """A Detection2DArray: counted while nobody is selected, to say why (optional input)."""
+        if self.selected_truth is None and len(msg.detections):
+            self.waiting["detected"] += 1
+
+    def _note_waiting(self, msg: Any, truth: Any) -> None:
+        w = self.waiting
+        w["verdicts"] += 1
+        w["people"] += bool(len(msg.people))
+        w["target detectable"] += detectable(truth.people[int(truth.target_id)], self.oracle, width=self.image_width)
+
+    def why_not_selected(self) -> str:
+        """Why no target was ever selected, in the words of the run's reason."""
+        w = self.waiting
+        if not w["verdicts"]:
+            return "never selected: perception sent no verdict" + (
+                f" ({self.unmatched} came without their frame's truth)" if self.unmatched else "")
+        seen = f"the target was detectable in {w['target detectable']}"
+        if not w["detected"] and not w["people"]:
+            return f"never selected: no person detected in {w['verdicts']} frames ({seen})"
+        return (f"never selected: a person detected in {w['detected']} and tracked in {w['people']} of "
+                f"{w['verdicts']} frames, none chosen ({seen})")
+
     def _note_named(self, msg: Any, truth: Any) -> None:
         ids, boxes = truth_boxes(truth)
-        if has_target(msg):
-            self.last_named = who(np.array([msg.u_min, msg.v_min, msg.u_max, msg.v_max]), ids, boxes)
+        named = who(np.array([msg.u_min, msg.v_min, msg.u_max, msg.v_max]), ids, boxes) if has_target(msg) else None
+        self.after_arrival.append(named)
+        if named is not None:
+            self.last_named = named
 
     def _record(self, msg: Any, truth: Any, state: str) -> FrameRecord:
         ids, boxes = truth_boxes(truth)
         tid = int(truth.target_id)
         target = truth.people[tid]
-        box = np.array([msg.u_min, msg.v_min, msg.u_max, msg.v_max])
-        named = who(box, ids, boxes) if has_target(msg) else None
+        shown = np.array([[msg.u_min, msg.v_min, msg.u_max, msg.v_max]]
+                         + [[p.u_min, p.v_min, p.u_max, p.v_max] for p in msg.people], dtype=np.float64)
+        whom = whose(shown, ids, boxes).tolist()  # the target's box, then each person's
+        named = whom[0] if has_target(msg) else None
         if named is not None:
             self.last_named = named
         visible = detectable(target, self.oracle, width=self.image_width)
         if msg.predicted:  # the tracker bridging a detector miss: on the target if its prediction is
-            named = tid if (not visible or who(box, ids, boxes) == tid) else who(box, ids, boxes)
+            named = tid if (not visible or whom[0] == tid) else whom[0]
         in_model, people = False, []
-        for p in msg.people:
-            pid = who(np.array([p.u_min, p.v_min, p.u_max, p.v_max]), ids, boxes)
+        for p, pid in zip(msg.people, whom[1:]):
             if pid == tid and math.isfinite(p.distance_m):
                 in_model = True
             if self.keep_people:
@@ -265,7 +324,7 @@ class RunEvaluator:
                                         and last.goal_y_min <= last.robot_y <= last.goal_y_max)
         reasons = []
         if self.selected_truth is None:
-            reasons.append("never selected")
+            reasons.append(self.why_not_selected())
         if self.arrived_truth is None:
             reasons.append("the target never arrived")
         if not in_goal:

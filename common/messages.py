@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 
 from common.errors import DecodeError
@@ -35,6 +36,7 @@ SELECT_TARGET = "heeler_msgs/msg/SelectTarget"
 SIM_TRUTH = "heeler_msgs/msg/SimTruth"
 RESUME = "heeler_msgs/msg/Resume"
 HEADER = "std_msgs/msg/Header"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 
 
 @functools.cache
@@ -62,6 +64,28 @@ def msg_text(typename: str) -> str:
 def msg_class(typename: str) -> type:
     """The message class of ``typename``, e.g. ``msg_class(TWIST)(linear=..., angular=...)``."""
     return typestore().types[typename]
+
+
+@functools.cache
+def float32_fields(typename: str) -> tuple[str, ...]:
+    """The scalar float32 fields of ``typename`` itself (not of the messages it holds)."""
+    return tuple(name for name, (node, spec) in typestore().fielddefs[typename][1]
+                 if node is Nodetype.BASE and spec[0] == "float32")
+
+
+@functools.cache
+def cdr_exact(typename: str) -> bool:
+    """Whether CDR gives a message of this type back value for value: no float32 anywhere in it (a Python
+    float in a float32 field comes back rounded; float64, integers, strings and arrays of their own dtype
+    come back unchanged)."""
+    def exact(node: Nodetype, spec: Any) -> bool:
+        if node is Nodetype.BASE:
+            return spec[0] != "float32"
+        if node is Nodetype.NAME:
+            return cdr_exact(spec)
+        return exact(*spec[0])  # ARRAY, SEQUENCE: their element
+
+    return all(exact(node, spec) for _name, (node, spec) in typestore().fielddefs[typename][1])
 
 
 def encode(msg: Any) -> bytes:
@@ -124,21 +148,47 @@ def compressed_image(ns: int, frame_id: str, fmt: str, data: bytes | np.ndarray)
     return msg_class(COMPRESSED_IMAGE)(header=header(ns, frame_id), format=fmt, data=arr)
 
 
+def quaternion(x: float = 0.0, y: float = 0.0, z: float = 0.0, w: float = 1.0) -> Any:
+    return msg_class("geometry_msgs/msg/Quaternion")(x=float(x), y=float(y), z=float(z), w=float(w))
+
+
+def yaw_quaternion(yaw: float) -> Any:
+    """The rotation by ``yaw`` (rad) about z."""
+    return quaternion(z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
+
+
 def odometry(ns: int, frame_id: str, child_frame_id: str, x: float, y: float, yaw: float,
-             vx: float, wz: float) -> Any:
-    """nav_msgs/Odometry of a planar base (zero covariance: unknown)."""
+             vx: float, wz: float, *, pose_covariance: np.ndarray | None = None,
+             twist_covariance: np.ndarray | None = None) -> Any:
+    """nav_msgs/Odometry of a planar base; covariances row-major 6x6 (x, y, z, roll, pitch, yaw), zero = unknown."""
     t = msg_class
-    pose = t("geometry_msgs/msg/Pose")(
-        position=t("geometry_msgs/msg/Point")(x=float(x), y=float(y), z=0.0),
-        orientation=t("geometry_msgs/msg/Quaternion")(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0)),
-    )
-    cov = np.zeros(36, dtype=np.float64)
+    pose = t("geometry_msgs/msg/Pose")(position=t("geometry_msgs/msg/Point")(x=float(x), y=float(y), z=0.0),
+                                       orientation=yaw_quaternion(yaw))
+    zeros = np.zeros(36, dtype=np.float64)
     return t(ODOMETRY)(
         header=header(ns, frame_id),
         child_frame_id=child_frame_id,
-        pose=t("geometry_msgs/msg/PoseWithCovariance")(pose=pose, covariance=cov),
-        twist=t("geometry_msgs/msg/TwistWithCovariance")(twist=twist(vx, wz), covariance=cov.copy()),
+        pose=t("geometry_msgs/msg/PoseWithCovariance")(
+            pose=pose, covariance=zeros if pose_covariance is None else np.asarray(pose_covariance, np.float64).ravel()),
+        twist=t("geometry_msgs/msg/TwistWithCovariance")(
+            twist=twist(vx, wz),
+            covariance=zeros.copy() if twist_covariance is None else np.asarray(twist_covariance, np.float64).ravel()),
     )
+
+
+def transform(ns: int, parent: str, child: str, xyz: tuple[float, float, float], rotation: Any) -> Any:
+    """geometry_msgs/TransformStamped of ``child`` in ``parent`` at ``ns``."""
+    t = msg_class
+    return t("geometry_msgs/msg/TransformStamped")(
+        header=header(ns, parent), child_frame_id=child,
+        transform=t("geometry_msgs/msg/Transform")(
+            translation=t("geometry_msgs/msg/Vector3")(x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2])),
+            rotation=rotation))
+
+
+def tf_message(transforms: list[Any]) -> Any:
+    """tf2_msgs/TFMessage of some transforms."""
+    return msg_class(TF_MESSAGE)(transforms=list(transforms))
 
 
 def laser_scan(ns: int, frame_id: str, *, angle_min: float, angle_increment: float, ranges: np.ndarray,

@@ -5,18 +5,21 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from common import keys
 from common import messages as m
 from common.camera import Intrinsics
 from common.codecs import ImageCodec
 from common.acl import grants_by_identity
+from common.acl_refusals import AclRefusals
 from common.config import HeelerConfig
 from common.peers import AccessStatus
+from common.ros.frames import RobotFrames, static_transforms
 from common.stage import Bus
 from common.status import OK, WARN, StatusReporter
 from common.transport import SampleInfo, Wire
+from robot_side.base.covariance import OdometryCovariance
 from robot_side.base.loop import BaseLoop
 from robot_side.companion import Companion, companion_command
 from robot_side.camera.streamer import CameraStreamer
@@ -39,18 +42,25 @@ class RobotProcess:
         stages placed on the robot (``[placement]``) is started with them."""
         self.cfg = cfg
         self.devices = build_devices(cfg, config_path=config_path)
+        # Access control is applied where the robot listens; count what it refuses (before the session opens)
+        enforces = cfg.access_control.enabled and bool(cfg.zenoh.robot.listen)
+        self.acl_refusals = AclRefusals().install() if enforces else None
         self.wire = Wire.open(cfg, "robot")
         self.bus = Bus(self.wire)
         lidar = self.devices.lidar
         self.safety = SafetyLayer(cfg.safety, lidar_mount=lidar_mount(cfg.lidar) if lidar is not None else None)
         self.link = LinkGuard()  # after a workstation link loss, no motion until a fresh `resume`
         self.safety.add_gate(self.link.gate)
-        self.base_loop = BaseLoop(self.wire, self.devices.base, self.safety, cfg.base)
+        self.frames = RobotFrames.from_config(cfg)  # every frame id this robot publishes (common/ros/frames.py)
+        self.base_loop = BaseLoop(self.wire, self.devices.base, self.safety, cfg.base, frames=self.frames,
+                                  covariance=OdometryCovariance(cfg.base, cfg.roboclaw))
         self.streamer = CameraStreamer(self.wire, self.devices.source,
                                        Intrinsics.from_config(cfg.camera), ImageCodec.from_config(cfg.codecs),
-                                       fps=cfg.camera.fps, frame_id=cfg.camera.frame_id,
+                                       fps=cfg.camera.fps, frame_id=self.frames.color_optical,
+                                       depth_frame_id=self.frames.depth_optical,
                                        max_frames=cfg.camera_source.max_frames)
-        self.bus.produces(keys.COLOR, keys.DEPTH, keys.ODOM, keys.CAMERA_INFO, keys.SCAN)
+        self.bus.produces(keys.COLOR, keys.DEPTH, keys.ODOM, keys.TF, keys.TF_STATIC, keys.CAMERA_INFO,
+                          keys.DEPTH_CAMERA_INFO, keys.SCAN)
         self.wire.subscribe(keys.CMD_VEL, self._on_cmd_vel)
         self.wire.subscribe(keys.ESTOP, self._on_estop)
         s = cfg.safety
@@ -70,8 +80,10 @@ class RobotProcess:
         self.status.add(self._wire_status)
         if cfg.access_control.enabled:  # who is connected, and what each identity's grant lets it do here
             self.status.add(AccessStatus(self.wire.session, cfg.robot.namespace, grants_by_identity(cfg.access_control)))
+        if self.acl_refusals is not None:
+            self.status.add(self.acl_refusals.status)
         if self.devices.sim is not None:  # the simulator is the robot: publish its truth with every frame
-            self.devices.sim.on_truth = lambda truth: self.wire.publish(keys.SIM_TRUTH, truth)
+            self.devices.sim.on_truth = self._on_truth
             self.bus.produces(keys.SIM_TRUTH)
             self.status.add(self.devices.sim.status)
         self.cmd_vel_received = 0
@@ -86,7 +98,12 @@ class RobotProcess:
     def _on_estop(self, msg: Any, info: SampleInfo) -> None:
         self.safety.on_estop(bool(msg.data), time.monotonic(), "topic")
 
+    def _on_truth(self, truth: Any) -> None:
+        truth.header.frame_id = self.frames.color_optical  # its boxes are in the colour image
+        self.wire.publish(keys.SIM_TRUTH, truth)
+
     def _on_scan(self, scan: Any) -> None:
+        scan.header.frame_id = self.frames.laser  # the driver's own name, with the robot's prefix (tf)
         self.wire.publish(keys.SCAN, scan)
         if not hasattr(self.devices.lidar, "on_sector"):  # otherwise the arcs already went to safety
             self.safety.on_scan(scan, time.monotonic())
@@ -108,10 +125,14 @@ class RobotProcess:
 
     def start(self) -> "RobotProcess":
         self.wire.announce("robot")
+        self.wire.publish(keys.TF_STATIC, m.tf_message(static_transforms(self.cfg, self.frames, m.now_ns())))  # latched
         self.wire.watch_alive("workstation", self.link.on_alive)
         self.bus.connect()
         if self.companion is not None:
             self._start_companion()
+        if self.devices.sim is not None and self.cfg.sim.wait_for_workstation_s > 0:
+            # the base loop is the simulated world's clock: its scenario starts when a follower can follow
+            self._wait_alive("workstation", self.cfg.sim.wait_for_workstation_s)
         self.base_loop.start()
         if self.devices.lidar is not None:
             if hasattr(self.devices.lidar, "on_sector"):
@@ -128,12 +149,18 @@ class RobotProcess:
     def _start_companion(self) -> None:
         """Start the companion and wait (bounded) until it is alive, before the base loop — in the simulator
         the base loop is the world's clock, so the scenario starts when the stages placed here can follow."""
-        alive = threading.Event()
-        self.wire.watch_alive("companion", lambda _key, up: alive.set() if up else None)
         assert self.companion is not None
-        self.companion.start()
-        if not alive.wait(COMPANION_WAIT_S):
-            log.warning("the companion is not up after %.0f s; starting without waiting for it", COMPANION_WAIT_S)
+        self._wait_alive("companion", COMPANION_WAIT_S, start=self.companion.start)
+
+    def _wait_alive(self, role: str, timeout_s: float, *, start: Callable[[], None] | None = None) -> None:
+        """Wait (bounded) until a process of ``role`` announces itself (after calling ``start``, if given)."""
+        alive = threading.Event()
+        self.wire.watch_alive(role, lambda _key, up: alive.set() if up else None)
+        if start is not None:
+            start()
+        log.info("waiting up to %.0f s for the %s", timeout_s, role)
+        if not alive.wait(timeout_s):
+            log.warning("the %s is not up after %.0f s; starting without waiting for it", role, timeout_s)
 
     def stop(self) -> None:
         if self.companion is not None:

@@ -47,23 +47,6 @@ def test_stump_weight_equals_repeated_samples():
     np.testing.assert_allclose(a.predict_proba_many(X), b.predict_proba_many(X))
 
 
-def test_bank_lookahead_is_the_answer_after_learning():
-    rng = np.random.default_rng(4)
-    bank = StumpBank(6, 3, 3)
-    X, y = separable_stream(60, seed=2, n_classes=3)
-    X = np.concatenate([X, rng.random((60, 1))], axis=1)
-    for t in range(60):
-        bank.learn(X[t:t + 1], y[t:t + 1], rng.integers(0, 3, (1, 6)).astype(float))
-    x, c = np.array([[0.5, 0.2, np.nan]]), np.array([2])
-    table = bank.lookahead(x, c, np.array([0.0, 1.0, 4.0]))[0]          # (L, K)
-    for j, k in enumerate([0.0, 1.0, 4.0]):
-        copy = StumpBank(6, 3, 3)
-        copy._sums[:] = bank._sums
-        copy._refresh()
-        copy.learn(x, c, np.full((1, 6), k))
-        np.testing.assert_array_equal(table[:, j], copy.answers(x, c)[0])
-
-
 @pytest.mark.parametrize("make", [DecisionStump, Perceptron, GaussianNB, HoeffdingTree])
 @pytest.mark.parametrize("n_classes", [2, 3])
 def test_learners_learn_a_separable_stream(make, n_classes):

@@ -3,13 +3,13 @@
 The camera is level, so every image column is one horizontal ray and walls (vertical,
 floor to ceiling) cover one run of rows per column: the background is a column ray cast
 plus per-row floor/ceiling planes, rendered at 1/``background_scale`` resolution and
-upscaled. People are drawn at full resolution, far to near with a z-test: each is a stack
-of height bands of vertical elliptic cylinders (legs, hips, torso, arms, neck, head), so
-a band's depth and shading depend only on the column — cheap, and the shading (ambient,
-backlight from the sun, cylinder falloff, cloth folds) gives the color feature realistic
-variation. Depth then gets Astra-like noise (σ = k·z²), holes (random, more on black cloth
-and in sunlight), a projector shadow beside foreground edges, an invalid range, and now
-and then a large dropout; color gets sensor noise.
+upscaled, and kept for the last pose (the walls do not move: exact). People are
+articulated bodies drawn by robot_side.sim.people_layer with exact depth and ids; the depth
+image is what a structured-light sensor makes of the z-buffer (robot_side.sim.depth_sensor);
+color gets sensor noise and the optics' blur.
+
+What is rendered is the caller's choice (``render(..., color=..., depth=...)``): the ids and the
+views (the truth) always; color and depth only when asked, and the same pixels either way.
 
 Pixel convention: pixel i covers [i - 0.5, i + 0.5] with its centre at i, as the camera
 model's ``cx = (w - 1)/2`` assumes; boxes are in those continuous coordinates.
@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Sequence
 
 import cv2
 import numpy as np
@@ -27,8 +28,10 @@ from common.camera import Intrinsics
 from common.config.camera import CameraSection
 from robot_side.sim.floorplan import FloorPlan, Material, ray_segments
 from robot_side.sim.lighting import LightField
-from robot_side.sim.people import (HAIR, HEAD_BAND, HEAD_PART, N_BANDS, NECK_BAND, PART_BAND, PART_SLOT,
-                                   SHOULDER_BAND, PersonLook, PersonState, band_edges_m, parts_world)
+from robot_side.sim.people import PersonLook, PersonState, bodies_of
+from robot_side.sim.depth_sensor import NO_DEPTH_M, HoleChances, StructuredLight
+from robot_side.sim.people_layer import Crowd, PeopleLayer, PersonView
+from robot_side.sim.viewpoint import CameraPose
 from robot_side.sim.scenario import SensorSpec
 
 # Albedos of the building, and what the glass shows.
@@ -38,63 +41,50 @@ _FLOOR_ALBEDO, _CEILING_ALBEDO = (0.46, 0.44, 0.40), (0.78, 0.78, 0.76)
 _EXPOSURE_TARGET = 0.42  # mean radiance that maps to a well-exposed image
 _EXPOSURE_SMOOTH = 0.25
 _PAD = 48  # margin of the noise tiles, so each frame takes a random window
-_BASELINE_M = 0.075  # Astra IR projector to camera
-_NO_DEPTH = 1000.0  # depth given to glass in the z-buffer (behind everything, beyond the valid range)
 _RAD_SCALE = 100.0  # background radiance is kept as uint8/16 in hundredths
 _PLANE_CELL_M = 0.025
 _FOLDS = np.array([0.93, 0.98, 1.02, 1.07], dtype=np.float32)  # brightness of cloth folds
 _INV_CELL = 1.0 / _PLANE_CELL_M
 
 
-class _RowLimit:
-    """Half-width (m) allowed at a height: an ellipse for the head, a rounded top of the shoulders."""
-
-    SHOULDER_R = 0.07
-    bands = (SHOULDER_BAND, HEAD_BAND, HEAD_BAND + 1)
-
-    def __init__(self, edges: np.ndarray, head_w: float, shoulder_w: float) -> None:
-        self.chin, self.top = float(edges[HEAD_BAND]), float(edges[-1])
-        self.neck = float(edges[NECK_BAND])
-        self.head_w, self.shoulder_w = head_w * 1.05, shoulder_w
-
-    def __call__(self, h: np.ndarray) -> np.ndarray:
-        out = np.full(h.shape, np.inf)
-        hc, hh = (self.chin + self.top) / 2.0, (self.top - self.chin) / 2.0
-        head = (h >= self.chin) & (h < self.top)
-        out[head] = self.head_w * np.sqrt(np.clip(1.0 - ((h[head] - hc) / hh) ** 2, 0.0, 1.0)) + 0.01
-        r = self.SHOULDER_R
-        sh = (h >= self.neck - r) & (h < self.neck)
-        out[sh] = self.shoulder_w - r + np.sqrt(np.clip(r * r - (h[sh] - (self.neck - r)) ** 2, 0.0, None)) + 0.005
-        return out
+def _blur_radius(sigma: float) -> int:
+    """Half the kernel OpenCV's GaussianBlur picks for 8-bit images at this sigma."""
+    return (int(round(sigma * 3 * 2 + 1)) | 1) // 2 if sigma > 0 else 0
 
 
-@dataclass
-class PersonView:
-    """Where one person landed in the image."""
+class _Windows:
+    """Color regions: their pixel bounds, the larger windows whose pixels they depend on, and a mask of those."""
 
-    index: int
-    distance_m: float  # forward distance of the body's centre from the camera
-    full_box: tuple[float, float, float, float]  # unclipped silhouette box (0s when behind the camera)
-    full_px: int  # silhouette pixels if nothing occluded it and the image were unbounded
-    box: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    visible_px: int = 0
-    in_image_px: int = 0  # silhouette pixels inside the image, occluded or not
+    def __init__(self, regions: Sequence[tuple[int, int, int, int]], width: int, height: int, margin: int) -> None:
+        self.regions, self.work = [], []
+        self.mask = np.zeros((height, width), dtype=bool)
+        for u0, v0, u1, v1 in regions:
+            c0, r0, c1, r1 = max(int(u0), 0), max(int(v0), 0), min(int(u1), width), min(int(v1), height)
+            if c1 <= c0 or r1 <= r0:
+                continue
+            self.regions.append((r0, r1, c0, c1))
+            work = (max(r0 - margin, 0), min(r1 + margin, height), max(c0 - margin, 0), min(c1 + margin, width))
+            self.work.append(work)
+            self.mask[work[0]:work[1], work[2]:work[3]] = True
 
-    @property
-    def in_image(self) -> float:
-        return min(1.0, self.in_image_px / self.full_px) if self.full_px else 0.0
 
-    @property
-    def visibility(self) -> float:
-        return min(1.0, self.visible_px / self.full_px) if self.full_px else 0.0
+@dataclass(frozen=True)
+class _Background:
+    """Walls, floor and ceiling from one pose, at 1/background_scale resolution."""
+
+    radiance: np.ndarray  # (bh, bw, 3) uint8, radiance x _RAD_SCALE
+    z: np.ndarray         # (bh, bw) float32 m (NO_DEPTH_M: glass)
+    veil: np.ndarray      # (bw,) glare per column
+    hole: np.ndarray      # (bw,) uint8 depth hole probability x 255 per column
+    mean_radiance: float  # what the auto exposure sees
 
 
 @dataclass
 class Rendered:
-    """One rendered frame."""
+    """One rendered frame (``color`` / ``depth_mm`` are None when they were not asked for)."""
 
-    color: np.ndarray  # (H, W, 3) uint8 BGR
-    depth_mm: np.ndarray  # (H, W) uint16, 0 = invalid
+    color: np.ndarray | None  # (H, W, 3) uint8 BGR
+    depth_mm: np.ndarray | None  # (H, W) uint16, 0 = invalid
     ids: np.ndarray  # (H, W) int16 person index, -1 = no person
     views: list[PersonView]
     exposure: float
@@ -123,7 +113,6 @@ class Renderer:
         self._row_z = np.minimum(np.minimum(z_floor, z_ceil), 200.0).astype(np.float32)
         self._row_floor = btan_v > 0
         self._btan_v = btan_v.astype(np.float32)
-        self._tan_u = ((np.arange(self.W) - k.cx) / k.fx)
         self._wall_albedo = np.zeros((len(Material), 3), dtype=np.float32)
         for mat, rgb in _WALL_ALBEDO.items():
             self._wall_albedo[mat] = rgb[::-1]
@@ -133,8 +122,11 @@ class Renderer:
         self._col_index = np.broadcast_to(np.arange(self.bw, dtype=np.float32)[None, :], (self.bh, self.bw))
         self._gain = 1.0
         self._exposure_primed = False
+        self.people = PeopleLayer(self.intr, light)
         self._build_plane_raster()
         self._make_noise_tiles(seed)
+        self.depth_sensor = StructuredLight(self.intr, sensors, seed=seed, noise=noise)
+        self._cached: tuple[tuple[float, float, float], _Background] | None = None
 
     # -- noise tiles ------------------------------------------------------------------------
     def _make_noise_tiles(self, seed: int) -> None:
@@ -144,50 +136,98 @@ class Renderer:
         n = rng.normal(0.0, self.sensors.color_noise, size=(*shape, 3)).round()
         self._noise_pos = np.clip(n, 0, 255).astype(np.uint8)
         self._noise_neg = np.clip(-n, 0, 255).astype(np.uint8)
-        dn = cv2.blur(rng.normal(size=shape).astype(np.float32), (3, 3)) * 3.0  # ~unit std, 3-px blobs
-        self._depth_noise = (dn * self.sensors.depth_sigma_k).astype(np.float32)
-        self._uniform = rng.integers(0, 256, size=shape, dtype=np.uint8)
 
     # -- the frame ----------------------------------------------------------------------------
     def render(self, pose: tuple[float, float, float], looks: list[PersonLook], states: list[PersonState],
-               frame: int) -> Rendered:
-        """Render the view from the robot pose (x, y, yaw) with people in the given states."""
+               frame: int, *, color: bool = True, depth: bool = True,
+               color_regions: Sequence[tuple[int, int, int, int]] | None = None,
+               depth_regions: Sequence[tuple[int, int, int, int]] | None = None) -> Rendered:
+        """Render the view from the robot pose (x, y, yaw) with people in the given states.
+
+        The id buffer and the people's views (the truth) are always made; ``color`` and ``depth`` say whether
+        to make those images too (None in the result when not). ``color_regions`` — boxes (u0, v0, u1, v1),
+        pixel bounds with u1, v1 exclusive — asks for the color only there: inside them it is the same as a
+        full render's, outside it is black; ``depth_regions`` the same for the depth (0 outside). What is made
+        does not depend on what else is asked for: the same frame gives the same pixels either way."""
         rng = np.random.default_rng([self.seed, frame, 0xF4A3E])
+        noise_at = rng.integers(0, _PAD, size=2)  # drawn first, whatever is rendered, so frames stay the same
         cam = np.array(pose[:2], dtype=np.float64)
         fwd = np.array([math.cos(pose[2]), math.sin(pose[2])])
-        right = np.array([fwd[1], -fwd[0]])
-        rad, zb, veil, hole_col = self._background(cam, fwd, right)
-        gain = self._expose(rad)
-        color = cv2.resize(cv2.convertScaleAbs(rad, alpha=gain * 255.0 / _RAD_SCALE), (self.W, self.H),
-                           interpolation=cv2.INTER_LINEAR)
-        depth = cv2.resize(zb, (self.W, self.H), interpolation=cv2.INTER_NEAREST)
+        bg = self._background_of(pose)
+        gain = self._expose(bg.mean_radiance)
+        zb = cv2.resize(bg.z, (self.W, self.H), interpolation=cv2.INTER_NEAREST)
+        img = None
+        if color:
+            img = cv2.resize(cv2.convertScaleAbs(bg.radiance, alpha=gain * 255.0 / _RAD_SCALE), (self.W, self.H),
+                             interpolation=cv2.INTER_LINEAR)
         ids = np.full((self.H, self.W), -1, dtype=np.int16)
-        hole_full = np.repeat(hole_col, self.bs)[: self.W]
-        veil_full = np.repeat(veil, self.bs)[: self.W]
-        hole_p = np.ascontiguousarray(np.broadcast_to(hole_full, (self.H, self.W)))
-        order = sorted(range(len(states)), key=lambda i: -float((np.array([states[i].x, states[i].y]) - cam) @ fwd))
-        views: list[PersonView] = []
-        drawn: list[tuple[PersonView, slice, slice]] = []
-        for i in order:
-            view, rows, cols = self._person(i, looks[i], states[i], cam, fwd, right, color, depth, ids, hole_p,
-                                            veil_full, gain)
-            views.append(view)
-            if rows is not None:
-                drawn.append((view, rows, cols))
-        for view, rows, cols in drawn:
-            self._measure(view, ids[rows, cols], rows, cols)
-        views.sort(key=lambda v: v.index)
-        depth_mm = self._depth_out(depth, ids, hole_p, drawn, rng)
-        if self.noise and self.sensors.color_noise > 0:
-            dy, dx = rng.integers(0, _PAD, size=2)
-            cv2.add(color, self._noise_pos[dy:dy + self.H, dx:dx + self.W], dst=color)
-            cv2.subtract(color, self._noise_neg[dy:dy + self.H, dx:dx + self.W], dst=color)
-        return Rendered(color, depth_mm, ids, views, gain)
+        veil_full = np.repeat(bg.veil, self.bs)[: self.W]
+        campose = CameraPose(float(cam[0]), float(cam[1]), self.cam_h, fwd)
+        palettes = np.stack([look.palette_bgr for look in looks]) if looks else np.zeros((0, 5, 3), np.float32)
+        positions = np.array([[st.x, st.y] for st in states]).reshape(-1, 2)
+        crowd = self.people.crowd(bodies_of(looks, states), palettes, positions)
+        z = zb.copy() if depth else None
+        windows = None if color_regions is None else _Windows(color_regions, self.W, self.H,
+                                                               _blur_radius(self.sensors.color_blur_px) + 2)
+        views = self.people.draw(campose, crowd, zb, color=img, depth=z, ids=ids, gain=gain, veil=veil_full,
+                                 color_mask=None if windows is None else windows.mask)
+        depth_mm = None
+        if depth:
+            depth_mm = self.depth_sensor.measure(z, self._hole_chances(bg, ids, looks, crowd, views), rng,
+                                                 depth_regions)
+        if img is not None:
+            img = self._camera(img, noise_at, windows)
+        return Rendered(img, depth_mm, ids, views, gain)
 
-    def _expose(self, rad: np.ndarray) -> float:
+    def _camera(self, img: np.ndarray, noise_at: np.ndarray, windows: "_Windows | None") -> np.ndarray:
+        """Sensor noise, then the optics' blur; over the whole image or only the asked-for windows."""
+        dy, dx = noise_at
+        noisy = self.noise and self.sensors.color_noise > 0
+        blur = self.sensors.color_blur_px
+        if windows is None:
+            if noisy:
+                cv2.add(img, self._noise_pos[dy:dy + self.H, dx:dx + self.W], dst=img)
+                cv2.subtract(img, self._noise_neg[dy:dy + self.H, dx:dx + self.W], dst=img)
+            return cv2.GaussianBlur(img, (0, 0), blur) if blur > 0 else img
+        out = np.zeros_like(img)
+        for (r0, r1, c0, c1), (w0, w1, x0, x1) in zip(windows.regions, windows.work):
+            crop = img[w0:w1, x0:x1].copy()  # the region and a margin: the blur reads that far
+            if noisy:
+                cv2.add(crop, self._noise_pos[dy + w0:dy + w1, dx + x0:dx + x1], dst=crop)
+                cv2.subtract(crop, self._noise_neg[dy + w0:dy + w1, dx + x0:dx + x1], dst=crop)
+            if blur > 0:
+                crop = self._blur_window(crop, (w0, w1, x0, x1))
+            out[r0:r1, c0:c1] = crop[r0 - w0:r1 - w0, c0 - x0:c1 - x0]
+        return out
+
+    def _blur_window(self, crop: np.ndarray, window: tuple[int, int, int, int]) -> np.ndarray:
+        """The blur of a window as the whole image's blur gives it inside (the image's own border reflects)."""
+        w0, w1, x0, x1 = window
+        r = _blur_radius(self.sensors.color_blur_px)
+        # Where the window is the image's border, reflect as the full image does; elsewhere the margin is real.
+        pad = (r if w0 == 0 else 0, r if w1 == self.H else 0, r if x0 == 0 else 0, r if x1 == self.W else 0)
+        padded = cv2.copyMakeBorder(crop, *pad, cv2.BORDER_REFLECT_101)
+        blurred = cv2.GaussianBlur(padded, (0, 0), self.sensors.color_blur_px)
+        return blurred[pad[0]:pad[0] + crop.shape[0], pad[2]:pad[2] + crop.shape[1]]
+
+    def _hole_chances(self, bg: "_Background", ids: np.ndarray, looks: list[PersonLook], crowd: Crowd,
+                      views: list[PersonView]) -> HoleChances:
+        """The chance that too little IR comes back: the background's per column, and each person's by the
+        darkness of their clothes and the sun where they stand."""
+        sens = self.sensors
+        people = []
+        for v in views:
+            if v.visible_px:
+                p = sens.depth_holes + sens.depth_sun_holes * min(float(crowd.sun[v.index]), 1.0) \
+                    + sens.depth_dark_holes * looks[v.index].darkness
+                u0, v0, u1, v1 = (int(c + 0.5) for c in v.box)
+                people.append(((slice(v0, v1), slice(u0, u1)), v.index, int(np.clip(255.0 * p, 0, 255))))
+        return HoleChances(np.repeat(bg.hole, self.bs)[: self.W], ids, people)
+
+    def _expose(self, mean: float) -> float:
+        """The camera's gain for a view of this mean radiance: auto exposure, smoothed over frames."""
         if not self.light.levels.auto_exposure:
             return 1.0
-        mean = float(rad[::2, ::2].mean()) / _RAD_SCALE
         want = float(np.clip(_EXPOSURE_TARGET / max(mean, 1e-3), 0.35, 2.5))
         if not self._exposure_primed:
             self._gain, self._exposure_primed = want, True
@@ -221,6 +261,16 @@ class Renderer:
         atlas[ny:2 * ny, :nx] = np.clip(ceiling * _RAD_SCALE, 0, 255)
         self._atlas = atlas
         self._atlas_n = (nx, ny)
+
+    def _background_of(self, pose: tuple[float, float, float]) -> "_Background":
+        """The background of a pose; the last one is kept, as the walls do not move (exact, not approximate)."""
+        key = (float(pose[0]), float(pose[1]), float(pose[2]))
+        if self._cached is None or self._cached[0] != key:
+            cam = np.array(key[:2])
+            fwd = np.array([math.cos(key[2]), math.sin(key[2])])
+            rad, zb, veil, hole = self._background(cam, fwd, np.array([fwd[1], -fwd[0]]))
+            self._cached = (key, _Background(rad, zb, veil, hole, float(rad[::2, ::2].mean()) / _RAD_SCALE))
+        return self._cached[1]
 
     def _background(self, cam: np.ndarray, fwd: np.ndarray, right: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -273,162 +323,8 @@ class Renderer:
         if veil.any():  # glare over the floor and ceiling too
             v8 = np.clip(veil * _RAD_SCALE, 0, 255).astype(np.uint8)
             cv2.add(rad, np.ascontiguousarray(np.broadcast_to(v8[None, :, None], rad.shape)), dst=rad)
-        zb = np.where(is_wall, np.where(glass, _NO_DEPTH, t32)[None, :], self._row_z[:, None]).astype(np.float32)
+        zb = np.where(is_wall, np.where(glass, NO_DEPTH_M, t32)[None, :], self._row_z[:, None]).astype(np.float32)
         # Depth holes per column: base rate plus IR washed out where the sun is strong.
         sens = self.sensors
         hole_col = np.clip(sens.depth_holes + sens.depth_sun_holes * np.minimum(sun_w, 1.0), 0, 1)
         return rad, zb, veil, (hole_col * 255).astype(np.uint8)
-
-    # -- people -------------------------------------------------------------------------------
-    def _person(self, index: int, look: PersonLook, st: PersonState, cam: np.ndarray, fwd: np.ndarray,
-                right: np.ndarray, color: np.ndarray, depth: np.ndarray, ids: np.ndarray, hole_p: np.ndarray,
-                veil: np.ndarray, gain: float) -> tuple[PersonView, slice | None, slice | None]:
-        k = self.intr
-        rel0 = np.array([st.x, st.y]) - cam
-        z0 = float(rel0 @ fwd)
-        none = PersonView(index, z0, (0.0, 0.0, 0.0, 0.0), 0)
-        if z0 < 0.25:
-            return none, None, None
-        centres, er, ef, a, b = parts_world(look, st)
-        rel = centres - cam
-        zc, xc = rel @ fwd, rel @ right
-        if zc.min() < 0.1:
-            return none, None, None
-        dist = np.hypot(rel[:, 0], rel[:, 1])
-        vd = rel / dist[:, None]
-        perp = np.stack([-vd[:, 1], vd[:, 0]], axis=1)
-        w = np.hypot(a * (perp @ er), b * (perp @ ef))
-        half_depth = np.hypot(a * (vd @ er), b * (vd @ ef))
-        u_lo = k.cx + k.fx * (xc - w) / zc
-        u_hi = k.cx + k.fx * (xc + w) / zc
-        c0, c1 = int(math.ceil(u_lo.min() - 0.5)), int(math.floor(u_hi.max() + 0.5))
-        edges = band_edges_m(look, st)
-        v_edges = k.cy + k.fy * (self.cam_h - edges) / z0  # decreasing with height
-        r0, r1 = int(math.ceil(v_edges[-1])), int(math.floor(v_edges[0]))
-        full_box = (c0 - 0.5, v_edges[-1], c1 + 0.5, v_edges[0])
-        if c1 < c0 or r1 < r0:
-            return none, None, None
-        # Column profiles of every part over the unclipped columns.
-        uu = np.arange(c0, c1 + 1)
-        tan = (uu - k.cx) / k.fx
-        q = (tan[None, :] * zc[:, None] - xc[:, None]) / w[:, None]  # (K, C) lateral position in half-widths
-        inside = np.abs(q) < 1.0
-        cosq = np.sqrt(np.clip(1.0 - q * q, 0.0, 1.0))
-        dk = np.where(inside, zc[:, None] - half_depth[:, None] * cosq, np.inf)
-        # Shading: ambient with cylinder falloff, plus the sun on the side that faces it.
-        amb, sun = self.light.at(np.array(st.x), np.array(st.y))
-        to_sun = self.light.to_sun
-        lx, lz = float(to_sun @ right), float(to_sun @ fwd)
-        sun_term = float(sun) * np.maximum(0.0, q * lx - cosq * lz)
-        amb_term = float(amb) * (0.55 + 0.45 * cosq)
-        slots = PART_SLOT.copy()
-        if float(vd[HEAD_PART] @ ef) > 0.2:  # seen from behind: the head is hair
-            slots[HEAD_PART] = HAIR
-        alb = look.palette_bgr[slots]  # (K, 3)
-        part_rad = alb[:, None, :] * (amb_term[..., None] * self.light.artificial_bgr
-                                      + sun_term[..., None] * self.light.sun_bgr)  # (K, C, 3)
-        # Per band, the nearest part in each column.
-        member = PART_BAND[None, :] == np.arange(N_BANDS)[:, None]  # (B, K)
-        db = np.where(member[:, :, None], dk[None, :, :], np.inf)  # (B, K, C)
-        kbest = np.argmin(db, axis=1)  # (B, C)
-        cidx = np.arange(len(uu))[None, :]
-        band_depth = np.concatenate([db[np.arange(N_BANDS)[:, None], kbest, cidx], np.full((1, len(uu)), np.inf)])
-        band_rad = np.concatenate([part_rad[kbest, cidx], np.zeros((1, len(uu), 3))]).astype(np.float32)
-        # Round the head and the shoulders: a half-width limit per row, relative to the body's axis.
-        lat = tan * z0 - float(rel0 @ right)
-        covered = np.isfinite(band_depth[:N_BANDS])
-        shoulder_w = float(np.abs(lat[covered[SHOULDER_BAND]]).max()) if covered[SHOULDER_BAND].any() else 0.0
-        limit = _RowLimit(edges, float(w[HEAD_PART]), shoulder_w)
-        fl = np.floor(v_edges)
-        band_rows = fl[:-1] - fl[1:]  # rows per band, unclipped: i in (v_edges[b+1], v_edges[b]]
-        full_px = int(np.sum(band_rows * covered.sum(axis=1)))
-        for band in limit.bands:
-            rows_b = np.arange(fl[band + 1] + 1, fl[band] + 1)
-            absl = np.sort(np.abs(lat[covered[band]]))
-            inside_n = np.searchsorted(absl, limit(self.cam_h - (rows_b - k.cy) * z0 / k.fy))
-            full_px -= int(len(absl) * len(rows_b) - inside_n.sum())
-        view = PersonView(index, z0, full_box, full_px)
-        # Clip to the image.
-        rr0, rr1, cc0, cc1 = max(r0, 0), min(r1, self.H - 1), max(c0, 0), min(c1, self.W - 1)
-        if rr1 < rr0 or cc1 < cc0:
-            return view, None, None
-        rows_v = np.arange(rr0, rr1 + 1)
-        h_rows = self.cam_h - (rows_v - k.cy) * z0 / k.fy
-        band_of_row = np.searchsorted(edges, h_rows, side="right") - 1
-        band_of_row = np.where((band_of_row >= 0) & (band_of_row < N_BANDS), band_of_row, N_BANDS)
-        cs = slice(cc0 - c0, cc1 - c0 + 1)
-        d_roi = band_depth[:, cs].astype(np.float32)[band_of_row]
-        rows, cols = slice(rr0, rr1 + 1), slice(cc0, cc1 + 1)
-        zview = depth[rows, cols]
-        m = np.abs(lat[cs])[None, :] < limit(h_rows)[:, None]
-        m &= np.isfinite(d_roi)
-        view.in_image_px = int(np.count_nonzero(m))
-        m &= d_roi < zview
-        if not m.any():
-            return view, rows, cols
-        # Colors: one small table per (band, fold level) and column, so the ROI is a single uint8 gather.
-        # Cloth folds shade rows in bands of ~7 cm, fixed to the body, on top of the cylinder shading.
-        fold = 0.5 + 0.5 * np.sin(2.0 * np.pi * (h_rows - edges[0]) / 0.14 + 1.7 * index)
-        sub_of_row = band_of_row * _FOLDS.size + np.minimum((fold * _FOLDS.size).astype(np.intp), _FOLDS.size - 1)
-        table = (band_rad[:, None, cs, :] * _FOLDS[None, :, None, None] + veil[None, None, cols, None]) * (gain * 255.0)
-        table = np.clip(table, 0, 255).astype(np.uint8).reshape(-1, cc1 - cc0 + 1, 3)
-        np.copyto(zview, d_roi, where=m)
-        np.copyto(ids[rows, cols], np.int16(index), where=m)
-        np.copyto(color[rows, cols], table[sub_of_row], where=m[..., None])
-        sens = self.sensors  # IR return of this body: washed out by sun, swallowed by black cloth
-        p_hole = sens.depth_holes + sens.depth_sun_holes * min(float(sun), 1.0) + sens.depth_dark_holes * look.darkness
-        np.copyto(hole_p[rows, cols], np.uint8(min(255, int(255 * p_hole))), where=m)
-        return view, rows, cols
-
-    def _measure(self, view: PersonView, ids_roi: np.ndarray, rows: slice, cols: slice) -> None:
-        """Visible box and pixel count of a person from the final id buffer."""
-        mask = ids_roi == view.index
-        n = int(mask.sum())
-        view.visible_px = n
-        if n == 0:
-            return
-        ry = np.flatnonzero(mask.any(axis=1))
-        cx = np.flatnonzero(mask.any(axis=0))
-        view.box = (cols.start + cx[0] - 0.5, rows.start + ry[0] - 0.5, cols.start + cx[-1] + 0.5,
-                    rows.start + ry[-1] + 0.5)
-
-    # -- depth ---------------------------------------------------------------------------------
-    def _depth_out(self, z: np.ndarray, ids: np.ndarray, hole_p: np.ndarray,
-                   drawn: list[tuple[PersonView, slice, slice]], rng: np.random.Generator) -> np.ndarray:
-        sens = self.sensors
-        if not self.noise:
-            z = np.where(z >= _NO_DEPTH, 0.0, z)
-            return np.clip(z * 1000.0 + 0.5, 0, 65535).astype(np.uint16)
-        dy, dx = rng.integers(0, _PAD, size=2)
-        noisy = z * z
-        noisy *= self._depth_noise[dy:dy + self.H, dx:dx + self.W]
-        z = noisy.__iadd__(z)
-        invalid = (z < sens.depth_min_m) | (z > sens.depth_max_m)
-        dy, dx = rng.integers(0, _PAD, size=2)
-        invalid |= self._uniform[dy:dy + self.H, dx:dx + self.W] < hole_p
-        if sens.depth_shadow:
-            self._shadows(z, ids, drawn, invalid)
-        if rng.random() < sens.depth_dropout:
-            h, w = int(self.H * rng.uniform(0.3, 0.8)), int(self.W * rng.uniform(0.3, 0.8))
-            y0, x0 = int(rng.integers(0, self.H - h + 1)), int(rng.integers(0, self.W - w + 1))
-            invalid[y0:y0 + h, x0:x0 + w] = True
-        np.copyto(z, 0.0, where=invalid)
-        return (z * 1000.0 + 0.5).astype(np.uint16)
-
-    def _shadows(self, z: np.ndarray, ids: np.ndarray, drawn: list[tuple[PersonView, slice, slice]],
-                 invalid: np.ndarray) -> None:
-        """The projector, 7.5 cm to the side, casts an IR shadow on the background right of a person."""
-        for view, rows, cols in drawn:
-            if view.visible_px == 0:
-                continue
-            far = view.distance_m + 1.0
-            width = int(self.intr.fx * _BASELINE_M * (1.0 / view.distance_m - 1.0 / far))
-            if width < 1:
-                continue
-            c1 = min(self.W, cols.stop + width)
-            mask = (ids[rows, cols.start:c1] == view.index).astype(np.uint8)
-            kernel = np.ones((1, 2 * width + 1), dtype=np.uint8)
-            kernel[0, width + 1:] = 0  # extend to the right only
-            grown = cv2.dilate(mask, kernel, anchor=(width, 0)).astype(bool)
-            shadow = grown & (mask == 0) & (z[rows, cols.start:c1] > view.distance_m + 0.3)
-            invalid[rows, cols.start:c1] |= shadow

@@ -16,7 +16,11 @@ from workstation_side.tracking.tracker import Track
 
 @dataclass
 class PerceptionTiming:
-    """What perception itself cost: frames, wall and CPU seconds inside ``handle`` (no decoding, no simulator)."""
+    """What perception itself cost: frames, wall and CPU seconds inside ``handle`` (no decoding, no simulator).
+
+    CPU is the process's (``time.process_time``, every thread): onnxruntime infers on threads of its
+    own, which the calling thread's clock would miss. Whatever else the process runs meanwhile counts too.
+    """
 
     frames: int = 0
     wall_s: float = 0.0

@@ -99,13 +99,13 @@ class PerceptionStage:
         return self._timed(msg)
 
     def _timed(self, frame: CameraFrame) -> list[Output]:
-        w0, c0 = time.perf_counter(), time.thread_time()
+        w0, c0 = time.perf_counter(), time.process_time()
         out = self._frame(frame)
         if out:
             t = self.timing
             t.frames += 1
             t.wall_s += time.perf_counter() - w0
-            t.cpu_s += time.thread_time() - c0
+            t.cpu_s += time.process_time() - c0
         return out
 
     def _detect(self, frame: CameraFrame) -> Detections | None:

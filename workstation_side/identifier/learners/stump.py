@@ -1,4 +1,4 @@
-"""Online weighted decision stumps, stored as one bank so a whole ensemble is vectorised.
+"""Online weighted decision stumps, stored as one bank so a whole ensemble is learnt and queried at once.
 
 A stump looks at ONE feature. For every feature it keeps, per class, the weighted count, sum
 and sum of squares of the values it was shown. With a variance pooled over the classes the
@@ -8,113 +8,129 @@ decision is a single threshold between the class means (the online stump of Grab
 separates the classes best so far, by Fisher's ratio (between-class over pooled within-class
 scatter), which the kept sums give in closed form — nothing else has to be remembered.
 
-:class:`StumpBank` holds L such stumps in (L, F, C) arrays, so an ensemble's answers for a
-whole frame are a handful of numpy operations. Exact OzaBoost needs, per sample, each
-learner's answer *after* it learnt k copies of the sample before it can draw the next
-learner's k; :meth:`StumpBank.lookahead` gives those for all learners and several k at once.
+:class:`StumpBank` holds L such stumps as one (3, C, F, L) array of sums. Its loops — choosing each
+stump's feature, a stump's answer, learning, and for two classes scoring a frame — are compiled
+(:mod:`.stump_kernels`), so a frame of a few people costs a few calls, whatever L; with two classes a
+stump's answer is a log-odds linear in its feature, bias + slope·(x − mid).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from workstation_side.identifier.learners import stump_kernels as kernels
 from workstation_side.identifier.learners.base import FeatureVector, OnlineClassifier, as_matrix, as_vector, softmax
 
 ABSTAIN, WRONG, RIGHT = 0, -1, 1
 
 
-def _fisher(w: np.ndarray, s1: np.ndarray, s2: np.ndarray, var_floor: float) -> tuple[np.ndarray, ...]:
-    """Means (..., C), pooled variance (...), Fisher ratio (...) and total weight (...) from sums."""
-    pos = w > 0
-    mu = s1 / np.where(pos, w, 1.0)
-    wtot = w.sum(axis=-1)
-    safe_tot = np.where(wtot > 0, wtot, 1.0)
-    within = np.where(pos, s2 - s1 * mu, 0.0).sum(axis=-1)
-    var = np.maximum(within / safe_tot, var_floor)
-    grand = s1.sum(axis=-1) / safe_tot
-    between = (w * (mu - grand[..., None]) ** 2).sum(axis=-1) / safe_tot
-    return mu, var, np.where(wtot > 0, between / var, -1.0), wtot
+@dataclass(frozen=True)
+class BinaryScores:
+    """What a two-class bank said about a frame (:meth:`StumpBank.score_frame`): each stump's log-odds of class 1
+    (N, L), and which stumps could answer (N, L): a known feature and something learnt. :meth:`StumpBank.answers`
+    on the same frame reuses it."""
+
+    X: np.ndarray
+    log_odds: np.ndarray
+    able: np.ndarray
 
 
 class StumpBank:
-    """L online decision stumps over F features and C classes, learnt and queried together."""
+    """L online decision stumps over F features and C classes, learnt and queried together.
+
+    The sums are one (3, C, F, L) array — Σ weight, Σ w·x, Σ w·x² per class, feature and learner
+    (``w``, ``s1``, ``s2`` are views of shape (C, F, L)).
+    """
 
     def __init__(self, n_learners: int, n_features: int, n_classes: int = 2, *, var_floor: float = 1e-4) -> None:
         self.shape = (n_learners, n_features, n_classes)
         self.var_floor = var_floor
-        self._sums = np.zeros((3,) + self.shape)   # weight, Σ w·x, Σ w·x² per (learner, feature, class)
-        self.w, self.s1, self.s2 = self._sums      # views
+        self._stats = np.zeros((3, n_classes, n_features, n_learners))
+        self.w, self.s1, self.s2 = self._stats            # views
         self._rows = np.arange(n_learners)
+        self._f = np.zeros(n_learners, dtype=np.intp)
+        self._var_f = np.ones(n_learners)
+        self._params = np.zeros((4, n_learners))  # bias, slope, mid (two classes), weight seen
         self._refresh()
 
     @property
     def n_learners(self) -> int:
         return self.shape[0]
 
+    @property
+    def binary(self) -> bool:
+        return self.shape[2] == 2
+
+    @property
+    def sums(self) -> np.ndarray:
+        """The sums (3, C, F, L) themselves, for compiled learning loops (:mod:`..boosting.oza_kernels`); call
+        :meth:`settle` after changing them."""
+        return self._stats
+
+    # -- what answers need ------------------------------------------------------------------------
     def _refresh(self) -> None:
-        """Recompute what answers need (chosen feature, its class means and width) after learning."""
-        mu, var, ratio, wtot = _fisher(self.w, self.s1, self.s2, self.var_floor)
-        self._f = np.argmax(ratio, axis=1)
-        r, f = self._rows, self._f
-        with np.errstate(divide="ignore"):
-            self._logw_f = np.log(self.w[r, f])
-        self._mu_f = mu[r, f]
-        self._inv2var_f = 0.5 / var[r, f]
-        self._seen_f = wtot[r, f] > 0
+        """Recompute what answers need (each stump's chosen feature and its parameters) after learning."""
+        kernels.choose(self._stats, self.var_floor, self._f, self._var_f, self._params)
+        self._general = None
+
+    def settle(self) -> None:
+        """Make answers reflect sums changed in place."""
+        self._refresh()
 
     def chosen_features(self) -> np.ndarray:
         """The feature each stump currently answers with, shape (L,)."""
         return self._f.copy()
 
+    # -- answers ----------------------------------------------------------------------------------
     def proba(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-learner class probabilities (N, L, C) and which learners could answer (N, L)."""
+        if self._general is None:  # log w_c, μ_c, 1/(2σ²) of each stump's chosen feature
+            w, s1 = self.w[:, self._f, self._rows], self.s1[:, self._f, self._rows]
+            with np.errstate(divide="ignore"):
+                self._general = (np.log(w).T, (s1 / np.maximum(w, kernels.TINY)).T, 0.5 / self._var_f)
+        logw, mu, inv2var = self._general
         xm = X[:, self._f]                                                   # (N, L)
-        valid = self._seen_f & ~np.isnan(xm)
-        d = np.where(valid, xm, 0.0)[..., None] - self._mu_f
-        p = softmax(self._logw_f - d * d * self._inv2var_f[:, None])
+        valid = (self._params[3] > 0) & np.isfinite(xm)
+        d = np.where(valid, xm, 0.0)[..., None] - mu
+        p = softmax(logw - d * d * inv2var[:, None])
         return np.where(valid[..., None], p, 1.0 / self.shape[2]), valid
 
-    def answers(self, X: np.ndarray, Y: np.ndarray, proba: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
-        """RIGHT/WRONG/ABSTAIN of every learner on every sample as the bank is now, (S, L) int8."""
-        p, valid = proba if proba is not None else self.proba(X)
-        right = np.argmax(p, axis=-1) == np.asarray(Y).reshape(-1, 1)
-        return np.where(valid, np.where(right, RIGHT, WRONG), ABSTAIN).astype(np.int8)
+    def score_frame(self, X: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray, BinaryScores]:
+        """Two classes: P(class 1) of every row of X as Σ_l α_l p_l / Σ_l α_l over the stumps that answered (½
+        where none did), and what each stump said."""
+        X = np.ascontiguousarray(X, dtype=np.float64)
+        N, L = len(X), self.shape[0]
+        log_odds, able, p1 = np.empty((N, L)), np.empty((N, L), dtype=np.bool_), np.empty(N)
+        kernels.score_two_class(X, self._f, self._params, np.ascontiguousarray(alpha, dtype=np.float64),
+                                log_odds, able, p1)
+        return p1, BinaryScores(X, log_odds, able)
 
-    def lookahead(self, X: np.ndarray, Y: np.ndarray, ks: np.ndarray, learners: np.ndarray | None = None) -> np.ndarray:
-        """RIGHT/WRONG/ABSTAIN of each learner on sample s after it learnt (X[s], Y[s]) with weight k.
+    def answers(self, X: np.ndarray, Y: np.ndarray, scores: BinaryScores | None = None) -> np.ndarray:
+        """RIGHT/WRONG/ABSTAIN of every learner on every sample as the bank is now, (S, L) int8.
 
-        ``X`` (S, F), ``Y`` (S,), ``ks`` (K,). Returns int8 (S, L', K) for the selected learners
-        (all by default); every sample is judged alone against the bank as it is. Nothing changes.
-        """
-        X = np.atleast_2d(X)
-        Y = np.asarray(Y, dtype=np.intp).reshape(-1)
-        sel = slice(None) if learners is None else np.asarray(learners)
-        known = ~np.isnan(X)
-        x0 = np.where(known, X, 0.0)[:, None, None, :, None]                 # (S, 1, 1, F, 1)
-        k = np.asarray(ks, dtype=np.float64)[None, :, None, None, None]      # (1, K, 1, 1, 1)
-        onehot = (np.arange(self.shape[2]) == Y[:, None])[:, None, None, None, :]
-        add = k * known[:, None, None, :, None] * onehot                     # (S, K, 1, F, C)
-        w, s1, s2 = self.w[sel] + add, self.s1[sel] + add * x0, self.s2[sel] + add * x0 * x0
-        mu, var, ratio, wtot = _fisher(w, s1, s2, self.var_floor)           # (S, K, L, F[, C])
-        f = np.argmax(ratio, axis=-1)[..., None]                             # (S, K, L, 1)
-        with np.errstate(divide="ignore"):
-            logits = np.log(w) - (x0 - mu) ** 2 / (2.0 * var[..., None])
-        right = np.take_along_axis(np.argmax(logits, axis=-1), f, -1)[..., 0] == Y[:, None, None]
-        able = np.take_along_axis(known[:, None, None, :] & (wtot > 0), f, -1)[..., 0]
-        out = np.where(able, np.where(right, RIGHT, WRONG), ABSTAIN).astype(np.int8)
-        return np.swapaxes(out, 1, 2)
+        ``scores`` (two classes): :meth:`score_frame`'s of this X, if the frame was just scored."""
+        Y = np.ascontiguousarray(Y, dtype=np.intp).reshape(-1)
+        if self.binary:
+            s = scores if scores is not None and scores.X is X else self.score_frame(X, np.zeros(self.shape[0]))[1]
+            out = np.empty(s.able.shape, dtype=np.int8)
+            kernels.answers_two_class(s.log_odds, s.able, Y, out)
+            return out
+        p, able = self.proba(X)
+        right = np.argmax(p, axis=-1) == Y[:, None]
+        return np.where(able, np.where(right, RIGHT, WRONG), ABSTAIN).astype(np.int8)
 
+    def answer_one(self, learner: int, x: np.ndarray, y: int) -> int:
+        """RIGHT/WRONG/ABSTAIN of one stump on one sample, as Oza's step judges it (:func:`.stump_kernels.answer`)."""
+        return int(kernels.answer(self._stats, learner, np.ascontiguousarray(x, dtype=np.float64), y, self.var_floor))
+
+    # -- learning ---------------------------------------------------------------------------------
     def learn(self, X: np.ndarray, Y: np.ndarray, weights: np.ndarray) -> None:
-        """Learner l learns sample s with weight ``weights[s, l]`` (0 = not at all), all in one update."""
-        X = np.atleast_2d(X)
-        Y = np.asarray(Y, dtype=np.intp).reshape(-1)
-        K = np.asarray(weights, dtype=np.float64).reshape(len(X), -1)
-        known = ~np.isnan(X)
-        x0 = np.where(known, X, 0.0)
-        onehot = (np.arange(self.shape[2]) == Y[:, None]).astype(np.float64)   # (S, C)
-        kc = K[:, :, None] * onehot[:, None, :]                                # (S, L, C)
-        moments = np.stack([known.astype(np.float64), x0, x0 * x0])             # (3, S, F)
-        self._sums += np.einsum("slc,tsf->tlfc", kc, moments)
+        """Learner l learns sample s (X (S, F), labels Y (S,)) with weight ``weights[s, l]`` (0 = not at all)."""
+        X = np.ascontiguousarray(np.atleast_2d(X), dtype=np.float64)
+        K = np.ascontiguousarray(weights, dtype=np.float64).reshape(len(X), -1)
+        kernels.learn_weighted(self._stats, X, np.ascontiguousarray(Y, dtype=np.intp).reshape(-1), K)
         self._refresh()
 
 
@@ -127,15 +143,14 @@ class DecisionStump(OnlineClassifier):
 
     def learn_one(self, x: FeatureVector, y: int, w: float = 1.0) -> None:
         v = as_vector(x, self.n_features)
-        self.bank.learn(v[None, :], np.array([self._check_label(y)]), np.array([[w]]))
+        self.bank.learn(v[None, :], [self._check_label(y)], np.array([[w]]))
 
     def predict_proba_many(self, X: np.ndarray) -> np.ndarray:
         p, _ = self.bank.proba(as_matrix(X, self.n_features))
         return p[:, 0, :]
 
     def verdict_one(self, x: np.ndarray, y: int) -> int:
-        v = as_vector(x, self.n_features)
-        return int(self.bank.answers(v[None, :], np.array([self._check_label(y)]))[0, 0])
+        return self.bank.answer_one(0, as_vector(x, self.n_features), self._check_label(y))
 
     @property
     def feature(self) -> int:
