@@ -165,8 +165,8 @@ def test_its_track_handed_to_someone_in_another_shirt_is_given_up_for_the_target
 
 def test_a_companion_swapped_with_the_target_by_the_tracker_is_taken_back(monkeypatch):
     """A look-alike in other trousers walks beside the target (a companion, learnt as someone else); the tracker
-    swaps their ids. Continuity follows the look-alike; the companion met a moment ago looks more like the
-    target, by the margin over a window: it is the target again, the look-alike a companion."""
+    swaps their ids. Continuity follows the look-alike until its trousers refute it; the refutation frees the
+    people the target met a moment ago (one of them may carry its track now), and the target is named again."""
     SWAP = 4 * int(FPS)
 
     def people() -> list[Person]:
@@ -179,10 +179,9 @@ def test_a_companion_swapped_with_the_target_by_the_tracker_is_taken_back(monkey
     ident, records = run(Scene(CAMERA, people()), SWAP + 60, swap)
     followed_twin = wrong(records)
     assert followed_twin and followed_twin[0] == SWAP and max(followed_twin) <= SWAP + 2 * CFG.identifier.identity.window_s * FPS
-    assert records[-1][1].target_track_id == TWIN and TARGET in ident.memory.companions
-    # Without the rule the target, now under a companion's id, is never named again (the look-alike is followed,
-    # or refuted by its trousers and then nobody).
-    monkeypatch.setattr(IdentityRules, "swapped", lambda self, frame, memory, i: None)
+    assert records[-1][1].target_track_id == TWIN
+    # Without freeing the companions met, the target, now under a companion's id, is never named again.
+    monkeypatch.setattr(IdentityRules, "refute", IdentityRules.disown)
     _ident, records = run(Scene(CAMERA, people()), SWAP + 60, swap)
     assert TWIN not in named(records, SWAP)
 

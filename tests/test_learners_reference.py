@@ -128,7 +128,7 @@ def test_compiled_chains_are_the_python_ones():
     for run in (oza_kernels.sequence, oza_kernels.sequence.py_func):
         bank = StumpBank(L, 3, 2)
         sc, sw = np.zeros(L), np.zeros(L)
-        run(bank.sums, sc, sw, U, lam, X, y, bank.var_floor)
+        run(bank.sums, sc, sw, U, lam, X, y, bank.var_floor, False)
         results.append((sc, sw, bank.sums.copy()))
     for a, b in zip(*results):
         np.testing.assert_array_equal(a, b)

@@ -46,6 +46,10 @@ class IdentitySection:
     margin: float = setting(0.15, ge=0.0, le=1.0,
                             doc="...and beat every other reachable candidate's by this; otherwise nobody is named "
                                 "and the robot searches")
+    meet_s: float = setting(1.0, gt=0.0, le=10.0, unit="s",
+                            doc="People within reach of the target's place within this long are near enough for a "
+                                "tracker to swap them with it: when the target's track is refuted by its looks, those "
+                                "met in the last usual_s are no longer proven somebody else")
     reject_score: float = setting(0.2, ge=0.0, le=1.0,
                                   doc="The followed track whose windowed appearance score, seen clear of others, is "
                                       "below this is someone else (the tracker gave them the target's track)")

@@ -15,11 +15,12 @@ LearnerFactory = Callable[[int, int], OnlineClassifier]
 class WeakEnsemble:
     """L weak learners queried together. ``base=None`` means decision stumps in one :class:`StumpBank`."""
 
-    def __init__(self, n_models: int, n_features: int, n_classes: int, base: LearnerFactory | None = None) -> None:
+    def __init__(self, n_models: int, n_features: int, n_classes: int, base: LearnerFactory | None = None, *,
+                 increasing: bool = False) -> None:
         if n_models < 1:
             raise ValueError("a boosting ensemble needs at least one weak learner")
         self.n_models, self.n_classes = n_models, n_classes
-        self.bank = StumpBank(n_models, n_features, n_classes) if base is None else None
+        self.bank = StumpBank(n_models, n_features, n_classes, increasing=increasing) if base is None else None
         self.models = [base(n_features, n_classes) for _ in range(n_models)] if base is not None else []
 
     def proba(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

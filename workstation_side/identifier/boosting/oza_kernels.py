@@ -35,7 +35,7 @@ def step(m: int, r: int, lam: float, lam_sc: np.ndarray, lam_sw: np.ndarray) -> 
 
 @njit(cache=True)
 def sequence(stats: np.ndarray, lam_sc: np.ndarray, lam_sw: np.ndarray, U: np.ndarray, lam0: np.ndarray,
-             X: np.ndarray, y: np.ndarray, var_floor: float) -> None:
+             X: np.ndarray, y: np.ndarray, var_floor: float, increasing: bool) -> None:
     """Oza's steps over the samples (X (S, F), labels y (S,), weights lam0 (S,)) in order: learner m learns
     sample s k ~ Poisson(λ) times (k from ``U[s, m]``) into the stump sums ``stats``, and its answer on the
     sample *after* that decides the next learner's λ."""
@@ -48,7 +48,7 @@ def sequence(stats: np.ndarray, lam_sc: np.ndarray, lam_sw: np.ndarray, U: np.nd
             k = poisson_from_uniform(U[s, m], lam)
             if k:
                 learn_sample(stats, m, X[s], y[s], float(k))
-            lam = step(m, answer(stats, m, X[s], y[s], var_floor), lam, lam_sc, lam_sw)
+            lam = step(m, answer(stats, m, X[s], y[s], var_floor, increasing), lam, lam_sc, lam_sw)
 
 
 @njit(cache=True)
@@ -84,7 +84,7 @@ def warm() -> None:
     """Load (or compile, the first time) every kernel, so the first frame does not wait for it."""
     one, lam, sums = np.zeros((1, 1)), np.ones(1), np.zeros((3, 2, 1, 1))
     frame_draws(one, lam, np.zeros((1, 1), dtype=np.int8), np.zeros(1), np.zeros(1), np.zeros((1, 1)))
-    sequence(sums, np.zeros(1), np.zeros(1), one, lam, one, np.zeros(1, dtype=np.intp), 1e-4)
+    sequence(sums, np.zeros(1), np.zeros(1), one, lam, one, np.zeros(1, dtype=np.intp), 1e-4, False)
     model_weights(np.zeros(1), np.zeros(1), 1.0, 2.0, np.zeros(1))
     step(0, 1, 1.0, np.zeros(1), np.zeros(1))  # from Python: the chains of other weak learners
 

@@ -52,9 +52,10 @@ class OzaBoost(OnlineClassifier):
     """Online boosting by Poisson resampling, seeded and reproducible."""
 
     def __init__(self, n_features: int, n_classes: int = 2, *, n_models: int = 40, base: LearnerFactory | None = None,
-                 seed: int | None = 0, error_prior: float = 1.0) -> None:
+                 seed: int | None = 0, error_prior: float = 1.0, increasing: bool = False) -> None:
+        """``increasing``: the features are similarities to class 1 (the stumps' :class:`StumpBank` option)."""
         super().__init__(n_features, n_classes)
-        self.weak = WeakEnsemble(n_models, n_features, n_classes, base)
+        self.weak = WeakEnsemble(n_models, n_features, n_classes, base, increasing=increasing)
         self.rng = np.random.default_rng(seed)
         self.lam_sc = np.zeros(n_models)
         self.lam_sw = np.zeros(n_models)
@@ -95,7 +96,8 @@ class OzaBoost(OnlineClassifier):
 
     def _sequence(self, X: np.ndarray, Y: np.ndarray, lam: np.ndarray, U: np.ndarray) -> None:
         bank = self.weak.bank
-        sequence(bank.sums, self.lam_sc, self.lam_sw, U, lam, np.ascontiguousarray(X), Y, bank.var_floor)
+        sequence(bank.sums, self.lam_sc, self.lam_sw, U, lam, np.ascontiguousarray(X), Y, bank.var_floor,
+                 bank.increasing)
         bank.settle()
 
     def learn_many(self, X: np.ndarray, Y: np.ndarray, weights: np.ndarray | None = None) -> None:

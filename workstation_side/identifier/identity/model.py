@@ -48,9 +48,9 @@ class IdentityMode:
     def reset(self) -> None:
         thresholds = np.asarray(self.cfg.identity.init_thresholds)
         if self.cfg.two_features:
-            self.classifier = pretrained(2, thresholds[[TORSO, HEIGHT]], self.cfg)
+            self.classifier = pretrained(2, thresholds[[TORSO, HEIGHT]], self.cfg, increasing=True)
         else:
-            self.classifier = pretrained(4, thresholds, self.cfg, derive=with_worst)
+            self.classifier = pretrained(4, thresholds, self.cfg, derive=with_worst, increasing=True)
         self.appearance.reset()
         self.evidence.clear()
         self.rng = np.random.default_rng(self.cfg.seed)

@@ -1,9 +1,9 @@
 """The identity mode's decisions, as functions of a frame and the target's memory (DESIGN §3b).
 
 1. **Continuity**: while the target's track is followed (detected, and not refuted by its looks), it is the
-   target; when the tracker brings that track back after a loss, where the target could be, it is again —
-   unless a companion who was beside it a moment ago clearly looks more like the target (the tracker swapped
-   the two where they met).
+   target; when the tracker brings that track back after a loss, where the target could be, it is again.
+   Its looks can refute it (the tracker gave it to someone else): then the people it met a moment ago — one
+   of whom may carry the target's track now — are no longer proven somebody else.
 2. **Reachability**: after a loss, only people physically reachable from the target's last floor position
    and velocity in the time elapsed (:mod:`.reach`) are candidates; people tracked as someone else while the
    target was in view (its companions) never are.
@@ -72,31 +72,6 @@ class IdentityRules:
         score, enough = self.evidence.of(frame.obs.track_ids[i:i + 1], frame.time_s, self.icfg.min_evidence_frames)
         return bool(enough[0] and score[0] < self.icfg.reject_score and score[0] < self.unlike(memory, frame.time_s))
 
-    def swapped(self, frame: Frame, memory: TargetMemory, i: int) -> int | None:
-        """While track ``i`` is followed: a companion who was near the target a moment ago (reachable from where
-        it was up to a second before) and whose windowed looks beat the followed track's by ``margin`` — the
-        tracker swapped the two where they met (a look-alike at a door, in a crossing): that one is the target."""
-        if not memory.companions or not memory.where.recent:
-            return None
-        ids = frame.obs.track_ids
-        score, enough = self.evidence.of(ids, frame.time_s, self.icfg.min_evidence_frames)
-        if not enough[i]:
-            return None
-        t0, x0, y0 = memory.where.recent[0]
-        before = Whereabouts(t0, np.array([x0, y0]), np.zeros(2), memory.where.cov)
-        near = reachable(before, frame.time_s, frame.floor_xy, frame.floor_cov, self.icfg)
-        companion = np.isin(ids, np.fromiter(memory.companions, dtype=np.int64, count=len(memory.companions)))
-        better = companion & near & frame.visible & frame.clear & enough & (score - score[i] >= self.icfg.margin)
-        better &= score >= self.icfg.accept_score
-        if not better.any():
-            return None
-        return int(np.flatnonzero(better)[np.argmax(score[better])])
-
-    def swap(self, frame: Frame, memory: TargetMemory, i: int, k: int) -> None:
-        """The followed track ``i`` is the companion now, companion ``k`` the target."""
-        memory.companions.discard(int(frame.obs.track_ids[k]))
-        memory.companions.add(int(frame.obs.track_ids[i]))
-
     def disown(self, frame: Frame, memory: TargetMemory, i: int) -> None:
         """Track ``i`` is someone else from now on: its id is not the target's, its evidence starts over."""
         memory.handed_over = int(frame.obs.track_ids[i])
@@ -108,10 +83,10 @@ class IdentityRules:
 
     def others(self, frame: Frame, i: int) -> tuple[np.ndarray, np.ndarray]:
         """(N,) people in the frame who cannot be person ``i`` (the target): somewhere else on the floor; and (N,)
-        those near enough that a tracker could swap them with it (within reach of its place within a window)."""
+        those near enough that a tracker could swap them with it (within reach of its place within ``meet_s``)."""
         here = Whereabouts(frame.time_s, frame.floor_xy[i], np.zeros(2), frame.floor_cov[i])
         apart = ~reachable(here, frame.time_s, frame.floor_xy, frame.floor_cov, self.icfg)
-        near = reachable(here, frame.time_s + self.icfg.window_s, frame.floor_xy, frame.floor_cov, self.icfg)
+        near = reachable(here, frame.time_s + self.icfg.meet_s, frame.floor_xy, frame.floor_cov, self.icfg)
         apart[i] = near[i] = False
         return apart, near & frame.visible
 

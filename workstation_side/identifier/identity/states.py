@@ -11,8 +11,8 @@ if TYPE_CHECKING:
 
 
 class Tracking(State):
-    """The target's track is detected: it is the target (continuity), unless its looks refute it or a companion
-    it met clearly looks more like the target (the tracker swapped them)."""
+    """The target's track is detected: it is the target (continuity), unless its looks refute it (the tracker
+    gave it to someone else)."""
 
     name = "tracking"
 
@@ -24,11 +24,6 @@ class Tracking(State):
             i = None
         if i is None:
             return ctx.lost().update(ctx, frame)
-        k = rules.swapped(frame, memory, i)
-        if k is not None:
-            rules.swap(frame, memory, i, k)
-            ctx.switch_to(frame, k)
-            return self
         ctx.confirm(frame, i, trusted=False)
         return self
 

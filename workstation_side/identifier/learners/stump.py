@@ -44,9 +44,13 @@ class StumpBank:
     (``w``, ``s1``, ``s2`` are views of shape (C, F, L)).
     """
 
-    def __init__(self, n_learners: int, n_features: int, n_classes: int = 2, *, var_floor: float = 1e-4) -> None:
+    def __init__(self, n_learners: int, n_features: int, n_classes: int = 2, *, var_floor: float = 1e-4,
+                 increasing: bool = False) -> None:
+        """``increasing`` (two classes): every feature is a similarity to class 1, so more of it can never mean
+        less of class 1 — a stump only splits on features whose class-1 mean is the higher (none: it abstains)."""
         self.shape = (n_learners, n_features, n_classes)
         self.var_floor = var_floor
+        self.increasing = increasing and n_classes == 2
         self._stats = np.zeros((3, n_classes, n_features, n_learners))
         self.w, self.s1, self.s2 = self._stats            # views
         self._rows = np.arange(n_learners)
@@ -72,7 +76,7 @@ class StumpBank:
     # -- what answers need ------------------------------------------------------------------------
     def _refresh(self) -> None:
         """Recompute what answers need (each stump's chosen feature and its parameters) after learning."""
-        kernels.choose(self._stats, self.var_floor, self._f, self._var_f, self._params)
+        kernels.choose(self._stats, self.var_floor, self._f, self._var_f, self._params, self.increasing)
         self._general = None
 
     def settle(self) -> None:
@@ -123,7 +127,8 @@ class StumpBank:
 
     def answer_one(self, learner: int, x: np.ndarray, y: int) -> int:
         """RIGHT/WRONG/ABSTAIN of one stump on one sample, as Oza's step judges it (:func:`.stump_kernels.answer`)."""
-        return int(kernels.answer(self._stats, learner, np.ascontiguousarray(x, dtype=np.float64), y, self.var_floor))
+        return int(kernels.answer(self._stats, learner, np.ascontiguousarray(x, dtype=np.float64), y, self.var_floor,
+                                  self.increasing))
 
     # -- learning ---------------------------------------------------------------------------------
     def learn(self, X: np.ndarray, Y: np.ndarray, weights: np.ndarray) -> None:

@@ -28,9 +28,11 @@ def _log(x: float) -> float:
 
 
 @njit(cache=True)
-def best_feature(stats: np.ndarray, lrn: int, var_floor: float) -> tuple[int, float, float]:
+def best_feature(stats: np.ndarray, lrn: int, var_floor: float, increasing: bool) -> tuple[int, float, float]:
     """Stump ``lrn``'s feature of largest Fisher ratio (between-class over pooled within-class scatter; the first
-    on ties; −1 for a feature never seen), with its pooled variance and total weight."""
+    on ties; −1 for a feature never seen), with its pooled variance and total weight. ``increasing`` (two
+    classes; features that are similarities to class 1): only features on which class 1's mean is the higher
+    are chosen — more of a similarity never means less of class 1; with none, total weight 0 (it abstains)."""
     C, F = stats.shape[1], stats.shape[2]
     best, at, at_var, at_tot = -math.inf, 0, 1.0, 0.0
     for j in range(F):
@@ -49,16 +51,19 @@ def best_feature(stats: np.ndarray, lrn: int, var_floor: float) -> tuple[int, fl
             d = stats[1, c, j, lrn] / max(w, TINY) - grand
             between += w * (d * d)
         ratio = between / safe / var if wtot > 0.0 else -1.0
+        if increasing and C == 2 and stats[1, 1, j, lrn] / max(stats[0, 1, j, lrn], TINY) \
+                < stats[1, 0, j, lrn] / max(stats[0, 0, j, lrn], TINY):
+            continue
         if ratio > best:
             best, at, at_var, at_tot = ratio, j, var, wtot
     return at, at_var, at_tot
 
 
 @njit(cache=True)
-def answer(stats: np.ndarray, lrn: int, x: np.ndarray, c: int, var_floor: float) -> int:
+def answer(stats: np.ndarray, lrn: int, x: np.ndarray, c: int, var_floor: float, increasing: bool) -> int:
     """RIGHT (1) / WRONG (−1) / ABSTAIN (0: its feature not finite, or nothing learnt) of stump ``lrn`` on sample
     ``x`` (F,) of class ``c``: at its best feature, the class of largest log w_c − (x − μ_c)²/(2σ²)."""
-    at, var, wtot = best_feature(stats, lrn, var_floor)
+    at, var, wtot = best_feature(stats, lrn, var_floor, increasing)
     v = x[at]
     if not (math.isfinite(v) and wtot > 0.0):
         return 0
@@ -73,13 +78,14 @@ def answer(stats: np.ndarray, lrn: int, x: np.ndarray, c: int, var_floor: float)
 
 
 @njit(cache=True)
-def choose(stats: np.ndarray, var_floor: float, f: np.ndarray, var_f: np.ndarray, params: np.ndarray) -> None:
+def choose(stats: np.ndarray, var_floor: float, f: np.ndarray, var_f: np.ndarray, params: np.ndarray,
+           increasing: bool) -> None:
     """Each stump's best feature into ``f`` (L,) and its pooled variance into ``var_f`` (L,); with two classes its
     answer as a log-odds of class 1 linear in the feature, bias + slope·(x − mid), into ``params`` (4, L):
     bias log(w1/w0), slope (μ1 − μ0)/σ², mid (μ0 + μ1)/2, and the weight it has seen (0: cannot answer)."""
     L = stats.shape[3]
     for lrn in range(L):
-        at, var, wtot = best_feature(stats, lrn, var_floor)
+        at, var, wtot = best_feature(stats, lrn, var_floor, increasing)
         f[lrn], var_f[lrn] = at, var
         params[3, lrn] = wtot
         if stats.shape[1] == 2:
@@ -163,8 +169,8 @@ def warm() -> None:
     f, params, var = np.zeros(1, dtype=np.intp), np.zeros((4, 1)), np.zeros(1)
     X, y = np.zeros((1, 1)), np.zeros(1, dtype=np.intp)
     learn_weighted(stats, X, y, np.ones((1, 1)))
-    choose(stats, 1e-4, f, var, params)
-    answer(stats, 0, X[0], 0, 1e-4)
+    choose(stats, 1e-4, f, var, params, False)
+    answer(stats, 0, X[0], 0, 1e-4, False)
     z, able = np.zeros((1, 1)), np.zeros((1, 1), dtype=np.bool_)
     score_two_class(X, f, params, np.zeros(1), z, able, np.zeros(1))
     answers_two_class(z, able, y, np.zeros((1, 1), dtype=np.int8))

@@ -34,14 +34,14 @@ def initial_samples(thresholds: np.ndarray, n_pos: int, n_neg: int,
     return X[order], Y[order]
 
 
-def pretrained(n_features: int, thresholds, cfg: IdentifierSection, derive=None) -> OzaBoost:
+def pretrained(n_features: int, thresholds, cfg: IdentifierSection, derive=None, increasing: bool = False) -> OzaBoost:
     """OzaBoost over stumps, trained on the paper's random initial samples (seeded) of the first ``n_features``
     thresholds; ``derive`` (X → X with more columns) adds features computed from those."""
     rng = np.random.default_rng(cfg.seed)
     X, Y = initial_samples(np.asarray(thresholds)[:n_features], cfg.init_positives, cfg.init_negatives, rng)
     if derive is not None:
         X = derive(X)
-    classifier = OzaBoost(X.shape[1], 2, n_models=cfg.learners, seed=cfg.seed)
+    classifier = OzaBoost(X.shape[1], 2, n_models=cfg.learners, seed=cfg.seed, increasing=increasing)
     for x, y in zip(X, Y):
         classifier.learn_one(x, int(y))
     return classifier
