@@ -86,6 +86,10 @@ class ControlSection:
                                   doc="While searching, also drive along the trail to where the target was last seen "
                                       "at this speed, then look the way it was going (0: only turn); a target that "
                                       "turned a corner is found again only from the corner")
+    search_blocked_s: float = setting(2.0, gt=0.0, le=60.0, unit="s",
+                                      doc="Searching along the trail, a robot that came no nearer where the target was "
+                                          "last seen (by 0.1 m) for this long is blocked (a wall, someone standing "
+                                          "there, the safety layer holding it): it turns and looks from there instead")
     search_max_s: float = setting(15.0, ge=0.0, le=600.0, unit="s",
                                   doc="Give up searching after this long (then stand still)")
     target_timeout_s: float = setting(0.5, gt=0.0, le=10.0, unit="s",

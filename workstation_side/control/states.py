@@ -16,8 +16,7 @@ if TYPE_CHECKING:
 WALKED_ON_M = 0.3  # lost farther than the following distance plus this along the trail: it walked on out of
                    # sight (through a door): follow its trail at once instead of waiting
 SEARCH_REACH_M = 0.5  # searching, the robot drives along the trail until this close to where the target was last seen
-PROGRESS_M = 0.1      # ... coming at least this much nearer
-BLOCKED_S = 2.0       # ... within this long, or the way is blocked
+PROGRESS_M = 0.1      # ... coming at least this much nearer within search_blocked_s, or the way is blocked
 
 
 @dataclass(frozen=True)
@@ -129,7 +128,7 @@ class Searching(State):
         walked_on = trail and s.last_seen_m > cfg.follow_distance_m + WALKED_ON_M
         if s.now_s - self.lost_at_s < cfg.search_delay_s and not walked_on:
             return 0.0, 0.0  # close by, most likely hidden behind someone passing: wait a moment
-        if trail and not self.reached and s.last_seen_m > SEARCH_REACH_M and not self._blocked(s):
+        if trail and not self.reached and s.last_seen_m > SEARCH_REACH_M and not self._blocked(cfg, s):
             return _creep(cfg, s.aim_rad)  # along the trail to where it was last seen, slowly
         if trail:
             # There and nothing in view: go on a little toward where it was walking (out of a door and round a
@@ -151,14 +150,15 @@ class Searching(State):
             return 0.0, 0.0  # no trail, facing where it was: nothing to turn to
         return 0.0, (-1.0 if math.isfinite(a) and a < 0 else 1.0) * cfg.search_rate
 
-    def _blocked(self, s: Sight) -> bool:
-        """No way on along the trail: it has come no nearer where the target was last seen for ``BLOCKED_S`` (a
-        wall, or someone standing there, and the safety layer holding the robot: turn and look instead)."""
+    def _blocked(self, cfg: "ControlSection", s: Sight) -> bool:
+        """No way on along the trail: it has come no nearer where the target was last seen for
+        ``search_blocked_s`` (a wall, or someone standing there, and the safety layer holding the robot: turn and
+        look instead)."""
         if s.last_seen_m < self.nearest_m - PROGRESS_M:
             self.nearest_m, self.progress_s = s.last_seen_m, s.now_s
         elif math.isnan(self.progress_s):
             self.progress_s = s.now_s
-        return s.now_s - self.progress_s > BLOCKED_S
+        return s.now_s - self.progress_s > cfg.search_blocked_s
 
     def _walking_on(self, cfg: "ControlSection", s: Sight) -> bool:
         """Whether to go on toward where the target was walking: it was walking, that point is not reached, and
