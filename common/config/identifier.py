@@ -34,25 +34,26 @@ class IdentitySection:
     min_evidence_frames: int = setting(2, ge=1, le=100, unit="frames",
                                        doc="...and at least this many frames of it")
     accept_score: float = setting(0.5, ge=0.0, le=1.0,
-                                  doc="A candidate's windowed appearance score must reach this to be the target, "
-                                      "or (if less) the target's own usual score less the margin")
-    accept_floor: float = setting(0.3, ge=0.0, le=1.0,
-                                  doc="...but never less than this: below it the model cannot tell anybody is the "
-                                      "target (it cannot tell the target from the people around it), nobody is named")
+                                  doc="The followed track looks like the target as usual (is learnt from, and the "
+                                      "people beside it are proven somebody else) when its score reaches this, or "
+                                      "(if less) the target's own usual score less the margin")
     usual_s: float = setting(3.0, gt=0.0, le=600.0, unit="s",
                              doc="The target's own usual score is the median score the model gives its looks of the "
                                  "last this long (followed, seen clearly): beside a look-alike the model is less sure "
                                  "of the target too")
     margin: float = setting(0.15, ge=0.0, le=1.0,
-                            doc="...and beat every other reachable candidate's by this; otherwise nobody is named "
-                                "and the robot searches")
+                            doc="A candidate's windowed score must beat every other reachable candidate's by this, "
+                                "and not be refuted by its looks (reject_score); otherwise nobody is named and the "
+                                "robot searches")
     meet_s: float = setting(1.0, gt=0.0, le=10.0, unit="s",
                             doc="People within reach of the target's place within this long are near enough for a "
                                 "tracker to swap them with it: when the target's track is refuted by its looks, those "
                                 "met in the last usual_s are no longer proven somebody else")
     reject_score: float = setting(0.2, ge=0.0, le=1.0,
                                   doc="The followed track whose windowed appearance score, seen clear of others, is "
-                                      "below this is someone else (the tracker gave them the target's track)")
+                                      "below this (and below the target's usual score less the margin) is someone "
+                                      "else (the tracker gave them the target's track); a candidate below that bar is "
+                                      "never re-identified")
     height_bound_m: float = setting(0.1, gt=0.0, le=2.0, unit="m",
                                     doc="Height difference at which the height similarity reaches 0")
     height_span_s: float = setting(1.0, gt=0.0, le=60.0, unit="s",

@@ -8,10 +8,9 @@
    and velocity in the time elapsed (:mod:`.reach`) are candidates; people tracked as someone else while the
    target was in view (its companions) never are.
 3. **Re-identification by appearance**: among the candidates, the one whose windowed appearance score
-   (:mod:`.evidence`) reaches ``accept_score`` (or, if that is less, the target's own usual score less the
-   margin: beside a look-alike the model is less sure of the target itself) and beats every other
-   candidate's by ``margin``, over at least ``window_s``; otherwise nobody — the robot searches rather than
-   guessing.
+   (:mod:`.evidence`) beats every other candidate's by ``margin``, over at least ``window_s``, and is not
+   refuted by its looks (the same bar as refuting the followed track); otherwise nobody — the robot searches
+   rather than guessing.
 """
 
 from __future__ import annotations
@@ -51,13 +50,14 @@ class IdentityRules:
         usual = self.usual_score(memory, now_s - self.icfg.window_s)
         return -np.inf if not np.isfinite(usual) else min(self.icfg.accept_score, usual - self.icfg.margin)
 
-    def accept(self, memory: TargetMemory, now_s: float) -> float:
-        """A candidate must reach this: ``accept_score``, or less where the model gives the target's own looks less
-        than that plus the margin (beside a look-alike it is less sure of the target too), never below
-        ``accept_floor`` (below it the model cannot tell that anybody is the target)."""
-        usual = self.usual_score(memory, now_s)
-        bar = self.icfg.accept_score if not np.isfinite(usual) else min(self.icfg.accept_score, usual - self.icfg.margin)
-        return max(bar, self.icfg.accept_floor)
+    def acceptable(self, memory: TargetMemory, now_s: float) -> float:
+        """A candidate's windowed score must reach this: whatever its looks do not refute (the bar of :meth:`unlike`;
+        ``reject_score`` while the model has not yet seen what the target usually looks like). Reachability has
+        already ruled out who cannot be the target and the margin who is not clearly it; the same cloth under the
+        corridor's light scores 0.2–0.5 where it scored 0.8 in the lab, and a higher bar left the robot alone with
+        the target and naming nobody."""
+        bar = self.unlike(memory, now_s)
+        return self.icfg.reject_score if not np.isfinite(bar) else bar
 
     def followed(self, frame: Frame, memory: TargetMemory) -> int | None:
         """Row of the target's own track when it is detected in this frame and still the target's (None else)."""
@@ -120,4 +120,4 @@ class IdentityRules:
         margin = ranked[k] - (rivals.max() if len(rivals) and np.isfinite(rivals.max()) else -np.inf)
         if not (frame.clear[k] and enough[k] and margin >= self.icfg.margin):
             return None
-        return k if ranked[k] >= self.icfg.accept_score or ranked[k] >= self.accept(memory, frame.time_s) else None
+        return k if ranked[k] >= self.acceptable(memory, frame.time_s) else None
