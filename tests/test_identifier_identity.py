@@ -218,3 +218,47 @@ def test_reachable_region_grows_with_time_and_follows_the_walk():
     assert not at(1.0, 0.9, 2.5) and at(3.0, 0.9, 2.5)  # off its course: only later
     assert not at(1.0, -1.6, 0.0)                     # 2.5 m back against its walk in 1 s
     assert bool(reachable(where, 1.0, np.array([[np.nan, np.nan]]), cov, cfg)[0])  # unknown: not ruled out
+
+
+def test_more_alike_never_scores_less_the_target():
+    """The identity mode's stumps are increasing: the target's own view half hidden (legs matching 0.5) beside a
+    neighbour whose legs match 0.9 must not teach 'legs 0.9 → someone else' (TUD person 8 was refuted so, with
+    matches [1, 1, 0.8]). Without ``increasing`` the model does learn it."""
+    from workstation_side.identifier.boosting import OzaBoost
+
+    rng = np.random.default_rng(0)
+    # torso: the same shirt, hardly told apart; legs: the neighbour's match the target's learnt trousers better
+    target = np.column_stack([rng.uniform(0.6, 1.0, 200), rng.uniform(0.4, 0.6, 200)])
+    neighbour = np.column_stack([rng.uniform(0.4, 0.8, 200), rng.uniform(0.85, 0.95, 200)])
+    X = np.empty((400, 2))
+    X[0::2], X[1::2] = target, neighbour
+    Y = np.tile([1, 0], 200)
+    probe = np.column_stack([np.full(11, 0.9), np.linspace(0.0, 1.0, 11)])  # the target's torso, legs rising
+    for increasing, monotone in ((True, True), (False, False)):
+        model = OzaBoost(2, 2, n_models=20, seed=1, increasing=increasing)
+        model.learn_stream(X, Y)
+        p = model.predict_proba_many(probe)[:, 1]
+        assert bool(np.all(np.diff(p) >= -1e-12)) == monotone, (increasing, np.round(p, 3))
+
+
+def test_the_target_back_in_other_light_is_named_when_nothing_refutes_it(monkeypatch):
+    """The target, followed 4 s, is hidden 1 s and comes back under a new id in dimmer light (its clothes at 85 %
+    brightness: the model scores it 0.3–0.45, not the 0.7 it gave in the old light). Reachable, alone, and its
+    looks not refuting it (above reject_score): it is named. With an absolute bar of accept_score (0.5) the
+    robot would stand alone with it, naming nobody."""
+    HIDES, BACK = 120, 150
+
+    def step(t: int, people: list[Person]) -> None:
+        people[0].visible = not HIDES <= t < BACK
+        if t == BACK:
+            p = people[0]
+            p.track_id, p.shirt, p.trousers = 7, tuple(int(c * 0.85) for c in p.shirt), \
+                tuple(int(c * 0.85) for c in p.trousers)
+
+    _ident, records = run(Scene(CAMERA, [Person(TARGET, 0.0, 3.0, 1.75)]), BACK + 40, step)
+    back = [v for t, v, _ in records if t >= BACK + 20]
+    assert all(0.2 < v.scores[0] < 0.5 for v in back), [round(float(v.scores[0]), 2) for v in back]
+    assert named(records, BACK + 20) == {7} and wrong(records) == []
+    monkeypatch.setattr(IdentityRules, "acceptable", lambda self, memory, now_s: self.icfg.accept_score)
+    _ident, records = run(Scene(CAMERA, [Person(TARGET, 0.0, 3.0, 1.75)]), BACK + 40, step)
+    assert named(records, BACK) == set()
