@@ -23,9 +23,9 @@ CAM = CameraModel.from_config(CFG.camera)
 
 
 def target(distance: float = 3.0, angle_deg: float = 0.0, *, state: str = "tracking", track: int = 1,
-           box=(280.0, 190.0, 360.0, 480.0), height_m: float = 1.75, epoch: int = 7):
+           box=(280.0, 190.0, 360.0, 480.0), height_m: float = 1.75, epoch: int = 7, stamp_s: float = 0.0):
     return m.msg_class(m.TARGET_STATE)(
-        header=m.header(0), frame=1, state=STATES[state], track_id=track if state in ("training", "tracking") else -1,
+        header=m.header(int(stamp_s * 1e9)), frame=1, state=STATES[state], track_id=track if state in ("training", "tracking") else -1,
         u_min=box[0], v_min=box[1], u_max=box[2], v_max=box[3], distance_m=distance,
         angle_rad=math.radians(angle_deg), confidence=0.9, people=[], target_height_m=height_m, frames_lost=0,
         selection_epoch=epoch, predicted=False)
@@ -45,6 +45,7 @@ class Clock:
 
     def feed(self, msg, topic=keys.TARGET, dt: float = 1 / 30):
         self.t += dt
+        msg.header.stamp = m.stamp(int(self.t * 1e9))  # the controller's clock is the stamps
         for _topic, tw in self.ctl.handle(topic, msg, int(self.t * 1e9)):
             self.sent.append((self.t, tw.linear.x, tw.angular.z))
         return self.sent[-1] if self.sent else None
@@ -134,8 +135,8 @@ def test_it_speaks_only_while_following_and_keeps_the_watchdog_fed_on_odometry()
     assert c.sent == []  # nothing selected: not in command (someone may be driving by hand)
     c.hold(target(3.0), 0.5)
     n = len(c.sent)
-    c.ctl.handle(keys.TARGET, target(3.0), int((c.t + 0.01) * 1e9))  # perception keeps going ...
     c.t += 0.01
+    c.ctl.handle(keys.TARGET, target(3.0, stamp_s=c.t), int(c.t * 1e9))  # perception keeps going ...
     c.hold(odom(), 0.2, topic=keys.ODOM, dt=0.05)  # ... and odometry alone also gets a command out
     assert len(c.sent) - n >= 4
     c.hold(odom(), 1.0, topic=keys.ODOM, dt=0.05)  # perception went silent: idle after target_timeout_s

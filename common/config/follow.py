@@ -83,9 +83,9 @@ class ControlSection:
                                       "at this speed, then look the way it was going (0: only turn); a target that "
                                       "turned a corner is found again only from the corner")
     search_max_s: float = setting(15.0, ge=0.0, le=600.0, unit="s",
-                                  doc="Give up searching after this long (then stand still)")
+                                  doc="Give up searching after this long of the robot's stamps (then stand still)")
     target_timeout_s: float = setting(0.5, gt=0.0, le=10.0, unit="s",
-                                      doc="No target message for this long: perception is gone, stand still")
+                                      doc="No verdict on a frame newer than this, by the robot's stamps (the frames' against odometry's): perception is gone or too far behind, stand still")
     rate_hz: float = setting(20.0, ge=5.0, le=200.0, unit="Hz",
                              doc="cmd_vel is published at least this often (on odometry and on every target message); "
                                  "the robot's watchdog stops the base when it stops coming")

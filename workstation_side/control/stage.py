@@ -5,6 +5,13 @@ message and on odometry whenever the last one is older than ``1 / rate_hz`` — 
 watchdog (0.3 s) stays fed while perception is alive, and the base stops when it is not. Idle
 (nothing selected, or perception silent) it sends one zero and then nothing: not in command. Limits and acceleration come from ``[control]``; the robot's
 safety layer applies its own on top.
+
+Its clock is the robot's, read from the stamps of what it judges (:class:`common.clock.StampTime`): a
+sighting is timed by its frame's stamp, the present by the newest stamp (odometry's, normally), never by
+when a message happened to arrive. So a loaded workstation whose frames come late and unevenly does not
+see the target walk faster or slower, and a simulated world slowed down to what the workstation keeps up
+does not run the search or target timeouts out early. In lockstep the stamps
+are the simulated clock, so nothing changes there.
 """
 
 from __future__ import annotations
@@ -15,6 +22,7 @@ from typing import Any, Iterable
 from common import keys
 from common import messages as m
 from common.camera import CameraModel
+from common.clock import StampTime
 from common.config import HeelerConfig
 from common.ramps import ramp
 from common.stage import Output
@@ -54,14 +62,19 @@ class FollowController:
         self._seen_now = False
         self._sent_s: float | None = None
         self._epoch = 0
+        self.clock = StampTime()        # the robot's time, from the stamps of the messages judged
         self.poses = PoseHistory()      # from odometry; without it the robot steers straight at the target
         self.trail = Trail()
         self.motion = TargetMotion()
 
     def handle(self, topic: Any, msg: Any, now_ns: int) -> Iterable[Output]:
-        now = now_ns / 1e9
+        """``now_ns`` (when the message arrived) is not used: the stamps are the clock (module docstring)."""
+        stamp_ns = m.stamp_ns(msg.header.stamp)
+        if self.clock.advance(stamp_ns):
+            self._forget_times()
+        now = self.clock.now_ns / 1e9
         if topic.name == keys.TARGET.name:
-            self._observe(msg, now)
+            self._observe(msg, stamp_ns / 1e9)
         else:
             p = msg.pose.pose
             self.poses.add(m.stamp_ns(msg.header.stamp),
@@ -74,7 +87,15 @@ class FollowController:
             return ()  # idle: not in command (a driver by hand may be); the one zero went out on entering it
         return [(keys.CMD_VEL, twist)]
 
+    def _forget_times(self) -> None:
+        """The robot's clock started over (a new run): what was timed on the old one is of another run."""
+        self._msg_s, self._sent_s = None, None
+        self._seen_s = self._distance_s = -math.inf
+        self.trail.clear()
+        self.motion.clear()
+
     def _observe(self, msg: Any, now: float) -> None:
+        """``now``: the stamp of the frame the message judged."""
         self._msg_s = now
         self._selected = state_name(msg) != "waiting"
         if int(msg.selection_epoch) != self._epoch:  # a new selection: the old trail is someone else's
