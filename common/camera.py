@@ -228,11 +228,40 @@ def box_depth_m(
     found by index and binary search for all boxes at once. A near person's big patch costs no more
     than a far one's, and the frame costs a few numpy calls, not a few per box.
     """
+    return _box_depths(depth_mm, boxes, patch=patch, min_valid_fraction=min_valid_fraction, min_mm=min_mm,
+                       max_mm=max_mm, cluster_m=cluster_m, grid=grid, own=False)[0]
+
+
+@dataclass(frozen=True)
+class BoxDepths:
+    """Two depths of each box (m, 0 = none): of its whole torso patch, and of the part of the patch that no
+    other box of the frame covers (``own``: only this person can be seen there)."""
+
+    patch: np.ndarray
+    own: np.ndarray
+
+
+def box_depths_m(depth_mm: np.ndarray, boxes: np.ndarray, *, grid: tuple[int, int] = DEPTH_GRID,
+                 min_valid_fraction: float = 0.1) -> BoxDepths:
+    """:func:`box_depth_m` of every box, and again from only the patch samples outside every other box.
+
+    Where boxes overlap, the pixels in the overlap belong to whoever is in front, and a covered person's
+    patch median is then often their coverer's distance: the ``own`` depth is read where no one else can be.
+    It needs ``min_valid_fraction`` of the patch's samples valid there too. Both come from one gather and one
+    sort (the own rows are the same samples with the covered ones dropped).
+    """
+    patch, own = _box_depths(depth_mm, boxes, grid=grid, min_valid_fraction=min_valid_fraction, own=True)
+    return BoxDepths(patch, own)
+
+
+def _box_depths(depth_mm: np.ndarray, boxes: np.ndarray, *, patch: tuple[float, float, float, float] = (0.35, 0.15, 0.65, 0.55),
+                min_valid_fraction: float = 0.1, min_mm: int = 150, max_mm: int = 12000, cluster_m: float = 0.3,
+                grid: tuple[int, int] = DEPTH_GRID, own: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The patch depths, and with ``own`` the depths of the samples outside every other box (else zeros)."""
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     n = len(b)
-    out = np.zeros(n, dtype=np.float64)
     if not n:
-        return out
+        return np.zeros(0), np.zeros(0)
     if max_mm >= _TOP_MM:
         raise ValueError(f"max_mm must be below {_TOP_MM} (invalid samples sort there)")
     h, w = depth_mm.shape[:2]
@@ -252,6 +281,26 @@ def box_depth_m(
     distinct[~np.isfinite(b).all(axis=1)] = 0                                     # bad input: no depth
     invalid = (vals < min_mm) | (vals > max_mm) | repeat
     invalid[distinct == 0] = True
+    if own and n > 1:
+        others = ~np.eye(n, dtype=bool)
+        in_c = ((cols + 0.5)[:, :, None] > b[None, None, :, 0]) & ((cols + 0.5)[:, :, None] < b[None, None, :, 2]) & others[:, None, :]
+        in_r = ((rows + 0.5)[:, :, None] > b[None, None, :, 1]) & ((rows + 0.5)[:, :, None] < b[None, None, :, 3])
+        covered = np.einsum("nrj,ncj->nrc", in_r.astype(np.uint8), in_c.astype(np.uint8)).reshape(n, -1) > 0
+        vals = np.concatenate([vals, vals])
+        invalid = np.concatenate([invalid, invalid | covered])
+        distinct = np.concatenate([distinct, distinct])
+    depths = _robust_medians(vals, invalid, distinct, min_valid_fraction, cluster_m)
+    if len(depths) == n:
+        return depths, depths.copy() if own else np.zeros(n)
+    return depths[:n], depths[n:]
+
+
+def _robust_medians(vals: np.ndarray, invalid: np.ndarray, distinct: np.ndarray, min_valid_fraction: float,
+                    cluster_m: float) -> np.ndarray:
+    """Per row of millimetre samples: the median of the valid ones, then of those within ``cluster_m`` of it (m).
+    ``vals`` is overwritten (sorted in place)."""
+    n = len(vals)
+    out = np.zeros(n, dtype=np.float64)
     vals[invalid] = _TOP_MM
     vals.sort(axis=1, kind="stable")                                            # valid samples first
     samples = vals.shape[1]

@@ -139,23 +139,52 @@ class FloorNoise:
     cut_margin_px: float = 2.0        # an edge this close to the image's border is cut
     consistency_chi2: float = 13.8    # depth vs image cues: farther apart than this (99.9 %, 2 dof) disagree
     same_depth_m: float = 0.3         # a covered box's depth this close to its coverer's is the coverer's
+    separation_m: float = 0.4         # two people's axes are at least this far apart side by side (shoulders)
+    max_width_m: float = 0.9          # no one person is wider (arms and bag included): a depth making a box wider is not theirs
 
 
 @dataclass(frozen=True)
 class FloorMeasurements:
-    """Ground-plane positions of a frame's boxes in the base frame; NaN rows where no cue applies."""
+    """Ground-plane positions of a frame's boxes in the base frame; NaN rows where no cue applies.
+
+    ``alt_xy``/``alt_cov`` are a second reading where the first may be of someone else: the image cues where a
+    depth might be an occluder's, the depth where it disagreed with the image cues. A tracker may use whichever
+    fits the track. ``doubtful``: the depth may be an occluder's (two overlapping boxes read one depth, and
+    which is in front is unknown); without image cues, the second reading is then "nowhere known".
+    ``hides[i, j]``: box j's person may hide box i's where their boxes overlap (j is in front, or which is in
+    front is unknown).
+    """
 
     xy: np.ndarray        # (N, 2) m
     cov: np.ndarray       # (N, 2, 2) m²
     source: np.ndarray    # (N,) NONE, DEPTH, FOOT, HEAD or FOOT_HEAD
     height_m: np.ndarray  # (N,) the head top's height above the floor where it is seen, else NaN
+    alt_xy: np.ndarray | None = None    # (N, 2) m, NaN rows without a second reading
+    alt_cov: np.ndarray | None = None   # (N, 2, 2) m²
+    hides: np.ndarray | None = None     # (N, N) bool
+    doubtful: np.ndarray | None = None  # (N,) bool
+
+    def __post_init__(self) -> None:
+        n = len(self.source)
+        if self.doubtful is None:
+            object.__setattr__(self, "doubtful", np.zeros(n, dtype=bool))
+        if self.alt_xy is None:
+            object.__setattr__(self, "alt_xy", np.full((n, 2), np.nan))
+            object.__setattr__(self, "alt_cov", np.full((n, 2, 2), np.nan))
+        if self.hides is None:
+            object.__setattr__(self, "hides", np.zeros((n, n), dtype=bool))
 
     @property
     def valid(self) -> np.ndarray:
         return self.source != NONE
 
     def take(self, rows: np.ndarray) -> "FloorMeasurements":
-        return FloorMeasurements(self.xy[rows], self.cov[rows], self.source[rows], self.height_m[rows])
+        rows = np.asarray(rows, dtype=np.intp).reshape(-1)
+        assert self.alt_xy is not None and self.alt_cov is not None and self.hides is not None
+        assert self.doubtful is not None
+        return FloorMeasurements(self.xy[rows], self.cov[rows], self.source[rows], self.height_m[rows],
+                                 self.alt_xy[rows], self.alt_cov[rows], self.hides[np.ix_(rows, rows)],
+                                 self.doubtful[rows])
 
 
 class FloorGeometry:
@@ -206,9 +235,12 @@ class FloorGeometry:
 
     # -- the cues ----------------------------------------------------------------------------
     def measure(self, boxes: np.ndarray, depth_m: np.ndarray | None = None,
-                heights_m: np.ndarray | None = None) -> FloorMeasurements:
+                heights_m: np.ndarray | None = None, *, own_depth_m: np.ndarray | None = None) -> FloorMeasurements:
         """Floor positions of ``boxes`` (N, 4) from their depths (N,) (0 or NaN = none) and, for the head-top
-        cue, the people's heights (N,) (NaN = unknown: the nominal height)."""
+        cue, the people's heights (N,) (NaN = unknown: the nominal height).
+
+        ``own_depth_m`` (N,): each box's depth read outside every other box (:func:`common.camera.box_depths_m`;
+        0 = none there). Without it, a box's depth counts as its own where no other box covers its torso patch."""
         b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         n, nz = len(b), self.noise
         k = self.camera.intrinsics
@@ -222,45 +254,73 @@ class FloorGeometry:
         side_cut = (b[:, 0] <= nz.cut_margin_px) | (b[:, 2] >= k.width - 1 - nz.cut_margin_px)
         sigma_u = np.where(side_cut, bw, nz.centre_px * bw)  # cut at the side: the centre is anywhere in it
         sigma_v = nz.edge_px * bh
-        # An edge cut by the image, or behind a nearer person, is not the person's own. An edge within two of
-        # its own σ of the border may be the border's: the person may go on beyond it.
+        covering = _covering_torso(b)
+        if own_depth_m is None:
+            own = np.where(covering.any(axis=1), 0.0, z)
+        else:
+            own = np.nan_to_num(np.asarray(own_depth_m, dtype=np.float64).reshape(n), nan=0.0)
+        # A reading that would make the box wider than a person is not of the person (the background beside them).
+        farthest = nz.max_width_m * k.fx / np.maximum(bw, 1.0)
+        z, own = np.where(z <= farthest, z, 0.0), np.where(own <= farthest, own, 0.0)
+        order = _DepthOrder(b, z, own, covering, nz.same_depth_m, k.height - 1 - nz.cut_margin_px)
+        side_by_side = np.abs(uc[:, None] - uc[None, :]) * np.maximum(order.depth[:, None], order.depth[None, :]) / k.fx
+        # An edge cut by the image, or where someone may stand in front of it, is not the person's own. An edge
+        # within two of its own σ of the border may be the border's: the person may go on beyond it.
         margin = np.maximum(nz.cut_margin_px, 2.0 * sigma_v)
-        top_ok = (b[:, 1] > margin) & ~_behind_nearer(b, uc, b[:, 1])
-        bottom_ok = (b[:, 3] < k.height - 1 - margin) & ~_behind_nearer(b, uc, b[:, 3])
-        has_depth = z > 0
-        theirs = covered = np.zeros(n, dtype=bool)
-        if has_depth.any():
-            # A depth read where a nearer person covers the torso may be theirs: it is, when it is their depth
-            # too, or when it disagrees with the image cues.
-            covering = _covering_torso(b)
-            theirs = np.any(covering & (np.abs(z[:, None] - z[None, :]) <= nz.same_depth_m) & has_depth[None, :], 1)
-            covered = covering.any(axis=1)
-        # The image cues, where they are needed: without depth, or to check a covered one.
+        top_ok = (b[:, 1] > margin) & ~_inside_hiding(b, uc, b[:, 1], order.in_front)
+        bottom_ok = (b[:, 3] < k.height - 1 - margin) & ~_inside_hiding(b, uc, b[:, 3], order.in_front)
+        # The depth of the person: read where only they are seen, else the patch's unless it is a coverer's.
+        use_z = np.where(order.theirs(covering), 0.0, order.depth)
+        # A depth may be someone else's where an overlapping box reads it too and neither is known to be in
+        # front; or the background's, where the box is cut at the side (its torso patch may miss the body).
+        doubtful = (use_z > 0) & (order.doubtful(covering & (side_by_side < nz.separation_m)) | side_cut)
+        has_depth = use_z > 0
+        # The image cues: the position without depth, and the check of one with depth.
         xy, cov = np.full((n, 2), np.nan), np.full((n, 2, 2), np.nan)
         source = np.full(n, NONE)
-        rows = np.flatnonzero(~has_depth | covered)
-        if len(rows):
-            zero = np.zeros(len(rows))
-            foot, foot_cov = self._ray_cue(uc[rows], b[rows, 3], zero, sigma_u[rows], sigma_v[rows], zero)
-            head, head_cov = self._ray_cue(uc[rows], b[rows, 1], hgt[rows], sigma_u[rows], sigma_v[rows], h_sigma[rows])
-            foot_ok = bottom_ok[rows] & np.isfinite(foot).all(axis=1) & np.isfinite(foot_cov).all(axis=(1, 2))
-            head_ok = top_ok[rows] & np.isfinite(head).all(axis=1) & np.isfinite(head_cov).all(axis=(1, 2))
-            xy[rows], cov[rows] = _fuse(foot, foot_cov, foot_ok, head, head_cov, head_ok)
-            source[rows] = np.where(foot_ok & head_ok, FOOT_HEAD, np.where(foot_ok, FOOT, np.where(head_ok, HEAD, NONE)))
+        if n:
+            zero = np.zeros(n)
+            foot, foot_cov = self._ray_cue(uc, b[:, 3], zero, sigma_u, sigma_v, zero)
+            head, head_cov = self._ray_cue(uc, b[:, 1], hgt, sigma_u, sigma_v, h_sigma)
+            foot_ok = bottom_ok & np.isfinite(foot).all(axis=1) & np.isfinite(foot_cov).all(axis=(1, 2))
+            head_ok = top_ok & np.isfinite(head).all(axis=1) & np.isfinite(head_cov).all(axis=(1, 2))
+            xy, cov = _fuse(foot, foot_cov, foot_ok, head, head_cov, head_ok)
+            source = np.where(foot_ok & head_ok, FOOT_HEAD, np.where(foot_ok, FOOT, np.where(head_ok, HEAD, NONE)))
+        alt_xy, alt_cov = np.full((n, 2), np.nan), np.full((n, 2, 2), np.nan)
         if has_depth.any():
-            d_xy, d_cov = self._depth_cue(b, z, sigma_u)
+            d_xy, d_cov = self._depth_cue(b, use_z, sigma_u)
+            # A depth that the image cues put elsewhere is someone else's (an occluder no box covers, the wall
+            # beside a person cut by the image's side): the image cues stand, the depth is the second reading.
             disagree = np.zeros(n, dtype=bool)
-            check = np.flatnonzero(covered & has_depth & (source != NONE))
+            check = np.flatnonzero(has_depth & (source != NONE))
             if len(check):
                 gap = d_xy[check] - xy[check]
                 d2 = np.einsum("ni,nij,nj->n", gap, _inv2(d_cov[check] + cov[check]), gap)
                 disagree[check] = d2 > nz.consistency_chi2
-            agree = has_depth & ~theirs & ~disagree
+            second = doubtful & ~disagree & (source != NONE)
+            alt_xy[second], alt_cov[second] = xy[second], cov[second]
+            alt_xy[disagree], alt_cov[disagree] = d_xy[disagree], d_cov[disagree]
+            agree = has_depth & ~disagree
             xy[agree], cov[agree], source[agree] = d_xy[agree], d_cov[agree], DEPTH
         # Where the head top is seen: its height above the floor at the position found.
         height = self._head_height(b, xy, top_ok & (source != NONE) & (source != HEAD))
         xy[source == NONE], cov[source == NONE] = np.nan, np.nan
-        return FloorMeasurements(xy, cov, source, height)
+        return FloorMeasurements(xy, cov, source, height, alt_xy, alt_cov, order.hides, doubtful & (source == DEPTH))
+
+    def head_top(self, boxes: np.ndarray, heights_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The head-top cue alone of boxes (N, 4) for people of ``heights_m`` (N,): base-frame positions and
+        covariances, NaN where the top is cut (e.g. again with a track's learnt height)."""
+        b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+        nz, k = self.noise, self.camera.intrinsics
+        bw, bh = b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]
+        side_cut = (b[:, 0] <= nz.cut_margin_px) | (b[:, 2] >= k.width - 1 - nz.cut_margin_px)
+        sigma_v = nz.edge_px * bh
+        xy, cov = self._ray_cue((b[:, 0] + b[:, 2]) / 2.0, b[:, 1], np.asarray(heights_m, dtype=np.float64),
+                                np.where(side_cut, bw, nz.centre_px * bw), sigma_v,
+                                np.full(len(b), nz.learnt_height_sigma_m))
+        cut = b[:, 1] <= np.maximum(nz.cut_margin_px, 2.0 * sigma_v)
+        xy[cut], cov[cut] = np.nan, np.nan
+        return xy, cov
 
     def _depth_cue(self, b: np.ndarray, z: np.ndarray, sigma_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nz, k = self.noise, self.camera.intrinsics
@@ -312,20 +372,90 @@ class FloorGeometry:
         return out
 
 
-def _behind_nearer(boxes: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Whether each box's point (u, v) lies inside the box of a nearer person: one whose bottom is lower in
-    the image (on a floor seen from above the feet, nearer feet are lower), by more than a few pixels."""
+class _DepthOrder:
+    """Who is in front of whom among a frame's boxes, from their depths (else from where their feet are).
+
+    For a pair of boxes, by what is known:
+
+    * both have their own depth (read where no other box covers them): the nearer is in front (equal: unknown);
+    * one has its own depth, the other only its patch's (all of its torso patch covered): the patch shows
+      the first person (same depth: the second is behind and reads the first's depth), something nearer (the
+      second is in front), or something farther (the second is behind, seen past the first's silhouette);
+    * neither has its own depth: the patch depths, when they differ, put the nearer in front; equal ones are
+      one person's read in both boxes, and which is in front is unknown;
+    * without depths: the box whose bottom is lower in the image is nearer (on a floor seen from above the
+      feet), when one of the bottoms is in view (not at ``bottom_row`` or below).
+    """
+
+    def __init__(self, boxes: np.ndarray, z: np.ndarray, own: np.ndarray, covering: np.ndarray, tol: float,
+                 bottom_row: float) -> None:
+        self.z, self.tol = z, tol
+        self.depth = np.where(own > 0, own, z)              # each box's best reading of its person
+        s = np.where(own > 0, own, np.nan)
+        p = np.where(z > 0, z, np.nan)
+        mine, other = np.isfinite(s)[:, None], np.isfinite(s)[None, :]
+        with np.errstate(invalid="ignore"):
+            both = mine & other
+            behind = both & (s[:, None] > s[None, :] + tol)                     # [i, j]: i behind j
+            known = both & (np.abs(s[:, None] - s[None, :]) > tol)
+            # i has only its patch's depth, j its own and covers that patch: it shows j, or i in front of j, or i
+            # past j's silhouette.
+            one = ~mine & other & np.isfinite(p)[:, None] & covering
+            behind |= one & (p[:, None] >= s[None, :] - tol)
+            known |= one
+            behind |= (one & (p[:, None] < s[None, :] - tol)).T
+            known |= one.T
+            neither = ~mine & ~other & np.isfinite(p)[:, None] & np.isfinite(p)[None, :]
+            behind |= neither & (p[:, None] > p[None, :] + tol)
+            known |= neither & (np.abs(p[:, None] - p[None, :]) > tol)
+        # Where the depths cannot tell: the feet.
+        h = boxes[:, 3] - boxes[:, 1]
+        in_view = boxes[:, 3] < bottom_row
+        feet = ~known & (in_view[:, None] | in_view[None, :])
+        lower = boxes[None, :, 3] > boxes[:, None, 3] + 0.02 * h[:, None]
+        higher = boxes[:, None, 3] > boxes[None, :, 3] + 0.02 * h[None, :]
+        behind |= feet & lower
+        known |= feet & (lower | higher)
+        np.fill_diagonal(known, True)
+        np.fill_diagonal(behind, False)
+        self.behind, self.known = behind, known
+        overlapping = _overlapping(boxes)
+        self.in_front = overlapping & behind             # [i, j]: j is known to stand in front of i
+        self.hides = overlapping & (behind | ~known)     # [i, j]: j may stand in front of i
+
+    def theirs(self, covering: np.ndarray) -> np.ndarray:
+        """(N,): the box's depth is that of someone known to stand in front who covers its torso patch: no one
+        stands behind someone else at their own distance."""
+        same = np.abs(self.depth[:, None] - self.depth[None, :]) <= self.tol
+        return np.any(covering & self.behind & self.known & same & (self.depth[None, :] > 0), axis=1)
+
+    def doubtful(self, close: np.ndarray) -> np.ndarray:
+        """(N,): the box's depth is also read by a box that covers its torso patch too closely for two people
+        side by side at that depth (``close``), and neither is known to be in front: one reads the other's."""
+        same = np.abs(self.depth[:, None] - self.depth[None, :]) <= self.tol
+        return np.any(close & ~self.known & same & (self.depth[None, :] > 0), axis=1)
+
+
+def _overlapping(boxes: np.ndarray) -> np.ndarray:
+    """(N, N): the boxes overlap (not on the diagonal)."""
+    b = boxes
+    out = (b[:, None, 0] < b[None, :, 2]) & (b[:, None, 2] > b[None, :, 0]) \
+        & (b[:, None, 1] < b[None, :, 3]) & (b[:, None, 3] > b[None, :, 1])
+    np.fill_diagonal(out, False)
+    return out
+
+
+def _inside_hiding(boxes: np.ndarray, u: np.ndarray, v: np.ndarray, hides: np.ndarray) -> np.ndarray:
+    """Whether each box's point (u, v) lies inside the box of someone who may hide it (``hides[i, j]``)."""
     if len(boxes) < 2:
         return np.zeros(len(boxes), dtype=bool)
     inside = (u[:, None] > boxes[None, :, 0]) & (u[:, None] < boxes[None, :, 2]) \
         & (v[:, None] > boxes[None, :, 1]) & (v[:, None] < boxes[None, :, 3])
-    nearer = boxes[None, :, 3] > boxes[:, None, 3] + 0.02 * (boxes[:, None, 3] - boxes[:, None, 1])
-    return np.any(inside & nearer, axis=1)
+    return np.any(inside & hides, axis=1)
 
 
 def _covering_torso(boxes: np.ndarray) -> np.ndarray:
-    """(N, N): box j is a nearer person's (bottom lower in the image) and overlaps box i's torso patch (the
-    patch :func:`common.camera.box_depth_m` reads)."""
+    """(N, N): box j overlaps box i's torso patch (the patch :func:`common.camera.box_depth_m` reads)."""
     n = len(boxes)
     if n < 2:
         return np.zeros((n, n), dtype=bool)
@@ -333,8 +463,8 @@ def _covering_torso(boxes: np.ndarray) -> np.ndarray:
     patch = np.stack([boxes[:, 0] + 0.35 * w, boxes[:, 1] + 0.15 * h, boxes[:, 0] + 0.65 * w, boxes[:, 1] + 0.55 * h], 1)
     overlap = (patch[:, None, 0] < boxes[None, :, 2]) & (patch[:, None, 2] > boxes[None, :, 0]) \
         & (patch[:, None, 1] < boxes[None, :, 3]) & (patch[:, None, 3] > boxes[None, :, 1])
-    nearer = boxes[None, :, 3] > boxes[:, None, 3] + 0.02 * h[:, None]
-    return overlap & nearer
+    np.fill_diagonal(overlap, False)
+    return overlap
 
 
 def _inv2(m: np.ndarray) -> np.ndarray:

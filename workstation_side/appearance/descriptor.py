@@ -100,12 +100,14 @@ class AppearanceExtractor:
                          b[..., 0] + p[..., 2] * w, b[..., 1] + p[..., 3] * h], axis=-1)
 
     def describe(self, image_bgr: np.ndarray, boxes: np.ndarray, *, nearness: np.ndarray | None = None,
-                 heights_m: np.ndarray | None = None) -> Descriptors:
+                 heights_m: np.ndarray | None = None, hidden_by: np.ndarray | None = None) -> Descriptors:
         """Descriptors of ``boxes`` (N, 4) in one image.
 
         ``nearness`` (N,): larger is nearer the camera (e.g. minus the distance); by default the box
         height (people being of similar height, a taller box is a nearer person). A sample inside a
-        nearer person's box is hidden. ``heights_m`` (N,) is carried into the descriptors (NaN unknown).
+        nearer person's box is hidden. ``hidden_by`` (N, N), instead of ``nearness``: ``[i, j]`` when box
+        j's person may hide box i's (:attr:`common.floor.FloorMeasurements.hides`: in front, or not known
+        not to be). ``heights_m`` (N,) is carried into the descriptors (NaN unknown).
         """
         b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         n = len(b)
@@ -120,8 +122,11 @@ class AppearanceExtractor:
         iu, iv = np.floor(u).astype(np.intp), np.floor(v).astype(np.intp)
         usable = ((iv >= 0) & (iv < H))[..., :, None] & ((iu >= 0) & (iu < W))[..., None, :]   # (N, P, gr, gc)
         if n > 1:
-            near = (b[:, 3] - b[:, 1]) if nearness is None else np.asarray(nearness, dtype=np.float64)
-            nearer = (near[None, :] > near[:, None])[:, None, None, :]      # [i, ., ., j]: j is nearer than i
+            if hidden_by is not None:
+                nearer = np.asarray(hidden_by, dtype=bool).reshape(n, n)[:, None, None, :]
+            else:
+                near = (b[:, 3] - b[:, 1]) if nearness is None else np.asarray(nearness, dtype=np.float64)
+                nearer = (near[None, :] > near[:, None])[:, None, None, :]      # [i, ., ., j]: j is nearer than i
             in_u = (u[..., None] >= b[:, 0]) & (u[..., None] < b[:, 2]) & nearer   # (N, P, gc, N)
             in_v = (v[..., None] >= b[:, 1]) & (v[..., None] < b[:, 3])            # (N, P, gr, N)
             hidden = np.einsum("nprj,npcj->nprc", in_v.astype(np.uint8), in_u.astype(np.uint8)) > 0

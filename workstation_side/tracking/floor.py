@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import chi2
 
-from common.camera import CameraModel, box_depth_m
+from common.camera import CameraModel, box_depths_m
 from common.config.appearance import AppearanceSection
 from common.config.perception import TrackerSection
 from common.floor import HEAD, FloorGeometry, FloorMeasurements, FloorNoise, Pose2D
@@ -58,10 +58,11 @@ class _FrameDetections:
     """What the tracker knows of each detection of the frame: box, score, floor position, descriptor."""
 
     def __init__(self, detections: Detections, floor: FloorMeasurements, pose: Pose2D,
-                 descriptors: Descriptors | None, depth_m: np.ndarray) -> None:
+                 descriptors: Descriptors | None) -> None:
         self.detections, self.floor, self.pose = detections, floor, pose
         self.xy, self.cov = pose.to_world(floor.xy, floor.cov)      # odometry frame
-        self.descriptors, self.depth_m = descriptors, depth_m
+        self.alt_xy, self.alt_cov = pose.to_world(floor.alt_xy, floor.alt_cov)   # the second readings
+        self.descriptors = descriptors
 
 
 class _FloorTrack:
@@ -113,8 +114,10 @@ class _FloorTrack:
 
     def _observe(self, frame: _FrameDetections, row: int, xy: np.ndarray | None = None,
                  cov: np.ndarray | None = None) -> None:
-        xy = frame.xy[row] if xy is None else xy
-        cov = frame.cov[row] if cov is None else cov
+        if xy is None or cov is None:          # a new track: a doubtful depth (perhaps an occluder's) is not used
+            doubtful = bool(frame.floor.doubtful[row])
+            xy = frame.alt_xy[row] if doubtful else frame.xy[row]
+            cov = frame.alt_cov[row] if doubtful else frame.cov[row]
         if np.isfinite(xy).all():
             if self.kalman is None:
                 c = self.cfg
@@ -215,21 +218,17 @@ class FloorTracker:
         """Floor positions (odometry frame) and descriptors of this frame's detections."""
         boxes = detections.boxes
         depth = context.depth_mm if context is not None else None
-        z = box_depth_m(depth, boxes) if depth is not None and len(boxes) else np.zeros(len(boxes))
-        floor = self.geometry.measure(boxes, z)
+        if depth is not None and len(boxes):
+            z = box_depths_m(depth, boxes)
+            floor = self.geometry.measure(boxes, z.patch, own_depth_m=z.own)
+        else:
+            floor = self.geometry.measure(boxes)
         pose = context.pose if context is not None and context.pose is not None else _NO_POSE
         descriptors = None
         if context is not None and context.color is not None:
-            near = -self._range(boxes, floor)
-            descriptors = self.extractor.describe(context.color, boxes, nearness=near, heights_m=floor.height_m)
+            descriptors = self.extractor.describe(context.color, boxes, hidden_by=floor.hides, heights_m=floor.height_m)
         self.last_descriptors = descriptors
-        return _FrameDetections(detections, floor, pose, descriptors, z)
-
-    def _range(self, boxes: np.ndarray, floor: FloorMeasurements) -> np.ndarray:
-        """Distance of each box from the camera: its floor position's, else from its box height."""
-        by_height = self.camera.intrinsics.fy * self.cfg.nominal_height_m / np.maximum(boxes[:, 3] - boxes[:, 1], 1.0)
-        on_floor = np.linalg.norm(floor.xy - self.geometry.mount, axis=1)
-        return np.where(np.isfinite(on_floor), on_floor, by_height)
+        return _FrameDetections(detections, floor, pose, descriptors)
 
     # -- association ---------------------------------------------------------------------------
     def continuation_cost(self, track_rows: list[int], det_rows: np.ndarray, frame: _FrameDetections) -> np.ndarray:
@@ -239,7 +238,7 @@ class FloorTracker:
         c = self.cfg
         tracks = [self._tracks[i] for i in track_rows]
         iou = iou_matrix(np.stack([t.box for t in tracks]), frame.detections.boxes[det_rows])
-        d2 = self._mahalanobis(tracks, frame.xy[det_rows], frame.cov[det_rows])
+        d2 = self._floor_d2(tracks, det_rows, frame)[0]
         app = self._appearance(tracks, det_rows, frame)
         looks = np.isfinite(app)
         total = c.overlap_weight * (1.0 - iou) + np.where(looks, c.appearance_weight * np.nan_to_num(app), 0.0)
@@ -256,10 +255,10 @@ class FloorTracker:
         unseen for ``max_misses`` frames) for someone who does not look like it (``reid_distance``)."""
         c = self.cfg
         tracks = [self._tracks[i] for i in track_rows]
-        d2 = self._mahalanobis(tracks, frame.xy[det_rows], frame.cov[det_rows])
+        d2 = self._floor_d2(tracks, det_rows, frame)[0]
         # A detection with no floor position still has a bearing: its box's column.
         bearing = self._bearing_d2(tracks, det_rows, frame)
-        no_floor = ~np.isfinite(frame.xy[det_rows]).all(axis=1)[None, :]
+        no_floor = ~np.isfinite(frame.xy[det_rows]).all(axis=1)[None, :] | (np.isnan(d2) & frame.floor.doubtful[det_rows][None, :])
         gated = np.where(no_floor, bearing / self._bearing_gate, np.nan_to_num(d2, nan=np.inf) / c.gate_chi2)
         app = self._appearance(tracks, det_rows, frame)
         looks = np.isfinite(app)
@@ -296,6 +295,23 @@ class FloorTracker:
         out[rows] = np.where((ahead > 0.3)[:, None], d2, np.nan)
         return out
 
+
+    def _floor_d2(self, tracks: list[_FloorTrack], det_rows: np.ndarray,
+                  frame: _FrameDetections) -> tuple[np.ndarray, np.ndarray]:
+        """(T, D) squared Mahalanobis distances of each detection's better-fitting reading (its floor position
+        or, where that may be someone else's, its second reading), and whether the second one is taken. NaN
+        where a pair has no floor distance, and where a doubtful depth (perhaps an occluder's) fits neither
+        way: the floor then does not decide."""
+        d2 = self._mahalanobis(tracks, frame.xy[det_rows], frame.cov[det_rows])
+        second = np.zeros(d2.shape, dtype=bool)
+        alt = frame.alt_xy[det_rows]
+        if np.isfinite(alt).any():
+            d2_alt = self._mahalanobis(tracks, alt, frame.alt_cov[det_rows])
+            second = np.isfinite(d2_alt) & ~(d2 <= d2_alt)
+            d2 = np.where(second, d2_alt, d2)
+        doubtful = frame.floor.doubtful[det_rows][None, :]
+        nowhere = doubtful & ~(d2 <= self.cfg.gate_chi2)
+        return np.where(nowhere, np.nan, d2), second & ~nowhere
 
     def _mahalanobis(self, tracks: list[_FloorTrack], xy: np.ndarray, cov: np.ndarray) -> np.ndarray:
         """(T, D) squared Mahalanobis distances; NaN where the track or the detection has no floor position."""
@@ -339,12 +355,20 @@ class FloorTracker:
         return [track_rows[r] for r in lone_tracks], det_rows[lone_dets]
 
     def _position_for(self, t: _FloorTrack, frame: _FrameDetections, row: int) -> tuple[np.ndarray, np.ndarray]:
-        """A head-top position measured again with the track's own learnt height (the frame used the nominal)."""
+        """The reading of detection ``row`` that fits track ``t``: its second one where that fits better, a
+        head-top position measured again with the track's own learnt height (the frame used the nominal)."""
+        d2, second = self._floor_d2([t], np.array([row]), frame)
+        if second[0, 0]:
+            return frame.alt_xy[row], frame.alt_cov[row]
+        if t.kalman is not None and np.isnan(d2[0, 0]) and frame.floor.doubtful[row]:
+            return np.full(2, np.nan), np.full((2, 2), np.nan)          # an occluder's depth: no position
         h = t.height_m
         if frame.floor.source[row] != HEAD or not np.isfinite(h):
             return frame.xy[row], frame.cov[row]
-        m = self.geometry.measure(frame.detections.boxes[row:row + 1], frame.depth_m[row:row + 1], np.array([h]))
-        xy, cov = frame.pose.to_world(m.xy, m.cov)
+        xy, cov = self.geometry.head_top(frame.detections.boxes[row:row + 1], np.array([h]))
+        if not np.isfinite(xy).all():
+            return frame.xy[row], frame.cov[row]
+        xy, cov = frame.pose.to_world(xy, cov)
         return xy[0], cov[0]
 
     def _alive(self, t: _FloorTrack, stamp: int) -> bool:
