@@ -19,6 +19,10 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
                             "side_by_side_opposite,pass_between_two,target_hidden_2s)")
     paper.add_argument("--features", type=lambda s: [int(x) for x in s.split(",")], default=[4], metavar="4|2|2,4",
                        help="with --scenarios: the feature sets to run (default 4)")
+    paper.add_argument("--detector", type=lambda s: [d.strip() for d in s.split(",") if d.strip()],
+                       default=["oracle"], metavar="oracle|ssdlite|ssdlite,oracle",
+                       help="the person detector in the loop (default oracle); ssdlite: the packaged model on the "
+                            "rendered frames; both: their tables side by side, same seeds")
     paper.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     paper.add_argument("--json", metavar="OUT", help="write every run and the summary as JSON")
     paper.add_argument("--plots", metavar="DIR", help="write PNG plots like the paper's Figs. 10–14 (seed 0 of each color)")
@@ -41,6 +45,8 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     stress.add_argument("--save", metavar="DIR", help="keep the scenario files here (replay: heeler demo --scenario FILE)")
     stress.add_argument("--features", type=lambda s: [int(s)], default=[4], metavar="4|2", help="identifier features (default 4)")
     stress.add_argument("--short", action="store_true", help="short walks (to x 9.5-11 m) with look-alikes only: a quick look")
+    stress.add_argument("--only", type=lambda s: [int(x) for x in s.split(",")], metavar="I,J,...",
+                        help="run only these scenarios of the seed (e.g. the failures of a run, after a change)")
     stress.add_argument("--no-progress", action="store_true", help="no progress bar")
     stress.add_argument("--config", metavar="FILE", help="base TOML configuration (default: built-in defaults)")
     stress.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
@@ -57,13 +63,17 @@ def _run(args: argparse.Namespace) -> int:
             args.runs = min(args.runs, 3)
         if args.runs < 1 or args.jobs < 1 or any(f not in (2, 4) for f in args.features):
             raise ConfigError("heeler bench paper", "--runs/--jobs/--features", "runs and jobs ≥ 1, features 2 or 4")
+        if not args.detector or any(d not in ("oracle", "ssdlite") for d in args.detector):
+            raise ConfigError("heeler bench paper", "--detector", f"= {','.join(args.detector)}: oracle, ssdlite "
+                                                                  "or both (comma-separated)")
         return main(args)
     if args.bench == "stress":
         from bench.stress import main as stress_main
 
-        if args.n < 1 or args.jobs < 1 or args.seed < 0 or args.features[0] not in (2, 4):
-            raise ConfigError("heeler bench stress", "--n/--jobs/--seed/--features",
-                              "n and jobs ≥ 1, seed ≥ 0, features 2 or 4")
+        if (args.n < 1 or args.jobs < 1 or args.seed < 0 or args.features[0] not in (2, 4)
+                or any(i < 0 for i in args.only or ())):
+            raise ConfigError("heeler bench stress", "--n/--jobs/--seed/--features/--only",
+                              "n and jobs ≥ 1, seed ≥ 0, features 2 or 4, indices ≥ 0")
         return stress_main(args)
     return 2
 

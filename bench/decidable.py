@@ -1,7 +1,7 @@
 """Is a scenario fair? Physically valid, and decidable by a careful person watching the robot's camera.
 
 The stress bench (bench/stress.py) generates scenarios at random; every one passes these checks or is
-regenerated. They work on the people's walks alone (the sim's :class:`robot_side.sim.people.Walk`,
+drawn again. They work on the people's walks alone (the sim's :class:`robot_side.sim.people.Walk` knots,
 sampled every ``dt_s``) and on *nominal followers*: a camera on the target's own trail ``lag_m`` behind
 it (several lags, since a real robot falls behind at the door and in crowds), looking at the target.
 
@@ -10,28 +10,33 @@ a ``body_radius_m`` disc) reaches them: not blocked by a wall or a nearer person
 field of view, within ``max_range_m``. The target is *hidden* while it is unseen from *any* of the lags
 (so: hidden from some plausible robot); a look-alike is *unseen* likewise.
 
-**Physically valid** (:func:`physical_problems`):
+**Physically valid** (:func:`physical_problems`, :func:`clearance_problems` for one person):
 
 * no walk leaves ``wall_clear_m`` of clearance to a wall (the loader already refuses legs through walls);
 * no two people come closer than ``people_clear_m`` (nobody walks through a standing or walking person);
-* nobody but the target comes within ``robot_clear_m`` of the nominal robot at ``robot_lag_m`` (people
-  in the simulator do not avoid the robot; a run judged on a collision someone walked into is unfair).
+* nobody but the target comes within ``robot_clear_m`` of anywhere a robot following the target may be:
+  on its trail from ``robot_band_m[0]`` to ``robot_band_m[1]`` behind it (people in the simulator do not
+  avoid the robot, which keeps 2 m but falls 3–4.5 m behind after the door; a crosser stepping into its
+  way is no test of following).
 
 **Decidable** (:func:`decidability_problems`), for each look-alike L (the target's shirt) and each
-stretch the target is hidden (from ``grace_s`` before to ``grace_s`` after it):
+stretch the target is hidden (judged from ``grace_s`` before to ``grace_s`` after it). Everyone's
+*plausible region* after being last seen is where they were, moved on at their velocity then (over
+``velocity_s``), widened by ``noise_m`` + ``speed_change_mps`` per second since (a person may stop,
+slow down, turn). Refused when (:func:`self_or_other`):
 
-* **close** — L comes within ``close_m`` of the target within ``close_s`` of the target being hidden:
-  two people in one shirt side by side, one of them hidden, cannot be told apart by where they are;
-* **appears where the target could be** — L, unseen at some moment of the stretch (or new), is seen
-  again inside the target's *plausible region*: its last seen position moved on at its last seen
-  velocity, widened by ``noise_m`` + ``speed_change_mps`` per second since (a person may stop, slow
-  down, turn);
-* **the target appears where L could be** — the same the other way: the target is seen again inside
-  L's plausible region while L was unseen in the stretch.
+* L is seen again (or for the first time) while the target is hidden, inside the target's region, and is
+  explained by the target no worse than by itself (squared distances over half the radii, within
+  ``swap_margin``); a newcomer inside it is always refused — a look-alike stepping out where the hidden
+  target would be;
+* the target is seen again while L, seen in the stretch, is still unseen, and the target is explained by
+  L no worse than by itself: the two may have swapped.
 
-A look-alike seen throughout the target's absence is never a reason to reject: a careful watcher keeps
+A look-alike seen throughout the target's absence is never a reason to refuse: a careful watcher keeps
 them apart by continuity, and so must heeler (the issue's example: a look-alike standing 4 m from where
-the hidden target walked). Every number is a field of :class:`Rules` with its reason.
+the hidden target walked). A look-alike whose path crosses the target's while one of them is out of
+sight is refused by these tests, since a crossing makes the swapped assignment as plausible as the true
+one. Every number is a field of :class:`Rules` with its reason.
 """
 
 from __future__ import annotations
@@ -60,6 +65,8 @@ class Rules:
     wall_clear_m: float = 0.28              # BODY_RADIUS_M 0.22 and a margin: walks keep off the walls
     people_clear_m: float = 0.55            # two bodies (2 × 0.22) and a margin
     robot_lag_m: float = 2.0                # where the robot is expected (control.follow_distance_m)
+    robot_band_m: tuple[float, float] = (1.5, 4.5)  # where it may be: measured 2.9-4.4 m behind in the corridor
+    robot_band_step_m: float = 0.25
     robot_clear_m: float = 0.6              # robot radius 0.25 + body 0.22 + a margin
     grace_s: float = 1.0                    # a hidden stretch is judged from this long before to this long after
     merge_s: float = 0.3                    # hidden stretches closer than this are one
@@ -79,6 +86,7 @@ class Tracks:
     heading: np.ndarray      # (L, K): nominal camera headings (toward the target)
     robot: np.ndarray        # (K, 2): the nominal robot at ``robot_lag_m``
     robot_heading: np.ndarray  # (K,)
+    robot_band: np.ndarray   # (B, K, 2): the robot anywhere in ``robot_band_m`` behind the target
     end_k: int               # the target's arrival sample (nothing is judged after it)
 
 
@@ -93,7 +101,14 @@ def sample(scenario: Scenario, rules: Rules = Rules()) -> Tracks:
     robot, robot_heading = follower((r.x, r.y), target, t, rules.robot_lag_m)
     end_k = int(np.searchsorted(t, target.end_s, side="right"))
     return Tracks(t, xy, np.stack([c for c, _ in followers]), np.stack([h for _, h in followers]), robot,
-                  robot_heading, min(end_k, len(t)))
+                  robot_heading, robot_band((r.x, r.y), target, t, rules), min(end_k, len(t)))
+
+
+def robot_band(start: tuple[float, float], target: Walk, t: np.ndarray, rules: Rules = Rules()) -> np.ndarray:
+    """(B, K, 2) the robot at every ``robot_band_step_m`` of the band behind the target it may follow in."""
+    lo, hi = rules.robot_band_m
+    lags = np.arange(lo, hi + 1e-9, rules.robot_band_step_m)
+    return np.stack([follower(start, target, t, lag)[0] for lag in lags])
 
 
 def time_grid(duration_s: float, rules: Rules = Rules()) -> np.ndarray:
@@ -119,17 +134,18 @@ def follower(start: tuple[float, float], target: Walk, t: np.ndarray, lag_m: flo
 def seen_shares(scenario: Scenario, tracks: Tracks, rules: Rules = Rules()) -> np.ndarray:
     """(L, P, K) share of each person's width each nominal camera sees (all samples at once)."""
     n_lag = tracks.cams.shape[0]
-    return np.stack([_shares_from(scenario.plan.segments, tracks.cams[li], tracks.heading[li], tracks.xy, rules)
+    return np.stack([shares_from(scenario.plan.segments, tracks.cams[li], tracks.heading[li], tracks.xy, rules)
                      for li in range(n_lag)])
 
 
 def robot_shares(scenario: Scenario, tracks: Tracks, rules: Rules = Rules()) -> np.ndarray:
     """(1, P, K) the same from the nominal robot at ``robot_lag_m`` (what an occluder is measured by)."""
-    return _shares_from(scenario.plan.segments, tracks.robot, tracks.robot_heading, tracks.xy, rules)[None]
+    return shares_from(scenario.plan.segments, tracks.robot, tracks.robot_heading, tracks.xy, rules)[None]
 
 
-def _shares_from(segs: np.ndarray, cam: np.ndarray, heading: np.ndarray, xy: np.ndarray, rules: Rules) -> np.ndarray:
-    """(P, K) seen share of each person from a camera at ``cam`` (K, 2) facing ``heading`` (K,)."""
+def shares_from(segs: np.ndarray, cam: np.ndarray, heading: np.ndarray, xy: np.ndarray, rules: Rules = Rules()
+                ) -> np.ndarray:
+    """(P, K) seen share of each person ``xy`` (P, K, 2) from a camera at ``cam`` (K, 2) facing ``heading`` (K,)."""
     r = rules.body_radius_m
     rel = xy - cam[None, :, :]                                            # (P, K, 2)
     dist = np.hypot(rel[..., 0], rel[..., 1])
@@ -170,18 +186,18 @@ def lookalikes(scenario: Scenario) -> list[int]:
 def physical_problems(scenario: Scenario, tracks: Tracks, rules: Rules = Rules()) -> list[str]:
     """What makes the scenario physically impossible (empty: valid)."""
     names = [p.name for p in scenario.people]
-    robot = tracks.robot
     problems = []
     for i, name in enumerate(names):
         problems += clearance_problems(name, tracks.xy[i], {n: tracks.xy[j] for j, n in enumerate(names) if j > i},
                                        scenario.plan.segments, tracks.t, rules,
-                                       robot=None if i == scenario.target_index else robot[:tracks.end_k])
+                                       robot=None if i == scenario.target_index else tracks.robot_band[:, :tracks.end_k])
     return problems
 
 
 def clearance_problems(name: str, xy: np.ndarray, others: dict[str, np.ndarray], segs: np.ndarray, t: np.ndarray,
                        rules: Rules = Rules(), *, robot: np.ndarray | None = None) -> list[str]:
-    """Why one person's walk ``xy`` (K, 2) is impossible: too near a wall, another person, or the robot."""
+    """Why one person's walk ``xy`` (K, 2) is impossible: too near a wall, another person, or the robot
+    (``robot`` (B, K', 2): wherever it may be at each of the first K' samples)."""
     problems = []
     d = _wall_distance(xy, segs)
     k = int(np.argmin(d))
@@ -192,8 +208,9 @@ def clearance_problems(name: str, xy: np.ndarray, others: dict[str, np.ndarray],
         k = int(np.argmin(d))
         if d[k] < rules.people_clear_m:
             problems.append(f"{name} and {other} come {d[k]:.2f} m apart at t = {t[k]:.1f} s")
-    if robot is not None and len(robot):
-        d = np.hypot(*(xy[:len(robot)] - robot).T)
+    if robot is not None and robot.shape[1]:
+        rel = xy[None, :robot.shape[1]] - robot
+        d = np.hypot(rel[..., 0], rel[..., 1]).min(axis=0)
         k = int(np.argmin(d))
         if d[k] < rules.robot_clear_m:
             problems.append(f"{name} walks into the following robot ({d[k]:.2f} m) at t = {t[k]:.1f} s")
@@ -259,8 +276,12 @@ def hidden_stretches(scenario: Scenario, tracks: Tracks, shares: np.ndarray,
     """(start, end) seconds of the target hidden from any of the cameras of ``shares`` (L, P, K) until it arrives."""
     ti, end = scenario.target_index, tracks.end_k
     hidden = ~(shares[:, ti, :end] >= rules.seen_share).all(axis=0)
-    return [(float(tracks.t[a]), float(tracks.t[min(b, len(tracks.t) - 1)]))
-            for a, b in _stretches(hidden, merge=round(rules.merge_s / rules.dt_s))]
+    return stretches_s(hidden, tracks.t, rules)
+
+
+def stretches_s(mask: np.ndarray, t: np.ndarray, rules: Rules = Rules()) -> list[tuple[float, float]]:
+    """(start, end) seconds of the stretches where ``mask`` (over ``t``) holds, short gaps bridged."""
+    return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in _stretches(mask, merge=round(rules.merge_s / rules.dt_s))]
 
 
 # -- helpers ------------------------------------------------------------------------------------------

@@ -14,9 +14,8 @@ kept run by run.
   what finished (:func:`write_json_atomic`) and a killed bench keeps it.
 * The bar moves with the simulated seconds the workers report through a queue, not only per finished
   run: its total is the sum of ``expected_s`` (an upper bound, e.g. each scenario's duration), and a
-  finished job is credited its whole share. tqdm draws it when installed (the ``bench`` extra); without
-  tqdm a plain line goes to stderr at most every ``PLAIN_EVERY_S`` and on each finished run — the README's
-  install (``.[test]``) has no tqdm, and a progress bar is not worth a dependency of the product.
+  finished job is credited its whole share. tqdm draws it (a base dependency); where it is missing a plain
+  line goes to stderr at most every ``PLAIN_EVERY_S`` and on each finished run.
 """
 
 from __future__ import annotations
@@ -25,7 +24,9 @@ import json
 import math
 import multiprocessing as mp
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any, Callable, Generic, Protocol, Sequence, TypeVar
@@ -201,6 +202,8 @@ def _run_parallel(jobs: Sequence[J], work: Callable[[J, Report], R], workers: in
     pool = ctx.Pool(min(workers, len(jobs)), initializer=_init_worker, initargs=(q,))
     pending = {i: pool.apply_async(_call, (work, i, job)) for i, job in enumerate(jobs)}
     clean = False
+    # A bench killed with SIGTERM (a timeout, `kill PID`) ends its workers too, through the finally below.
+    previous = signal.signal(signal.SIGTERM, _exit) if threading.current_thread() is threading.main_thread() else None
     try:
         while pending:
             time.sleep(POLL_S)
@@ -216,6 +219,12 @@ def _run_parallel(jobs: Sequence[J], work: Callable[[J, Report], R], workers: in
             pool.terminate()
         pool.join()
         q.close()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _exit(signum: int, frame: Any) -> None:
+    raise SystemExit(128 + signum)
 
 
 def _drain(q: Any, bar: Progress) -> None:

@@ -25,9 +25,12 @@ def test_the_robot_follows_the_true_target_to_the_destination(runs, placement: s
     run = runs[placement]
     row = run.row
     assert row.success, row.reason
-    assert row.wrong == 0                      # never named anyone else
-    assert row.rate >= 0.97 and row.N >= 250   # 30 fps from selection to the target's arrival
-    assert row.collisions == 0 and row.final_distance_m < 2.0
+    # The oracle misses people as SSDLite does on these frames (docs/sim.md): this run names someone else in
+    # 1 frame and tracks 0.970 of them (0 and 0.997 with the old, near-perfect oracle).
+    assert row.wrong <= 0.01 * row.N           # hardly ever names anyone else
+    assert row.rate >= 0.95 and row.N >= 250   # 30 fps from selection to the target's arrival
+    # Closed up to the follow distance (2 m, kept to the body the depth sees; final_distance_m is centre to centre).
+    assert row.collisions == 0 and row.final_distance_m < 2.3
     target = run.evaluator.last_truth.people[run.evaluator.last_truth.target_id]
     assert run.evaluator.last_truth.robot_x < target.x  # behind the target, not past it
     assert run.perception.selections == 1 and run.control.state.name == "following"
@@ -44,3 +47,11 @@ def test_with_perception_on_the_robot_no_image_crosses_the_network(runs) -> None
     assert ws[(up, keys.COLOR.name)] > 0 and ws[(up, keys.DEPTH.name)] > 0
     assert {name for (_d, name) in robot} == {keys.TARGET.name, keys.DETECTIONS.name, keys.ODOM.name}
     assert runs["robot"].bytes_crossed() * 50 < runs["workstation"].bytes_crossed()
+
+
+def test_a_run_whose_detector_sees_nobody_says_so_instead_of_a_bare_never_selected() -> None:
+    blind = lockstep_follow(follow_config(scenario="short_follow", overrides=["oracle.miss_rate=1.0"]), max_s=2.0)
+    reason = blind.row.reason
+    assert not blind.row.success and reason.startswith("never selected: no person detected in 60 frames"), reason
+    detectable = int(reason.split("the target was detectable in ")[1].split(")")[0])
+    assert detectable > 50  # the target stood in plain view: the detector is what failed

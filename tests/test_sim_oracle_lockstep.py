@@ -16,6 +16,7 @@ from common import messages as m
 from common.config import load_config
 from common.config.sim import OracleSection
 from common.frames import FRAME
+from robot_side.sim.body import torso_shape
 from workstation_side.detection.oracle import OracleDetector, TruthMatcher, side_cut_recall, width_share
 
 
@@ -44,7 +45,8 @@ def test_noise_free_oracle_returns_the_truth_boxes_and_ids():
 
 
 def test_oracle_noise_jitters_misses_with_occlusion_and_adds_false_positives_repeatably():
-    cfg = OracleSection(false_positive_rate=0.5)
+    # The figures below are for these settings (the defaults are fitted to SSDLite and change with it).
+    cfg = OracleSection(false_positive_rate=0.5, miss_rate=0.01, miss_occlusion=0.6, jitter=0.02, miss_near_per_m=0.0)
     det = OracleDetector(cfg)
     frames = [det.detect(_truth((BOX, 1.0, 3.0), (BOX, 0.45, 3.0), frame=f)) for f in range(400)]
     found = np.array([[i in d.truth_ids for i in (0, 1)] for d in frames]).mean(axis=0)
@@ -153,4 +155,82 @@ def test_lockstep_with_encoded_streams_pairs_them_back_into_frames():
 
     LockstepRunner(world.cfg, [FramePairer(), Sink()], world=world, encode=True).run(frames=3)
     assert len(got) == 3 and got[0].depth is not None and got[0].color.shape == (480, 640, 3)
-    assert abs(int(got[0].depth[300, 320]) - 2885) < 10  # lossless depth: the torso 3 m - 0.115 m ahead
+    look = world.looks[0]  # lossless depth: the back of the torso 3 m ahead, at row 300's height (1.12 m)
+    shape = torso_shape(look.height_m, look.proportions)
+    fy = 240.0 / np.tan(np.radians(49.5 / 2))
+    back_mm = 1000.0 * (3.0 - np.interp(1.47 - (300 - 239.5) * 3.0 / fy, np.linspace(shape.bottom_m, shape.top_m,
+                                                                                      len(shape.half_depth)),
+                                        shape.half_depth))
+    assert abs(int(got[0].depth[300, 320]) - back_mm) < 10
+
+
+def test_an_oracle_only_run_renders_no_images_and_its_truth_is_the_same():
+    cfg = load_config(None, overrides=["sim.seed=5"])
+
+    class Boxes:
+        name, outputs = "boxes", ()
+
+        def __init__(self, *inputs) -> None:
+            self.inputs, self.truths = inputs, []
+
+        def handle(self, topic, msg, now_ns):
+            if topic.name == keys.SIM_TRUTH.name:
+                self.truths.append(msg)
+            return ()
+
+    only, framed = Boxes(keys.SIM_TRUTH), Boxes(keys.SIM_TRUTH, FRAME)
+    bare = LockstepRunner(cfg, [only])
+    bare.run(frames=12)
+    full = LockstepRunner(cfg, [framed])
+    full.run(frames=12)
+    assert bare.images == (False, False) and bare.last_frame.color is None and bare.last_frame.depth_mm is None
+    assert full.images == (True, True) and full.last_frame.color.shape == (480, 640, 3)
+    assert only.truths == framed.truths and any(p.u_max > p.u_min for p in only.truths[-1].people)
+
+
+def test_what_a_far_host_is_handed_by_reference_is_what_the_wire_would_carry():
+    from bench.follow import follow_config, lockstep_follow
+
+    run = lockstep_follow(follow_config(scenario="short_follow", seed=2), max_s=1.0)
+    truth, link = run.evaluator.last_truth, run.runner.link
+    assert link.messages[("robot→workstation", keys.SIM_TRUTH.name)] == run.result.frames
+    assert link.messages[("robot→workstation", keys.ODOM.name)] > 0 and not link.bytes  # nothing needed coding
+    assert m.decode(m.encode(truth), m.SIM_TRUTH) == truth  # float32 fields already hold float32 values
+    assert truth.people[truth.target_id].visibility > 0.5
+    odom = m.odometry(5, "odom", "base_link", 0.1, 0.2, 0.3, 0.4, 0.5)
+    back = m.decode(m.encode(odom), m.ODOMETRY)
+    assert m.cdr_exact(m.ODOMETRY) and back.pose.pose == odom.pose.pose and back.twist.twist == odom.twist.twist
+    assert np.array_equal(back.pose.covariance, odom.pose.covariance) and back.header == odom.header
+    target = m.msg_class(m.TARGET_STATE)(header=m.header(5), frame=1, state=2, track_id=3, u_min=0.1, v_min=0.2,
+                                         u_max=0.3, v_max=0.4, distance_m=1.1, angle_rad=0.1, confidence=0.7,
+                                         people=[], target_height_m=1.7, frames_lost=0, selection_epoch=0,
+                                         predicted=False)
+    assert not m.cdr_exact(m.TARGET_STATE) and m.decode(m.encode(target), m.TARGET_STATE).u_min != 0.1
+
+
+def test_a_walk_is_the_piecewise_linear_path_smoothed_exactly_as_numpy_computes_it():
+    """Walk.at in Python floats gives np.interp's and ndarray.mean's numbers to the bit (runs reproduce)."""
+    import math
+
+    from robot_side.sim.people import SMOOTH_S, Walk
+    from robot_side.sim.scenario import load_scenario, scenario_names
+
+    def numpy_at(w: Walk, t: float) -> tuple:
+        tt = t + SMOOTH_S
+        xs, ys = np.interp(tt, w.t, w.x), np.interp(tt, w.t, w.y)
+        vx, vy = (xs[-1] - xs[0]) / (tt[-1] - tt[0]), (ys[-1] - ys[0]) / (tt[-1] - tt[0])
+        speed = math.hypot(vx, vy)
+        k = int(np.searchsorted(w.t, t, side="right")) - 1
+        heading = math.atan2(vy, vx) if speed > 0.08 else float(w.heading_knots[max(0, min(k, len(w.t) - 1))])
+        return float(xs.mean()), float(ys.mean()), heading, speed, float(np.interp(t, w.t, w.s))
+
+    checked = 0
+    for name in scenario_names():
+        scenario = load_scenario(name)
+        for person in scenario.people:
+            w = Walk(person)
+            knots = np.concatenate([w.t, w.t - 0.35, w.t + 0.175])  # window edges on knots: the exact cases
+            for t in np.concatenate([np.arange(-0.5, scenario.spec.duration_s + 1.0, 0.37), knots]).tolist():
+                assert w.at(t) == numpy_at(w, t), (name, person.name, t)
+                checked += 1
+    assert checked > 2000

@@ -15,10 +15,21 @@ class and got them right gets ε = 0 and outvotes everyone, which ruins the firs
 grows worse with more learners (the later ones see few samples); a = 1 (the default, Laplace's
 rule) lets a learner's weight grow with the evidence for it.
 
-With decision stumps (``base=None``) the chain over learners needs each learner's answer
-after k copies *before* k of the next learner is drawn; :meth:`StumpBank.lookahead` gives those
-for all learners and k ≤ ``lookahead`` in one vectorised call, so the per-learner loop is a
-handful of float operations.
+Three ways to learn, all seeded by one uniform per (sample, learner) drawn in sample order:
+
+* :meth:`OzaBoost.learn_one` — Oza's step: learner m's answer is the one *after* it learnt its k
+  copies, and the next learner's k depends on it;
+* :meth:`OzaBoost.learn_stream` — ``learn_one`` on each row in turn, in one call (the paper's 200
+  initial samples, §4.1);
+* :meth:`OzaBoost.learn_many` — a frame, frame-synchronously: every learner's answer on every sample
+  is the one it gave before the frame (the people of one frame are simultaneous observations; the
+  answers are the ones the frame was scored with, reused when the same array was just scored). The
+  chains then run sample after sample, and the stumps learn the frame's k's in one update.
+
+With decision stumps (``base=None``) the chains run compiled over the stumps' arrays
+(:mod:`.oza_kernels`, :mod:`..learners.stump_kernels`): a chain is L steps that each depend on the step
+before, a few float operations each, which no array operation can do at once. Any other weak learners
+(``base=``) run the same chains in Python, one learner object at a time.
 """
 
 from __future__ import annotations
@@ -28,139 +39,140 @@ import math
 import numpy as np
 
 from workstation_side.identifier.boosting.ensemble import LearnerFactory, WeakEnsemble, weighted_vote
+from workstation_side.identifier.boosting.oza_kernels import frame_draws, model_weights, sequence, step
 from workstation_side.identifier.boosting.poisson import poisson_from_uniform
 from workstation_side.identifier.learners.base import FeatureVector, OnlineClassifier, as_matrix, as_vector
-from workstation_side.identifier.learners.stump import RIGHT, WRONG
+from workstation_side.identifier.learners.stump import BinaryScores
 
 _MIN_EPSILON = 1e-6
+_MAX_ODDS = (1.0 - _MIN_EPSILON) / _MIN_EPSILON
 
 
 class OzaBoost(OnlineClassifier):
     """Online boosting by Poisson resampling, seeded and reproducible."""
 
     def __init__(self, n_features: int, n_classes: int = 2, *, n_models: int = 40, base: LearnerFactory | None = None,
-                 seed: int | None = 0, lookahead: int = 4, error_prior: float = 1.0) -> None:
+                 seed: int | None = 0, error_prior: float = 1.0) -> None:
         super().__init__(n_features, n_classes)
         self.weak = WeakEnsemble(n_models, n_features, n_classes, base)
         self.rng = np.random.default_rng(seed)
         self.lam_sc = np.zeros(n_models)
         self.lam_sw = np.zeros(n_models)
-        self._ks = np.arange(lookahead + 1, dtype=np.float64)
         self.error_prior = error_prior
         self._alpha: np.ndarray | None = None
-        self._cache: tuple[np.ndarray, tuple[np.ndarray, np.ndarray]] | None = None
+        self._scores: BinaryScores | None = None   # the last frame scored, for learn_many on the same array
 
     @property
     def n_models(self) -> int:
         return self.weak.n_models
 
+    # -- learning -----------------------------------------------------------------------------------
     def learn_one(self, x: FeatureVector, y: int, w: float = 1.0) -> None:
         """Oza's step: learner m's answer is taken after it learnt its k copies."""
         v, c = as_vector(x, self.n_features), self._check_label(y)
-        u = self.rng.random(self.n_models).tolist()
-        self._cache = None
-        bank = self.weak.bank
-        if bank is None:
-            def outcome(m: int, k: int) -> int:
-                model = self.weak.models[m]
-                if k:
-                    model.learn_one(v, c, float(k))
-                return model.verdict_one(v, c)
-            self._chain(u, float(w), outcome)
+        lam = _weight(w)
+        u = self.rng.random(self.n_models)
+        if lam == 0.0:
             return
-        X, Y = v[None, :], np.array([c])
-        row = bank.lookahead(X, Y, self._ks)[0].tolist()
-        kmax = len(self._ks) - 1
+        self._learnt()
+        if self.weak.bank is None:
+            self._learn_generic(u.tolist(), v, c, lam)
+            return
+        self._sequence(v[None, :], np.array([c], dtype=np.intp), np.array([lam]), u[None, :])
 
-        def looked_up(m: int, k: int) -> int:
-            if k <= kmax:
-                return row[m][k]
-            return int(bank.lookahead(X, Y, np.array([k]), np.array([m]))[0, 0, 0])
+    def learn_stream(self, X: np.ndarray, Y: np.ndarray, weights: np.ndarray | None = None) -> None:
+        """:meth:`learn_one` on each row of X in turn, in one call: the same result bit for bit."""
+        X, Y, lam = self._batch(X, Y, weights)
+        U = self.rng.random((len(X), self.n_models))
+        if not len(X):
+            return
+        self._learnt()
+        if self.weak.bank is None:
+            for s in np.flatnonzero(lam > 0).tolist():
+                self._learn_generic(U[s].tolist(), X[s], int(Y[s]), float(lam[s]))
+            return
+        self._sequence(X, Y, lam, U)
 
-        ks = self._chain(u, float(w), looked_up)
-        bank.learn(X, Y, np.asarray(ks, dtype=np.float64)[None, :])
+    def _sequence(self, X: np.ndarray, Y: np.ndarray, lam: np.ndarray, U: np.ndarray) -> None:
+        bank = self.weak.bank
+        sequence(bank.sums, self.lam_sc, self.lam_sw, U, lam, np.ascontiguousarray(X), Y, bank.var_floor)
+        bank.settle()
 
     def learn_many(self, X: np.ndarray, Y: np.ndarray, weights: np.ndarray | None = None) -> None:
-        """Learn the samples of one frame together (the identifier's per-frame update).
+        """Learn the samples of one frame together (the identifier's per-frame update), frame-synchronously.
 
-        Frame-synchronous: every learner's answer on every sample is the one it gave before the
-        frame (the people of one frame are simultaneous observations, none was learnt "before"
-        another, and the answers are the ones the frame was scored with). Each sample's chain
-        over the learners — Poisson draws and λ^sc/λ^sw bookkeeping — then runs in turn, and all
-        the k's are applied in one update. This skips the per-sample look-ahead of
-        :meth:`learn_one`, which is what makes a frame cheap.
+        Every learner's answer on every sample is the one it gave before the frame — if this very array
+        was just scored by :meth:`predict_proba_many`, those answers are reused. Each sample's chain over
+        the learners (Poisson draws from the frame's uniforms, λ^sc/λ^sw bookkeeping) then runs in turn,
+        and all the k's are learnt in one update.
         """
-        X = as_matrix(X, self.n_features)
-        Y = np.asarray(Y, dtype=np.intp).reshape(-1)
-        for c in Y:
-            self._check_label(int(c))
-        W = np.ones(len(X)) if weights is None else np.asarray(weights, dtype=np.float64).reshape(-1)
-        U = self.rng.random((len(X), self.n_models)).tolist()
+        X, Y, lam = self._batch(X, Y, weights)
+        U = self.rng.random((len(X), self.n_models))
+        if not len(X):
+            return
         bank = self.weak.bank
+        scores, self._scores = self._scores, None
         if bank is not None:
-            cached = self._cache[1] if self._cache is not None and self._cache[0] is X else None
-            table = bank.answers(X, Y, cached).tolist()
+            table = bank.answers(X, Y, scores)
         else:
-            table = [[m.verdict_one(X[s], int(Y[s])) for m in self.weak.models] for s in range(len(X))]
-        ks = np.array([self._chain_known(U[s], float(W[s]), table[s]) for s in range(len(X))], dtype=np.float64)
-        self._cache = None
+            table = np.array([[m.verdict_one(X[s], int(Y[s])) for m in self.weak.models] for s in range(len(X))],
+                             dtype=np.int8)
+        ks = self._draws(U, lam, table)
+        self._learnt()
         if bank is not None:
             bank.learn(X, Y, ks)
             return
         for s in range(len(X)):
-            for model, k in zip(self.weak.models, ks[s]):
+            for model, k in zip(self.weak.models, ks[s].tolist()):
                 if k:
-                    model.learn_one(X[s], int(Y[s]), float(k))
+                    model.learn_one(X[s], int(Y[s]), k)
 
-    def _chain_known(self, u: list[float], lam: float, outcomes: list[int]) -> list[int]:
-        """:meth:`_chain` when every learner's outcome is known beforehand (the frame-synchronous update).
+    def _batch(self, X: np.ndarray, Y: np.ndarray, weights: np.ndarray | None) -> tuple[np.ndarray, ...]:
+        """X (S, F), labels (S,) checked, sample weights (S,) checked."""
+        X = as_matrix(X, self.n_features)
+        Y = np.asarray(Y, dtype=np.intp).reshape(-1)
+        labels = Y.tolist()
+        if len(Y) != len(X):
+            raise ValueError(f"{len(X)} samples but {len(Y)} labels")
+        if labels and not (0 <= min(labels) and max(labels) < self.n_classes):
+            raise ValueError(f"labels must be in 0..{self.n_classes - 1}, got {sorted(set(labels))}")
+        if weights is None:
+            return X, Y, np.ones(len(X))
+        lam = np.asarray(weights, dtype=np.float64).reshape(-1)
+        if len(lam) != len(X) or not (np.isfinite(lam).all() and (lam >= 0).all()):
+            raise ValueError("sample weights must be one finite, non-negative number per sample")
+        return X, Y, lam
 
-        The same arithmetic, written out for the identifier's hot path: Poisson(λ) by inversion
-        inline, Python floats throughout.
-        """
-        sc, sw = self.lam_sc.tolist(), self.lam_sw.tolist()
-        ks = [0] * self.n_models
-        exp = math.exp
-        for m in range(self.n_models):
-            if lam > 50.0:
-                k = poisson_from_uniform(u[m], lam)
-            else:
-                p = exp(-lam)
-                cdf, k, um = p, 0, u[m]
-                while um > cdf and k < 1000:
-                    k += 1
-                    p *= lam / k
-                    cdf += p
-            ks[m] = k
-            r = outcomes[m]
-            if r == RIGHT:
-                sc[m] += lam
-                lam *= (sc[m] + sw[m]) / (2.0 * sc[m])
-            elif r == WRONG:
-                sw[m] += lam
-                lam *= (sc[m] + sw[m]) / (2.0 * sw[m])
-        self.lam_sc[:], self.lam_sw[:] = sc, sw
-        self._alpha = None
+    def _draws(self, U: np.ndarray, lam: np.ndarray, outcomes: np.ndarray) -> np.ndarray:
+        """Each learner's k for each sample (S, L) when every outcome (S, L) is known beforehand (the frame-
+        synchronous update), λ^sc and λ^sw updated as the chains run (:func:`.oza_kernels.frame_draws`)."""
+        ks = np.empty(U.shape)
+        frame_draws(U, lam, outcomes, self.lam_sc, self.lam_sw, ks)
         return ks
+
+    def _learn_generic(self, u: list[float], v: np.ndarray, c: int, lam: float) -> None:
+        def outcome(m: int, k: int) -> int:
+            model = self.weak.models[m]
+            if k:
+                model.learn_one(v, c, float(k))
+            return model.verdict_one(v, c)
+        self._chain(u, lam, outcome)
 
     def _chain(self, u: list[float], lam: float, outcome) -> list[int]:
-        """Oza's pass over the learners for one sample; returns each learner's Poisson k."""
-        sc, sw = self.lam_sc.tolist(), self.lam_sw.tolist()
+        """Oza's pass over the learners for one sample (``outcome(m, k)``: learner m learns k copies and answers);
+        returns each learner's Poisson k. The bookkeeping is the compiled chains' (:func:`.oza_kernels.step`)."""
         ks = [0] * self.n_models
         for m in range(self.n_models):
-            k = poisson_from_uniform(u[m], lam)
-            ks[m] = k
-            r = outcome(m, k)
-            if r == RIGHT:
-                sc[m] += lam
-                lam *= (sc[m] + sw[m]) / (2.0 * sc[m])
-            elif r == WRONG:
-                sw[m] += lam
-                lam *= (sc[m] + sw[m]) / (2.0 * sw[m])
-        self.lam_sc[:], self.lam_sw[:] = sc, sw
-        self._alpha = None
+            ks[m] = k = poisson_from_uniform(u[m], lam)
+            lam = step(m, outcome(m, k), lam, self.lam_sc, self.lam_sw)
         return ks
 
+    def _learnt(self) -> None:
+        """What was computed from the learners no longer holds."""
+        self._alpha = None
+        self._scores = None
+
+    # -- answers ------------------------------------------------------------------------------------
     def model_weights(self) -> np.ndarray:
         """log((1 − ε_m)/ε_m) per learner, 0 for learners with ε_m ≥ ½ or no history."""
         if self._alpha is None:
@@ -168,19 +180,30 @@ class OzaBoost(OnlineClassifier):
         return self._alpha
 
     def _model_weights(self) -> np.ndarray:
-        a = self.error_prior
-        total = self.lam_sc + self.lam_sw
-        eps = np.where(total > 0, (self.lam_sw + a) / np.where(total > 0, total + 2 * a, 1.0), 1.0)
-        good = eps < 0.5
-        e = np.maximum(eps, _MIN_EPSILON)
-        return np.where(good, np.log(np.where(good, (1.0 - e) / e, 1.0)), 0.0)
+        out = np.empty(self.n_models)
+        model_weights(self.lam_sc, self.lam_sw, float(self.error_prior), _MAX_ODDS, out)
+        return out
 
     def predict_proba_many(self, X: np.ndarray) -> np.ndarray:
         X = as_matrix(X, self.n_features)
+        bank = self.weak.bank
+        if bank is not None and bank.binary:
+            p1, self._scores = bank.score_frame(X, self.model_weights())  # learn_many on this X reuses the answers
+            out = np.empty((len(X), 2))
+            out[:, 1] = p1
+            np.subtract(1.0, p1, out=out[:, 0])
+            return out
         p, valid = self.weak.proba(X)
-        self._cache = (X, (p, valid))  # learn_many on the same array reuses the learners' answers
         return weighted_vote(p, valid, self.model_weights())
 
     def __repr__(self) -> str:
         kind = "stumps" if self.weak.bank is not None else type(self.weak.models[0]).__name__
         return f"OzaBoost({self.n_models} {kind}, {self.n_features} features, {self.n_classes} classes)"
+
+
+def _weight(w: float) -> float:
+    """A sample weight as λ: finite and non-negative, or refused."""
+    lam = float(w)
+    if not (math.isfinite(lam) and lam >= 0.0):
+        raise ValueError(f"a sample weight must be finite and non-negative, not {w!r}")
+    return lam
