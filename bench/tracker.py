@@ -86,8 +86,9 @@ def tud_context(images: dict[int, np.ndarray]) -> Callable[[int], FrameContext]:
     return lambda f: FrameContext(f * TUD_PERIOD_NS, color=images[f])
 
 
-def score_row(name: str, truth: Frames, tracks: Frames) -> str:
-    s = tracking_score(truth, tracks)
+def score_row(name: str, truth: Frames, tracks: Any) -> str:
+    """A table row; ``tracks`` is the tracks (Frames) or their score already computed."""
+    s = tracks if hasattr(tracks, "idf1") else tracking_score(truth, tracks)
     return f"{name:>44} {s.id_switches:6d} {s.idf1:6.3f} {s.idp:6.3f} {s.idr:6.3f} {s.mota:6.3f}"
 
 
@@ -113,49 +114,130 @@ def bench_tud(cfg: HeelerConfig) -> None:
 
 
 # -- the simulator ----------------------------------------------------------------------------------------
-def sim_sequence(overrides: list[str], scenario: str, seed: int, kind: str, seconds: float) -> tuple[Frames, Frames]:
-    """Truth and confirmed visible tracks of a TrailRig lockstep run with the oracle detector."""
-    from bench.evaluation import detectable
-    from bench.lockstep import LockstepRunner
-    from common import keys
-    from common.floor import OdometryBuffer
-    from robot_side.sim.rig import TrailRig
-    from workstation_side.detection.oracle import OracleDetector
+class SimRun:
+    """One TrailRig lockstep run's frames as the trackers see them: per frame the truth (the people a detector
+    could see), the oracle's detections, stamp, colour, depth and odometry pose. Rendered once and replayed to
+    each tracker (the rig does not depend on the tracker, so both see the very same frames); with ``cache`` the
+    images are kept on disk (``.npy`` memory maps) and a second bench run on the same scenario skips rendering.
+    """
 
-    run_cfg = load_config(None, overrides=[*overrides, f'sim.scenario="{scenario}"', f"sim.seed={seed}",
-                                           f'tracker.kind="{kind}"'])
-    runner = LockstepRunner(run_cfg)
-    rig = TrailRig(runner.world)
-    odometry = OdometryBuffer()
-    runner.bus.tap(keys.ODOM, odometry.add_message)
-    cam = run_cfg.camera
-    detector = OracleDetector(run_cfg.oracle, width=cam.width, height=cam.height)
-    tracker: Any = FloorTracker.from_config(run_cfg) if kind == "floor" else Tracker(run_cfg.tracker)
-    truth: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    tracks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    rig.place()
-    limit = min(seconds, runner.world.scenario.spec.duration_s)
-    while runner.sim_s < limit:
-        f = runner.step()
-        people = [p for p in f.truth.people if detectable(p, run_cfg.oracle, width=cam.width)]
-        truth[f.frame] = (np.array([p.id for p in people], dtype=int),
-                          np.array([[p.u_min, p.v_min, p.u_max, p.v_max] for p in people], dtype=np.float64).reshape(-1, 4))
-        ctx = FrameContext(f.stamp_ns, f.color, f.depth_mm, odometry.pose_at(f.stamp_ns))
-        seen = [t for t in tracker.update(detector.detect(f.truth), ctx) if t.confirmed and t.visible]
-        tracks[f.frame] = (np.array([t.track_id for t in seen], dtype=int),
-                           np.array([t.box for t in seen], dtype=np.float64).reshape(-1, 4))
+    def __init__(self, overrides: list[str], scenario: str, seed: int, seconds: float, cache: Path | None) -> None:
+        self.key = f"{scenario}-{seed}-{seconds:g}-" + "-".join(o for o in overrides if o.startswith(("sim.", "oracle.", "camera.")))
+        self.overrides, self.scenario, self.seed, self.seconds = overrides, scenario, seed, seconds
+        self.cfg = load_config(None, overrides=[*overrides, f'sim.scenario="{scenario}"', f"sim.seed={seed}"])
+        self.cache = None if cache is None else cache / "".join(c if c.isalnum() or c in "-._" else "_" for c in self.key)
+        if self.cache is not None and (self.cache / "small.npz").is_file():
+            self._load()
+        else:
+            self._render()
+
+    def _render(self) -> None:
+        from bench.evaluation import detectable
+        from bench.lockstep import LockstepRunner
+        from common import keys
+        from common.floor import OdometryBuffer
+        from common.frames import FRAME
+        from robot_side.sim.rig import TrailRig
+        from workstation_side.detection.oracle import OracleDetector
+
+        runner = LockstepRunner(self.cfg)
+        rig = TrailRig(runner.world)
+        odometry = OdometryBuffer()
+        runner.bus.tap(keys.ODOM, odometry.add_message)
+        runner.bus.tap(FRAME, lambda _: None)           # someone takes the images: the runner renders them
+        cam = self.cfg.camera
+        detector = OracleDetector(self.cfg.oracle, width=cam.width, height=cam.height)
+        self.frames: list[int] = []
+        self.truth: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.detections: list[Detections] = []
+        self.stamps: list[int] = []
+        self.poses: list[tuple[float, float, float] | None] = []
+        colors, depths = [], []
         rig.place()
-    return truth, tracks
+        limit = min(self.seconds, runner.world.scenario.spec.duration_s)
+        while runner.sim_s < limit:
+            f = runner.step()
+            people = [p for p in f.truth.people if detectable(p, self.cfg.oracle, width=cam.width)]
+            self.frames.append(f.frame)
+            self.truth[f.frame] = (np.array([p.id for p in people], dtype=int),
+                                   np.array([[p.u_min, p.v_min, p.u_max, p.v_max] for p in people],
+                                            dtype=np.float64).reshape(-1, 4))
+            self.detections.append(detector.detect(f.truth))
+            self.stamps.append(f.stamp_ns)
+            pose = odometry.pose_at(f.stamp_ns)
+            self.poses.append(None if pose is None else (pose.x, pose.y, pose.yaw))
+            colors.append(f.color)
+            depths.append(f.depth_mm)
+            rig.place()
+        self.colors, self.depths = np.stack(colors), np.stack(depths)
+        if self.cache is not None:
+            self._save()
+
+    def _save(self) -> None:
+        assert self.cache is not None
+        self.cache.mkdir(parents=True, exist_ok=True)
+        np.save(self.cache / "color.npy", self.colors)
+        np.save(self.cache / "depth.npy", self.depths)
+        counts = [len(d) for d in self.detections]
+        truth_counts = [len(self.truth[f][0]) for f in self.frames]
+        np.savez(self.cache / "small.npz", frames=np.array(self.frames), stamps=np.array(self.stamps, dtype=np.int64),
+                 poses=np.array([p if p is not None else (np.nan,) * 3 for p in self.poses]),
+                 counts=np.array(counts), boxes=np.concatenate([d.boxes for d in self.detections]).reshape(-1, 4),
+                 scores=np.concatenate([d.scores for d in self.detections]),
+                 ids=np.concatenate([d.truth_ids if d.truth_ids is not None else np.full(len(d), -1) for d in self.detections]),
+                 truth_counts=np.array(truth_counts),
+                 truth_ids=np.concatenate([self.truth[f][0] for f in self.frames]),
+                 truth_boxes=np.concatenate([self.truth[f][1] for f in self.frames]).reshape(-1, 4))
+
+    def _load(self) -> None:
+        assert self.cache is not None
+        z = np.load(self.cache / "small.npz")
+        self.colors = np.load(self.cache / "color.npy", mmap_mode="r")
+        self.depths = np.load(self.cache / "depth.npy", mmap_mode="r")
+        self.frames = [int(f) for f in z["frames"]]
+        self.stamps = [int(s) for s in z["stamps"]]
+        self.poses = [None if np.isnan(p).any() else tuple(float(v) for v in p) for p in z["poses"]]
+        cuts = np.cumsum(np.concatenate([[0], z["counts"]]))
+        self.detections = [Detections(z["boxes"][a:b], z["scores"][a:b], z["ids"][a:b]) for a, b in zip(cuts[:-1], cuts[1:])]
+        tc = np.cumsum(np.concatenate([[0], z["truth_counts"]]))
+        self.truth = {f: (z["truth_ids"][a:b], z["truth_boxes"][a:b]) for f, a, b in zip(self.frames, tc[:-1], tc[1:])}
+
+    def track(self, kind: str) -> Frames:
+        """The confirmed visible tracks of tracker ``kind`` on these frames."""
+        from common.floor import Pose2D
+
+        run_cfg = load_config(None, overrides=[*self.overrides, f'sim.scenario="{self.scenario}"',
+                                               f"sim.seed={self.seed}", f'tracker.kind="{kind}"'])
+        tracker: Any = FloorTracker.from_config(run_cfg) if kind == "floor" else Tracker(run_cfg.tracker)
+        tracks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        for k, frame in enumerate(self.frames):
+            pose = self.poses[k]
+            ctx = FrameContext(self.stamps[k], np.asarray(self.colors[k]), np.asarray(self.depths[k]),
+                               None if pose is None else Pose2D(*pose))
+            seen = [t for t in tracker.update(self.detections[k], ctx) if t.confirmed and t.visible]
+            tracks[frame] = (np.array([t.track_id for t in seen], dtype=int),
+                             np.array([t.box for t in seen], dtype=np.float64).reshape(-1, 4))
+        return tracks
 
 
-def bench_sim(overrides: list[str], scenarios: list[str], seeds: list[int], seconds: float) -> None:
+def bench_sim(overrides: list[str], scenarios: list[str], seeds: list[int], seconds: float,
+              cache: Path | None = None) -> None:
     print(f"\nsimulator, TrailRig 1.4 m behind the target, oracle detector, first {seconds:.0f} s:")
     print(HEADER)
+    totals = {kind: [0, 0.0, 0] for kind in ("image", "floor")}
     for scenario in scenarios:
         for seed in seeds:
+            run = SimRun(overrides, scenario, seed, seconds, cache)
             for kind in ("image", "floor"):
-                truth, tracks = sim_sequence(overrides, scenario, seed, kind, seconds)
-                print(score_row(f"{scenario} seed {seed}, {kind}", truth, tracks), flush=True)
+                s = tracking_score(run.truth, run.track(kind))
+                totals[kind][0] += s.id_switches
+                totals[kind][1] += s.idf1
+                totals[kind][2] += 1
+                print(score_row(f"{scenario} seed {seed}, {kind}", run.truth, s), flush=True)
+            del run
+    for kind, (switches, idf1, n) in totals.items():
+        if n:
+            print(f"{f'all {n} runs, {kind}: switches, mean IDF1':>44} {switches:6d} {idf1 / n:6.3f}")
 
 
 # -- the descriptor -----------------------------------------------------------------------------------------
@@ -316,6 +398,8 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=30.0, help="simulated seconds per sim run")
     parser.add_argument("--rounds", type=int, default=7, help="cost rounds")
     parser.add_argument("--set", action="append", default=[], help="config override KEY=VALUE (repeatable)")
+    parser.add_argument("--cache", type=Path, default=None,
+                        help="keep the sim runs' frames here (about 1.4 GB per 30 s run) and replay them next time")
     args = parser.parse_args()
     cfg = load_config(None, overrides=args.set)
     sections = args.sections.split(",")
@@ -323,7 +407,7 @@ def main() -> int:
     if "tud" in sections:
         bench_tud(cfg) if have_tud else print(f"(no TUD figures: {TUD} not found; set HEELER_DATA)")
     if "sim" in sections:
-        bench_sim(args.set, args.scenarios.split(","), [int(s) for s in args.seeds.split(",")], args.seconds)
+        bench_sim(args.set, args.scenarios.split(","), [int(s) for s in args.seeds.split(",")], args.seconds, args.cache)
     if "descriptor" in sections:
         bench_descriptor(cfg) if have_tud else print(f"(no descriptor figures: {TUD} not found)")
     if "cost" in sections:
