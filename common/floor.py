@@ -148,7 +148,7 @@ class FloorMeasurements:
     """Ground-plane positions of a frame's boxes in the base frame; NaN rows where no cue applies.
 
     ``alt_xy``/``alt_cov`` are a second reading where the first may be of someone else: the image cues where a
-    depth might be an occluder's, the depth where it disagreed with the image cues. A tracker may use whichever
+    depth might be an occluder's. A tracker may use whichever
     fits the track. ``doubtful``: the depth may be an occluder's (two overlapping boxes read one depth, and
     which is in front is unknown); without image cues, the second reading is then "nowhere known".
     ``hides[i, j]``: box j's person may hide box i's where their boxes overlap (j is in front, or which is in
@@ -289,8 +289,11 @@ class FloorGeometry:
         alt_xy, alt_cov = np.full((n, 2), np.nan), np.full((n, 2, 2), np.nan)
         if has_depth.any():
             d_xy, d_cov = self._depth_cue(b, use_z, sigma_u)
-            # A depth that the image cues put elsewhere is someone else's (an occluder no box covers, the wall
-            # beside a person cut by the image's side): the image cues stand, the depth is the second reading.
+            # A depth that the image cues put elsewhere is someone else's (an occluder no box covers, e.g. a person
+            # the detector missed; the wall beside a person cut by the image's side): the image cues stand, and the
+            # depth is not offered as a second reading. It is where that someone else stands, and would continue
+            # their track with this box (in the simulator a far person half behind a missed target took the
+            # target's track that way).
             disagree = np.zeros(n, dtype=bool)
             check = np.flatnonzero(has_depth & (source != NONE))
             if len(check):
@@ -299,7 +302,6 @@ class FloorGeometry:
                 disagree[check] = d2 > nz.consistency_chi2
             second = doubtful & ~disagree & (source != NONE)
             alt_xy[second], alt_cov[second] = xy[second], cov[second]
-            alt_xy[disagree], alt_cov[disagree] = d_xy[disagree], d_cov[disagree]
             agree = has_depth & ~disagree
             xy[agree], cov[agree], source[agree] = d_xy[agree], d_cov[agree], DEPTH
         # Where the head top is seen: its height above the floor at the position found.

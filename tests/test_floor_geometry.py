@@ -77,11 +77,11 @@ def test_a_depth_read_on_a_nearer_persons_coat_gives_way_to_confident_image_cues
     assert m.source.tolist() == [HEAD, DEPTH]
     assert m.xy[0] == pytest.approx([8.0, 0.0], abs=0.4)
     # Their own depth is kept. A depth that no box covers but that the image cues put metres away is someone
-    # else's too (an occluder the detector missed): the image cues stand, the depth is the second reading.
+    # else's too (an occluder the detector missed): the image cues stand, and the depth is no second reading.
     assert geo.measure(boxes, np.array([z_far, z_near]), heights).source.tolist() == [DEPTH, DEPTH]
     alone = geo.measure(boxes[:1], np.array([z_near]), heights[:1])
     assert alone.source.tolist() == [FOOT_HEAD] and alone.xy[0] == pytest.approx([8.0, 0.0], abs=0.4)
-    assert alone.alt_xy[0] == pytest.approx([5.0, 0.0], abs=0.2)
+    assert np.isnan(alone.alt_xy[0]).all()
 
 
 def test_projection_inverts_the_ray_to_the_floor():

@@ -88,6 +88,25 @@ def test_someone_who_looks_different_where_the_hidden_track_could_be_is_not_give
     assert frames[-1][3] == frames[29][1]
 
 
+def test_a_person_half_behind_a_missed_one_does_not_take_their_track():
+    """B stands 4 m ahead, half behind A (1.6 m ahead), so B's torso patch shows A's coat; both wear the same
+    (the simulator's corridor of blue shirts). The detector first finds B in frames where it misses A: B's
+    patch depth is then A's distance, which is not B's and must not continue A's track with B's box."""
+    tracker = floor_tracker()
+    for k in range(40):
+        a, b = Person(1, 1.6, 0.0, BLUE), Person(2, 4.0, 0.5, BLUE)
+        dets, color, depth, ids = view([a, b])
+        found = (dets.truth_ids != 2) if k < 20 else (dets.truth_ids != 1) if k < 23 else np.ones(len(dets), bool)
+        keep = np.flatnonzero(found)
+        tracks = tracker.update(Detections(dets.boxes[keep], dets.scores[keep], dets.truth_ids[keep]),
+                                FrameContext(k * PERIOD_NS, color, depth))
+        if k == 19:
+            a_track = ids_by_person(tracks)[1]
+        if k >= 19:
+            assert a_track not in [t.track_id for t in tracks if t.visible and t.truth_id == 2]
+    assert ids_by_person(tracks)[1] == a_track and ids_by_person(tracks)[2] != a_track
+
+
 def test_a_track_coasts_for_coast_s_and_then_ends():
     tracker = floor_tracker("tracker.coast_s=1.0")
     for k in range(20):
