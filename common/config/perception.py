@@ -123,5 +123,12 @@ class TrackerSection:
     learnt_height_sigma_m: float = setting(0.04, gt=0.0, le=1.0, unit="m", doc="floor: σ of a track's learnt height")
     cut_margin_px: float = setting(2.0, ge=0.0, le=100.0, unit="px",
                                    doc="floor: a box edge this close to the image border is cut (no foot point or head top)")
+    separation_m: float = setting(0.4, gt=0.0, le=2.0, unit="m",
+                                  doc="floor: two people side by side have their axes at least this far apart "
+                                      "(shoulders); overlapping boxes closer than this at one depth read one person's "
+                                      "depth, so neither depth is trusted as the box's own")
+    max_width_m: float = setting(0.9, gt=0.1, le=5.0, unit="m",
+                                 doc="floor: no one person is wider (arms and bag included): a depth that makes a box "
+                                     "wider than this is the background's, not the person's")
     height_samples: int = setting(30, ge=1, le=10000,
                                   doc="floor: a track's height is the median of its last this-many measured heights")

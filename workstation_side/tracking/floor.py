@@ -51,7 +51,8 @@ def floor_noise(cfg: TrackerSection) -> FloorNoise:
     return FloorNoise(depth_k=cfg.depth_noise_k, body_m=cfg.body_sigma_m, body_radius_m=cfg.body_radius_m,
                       edge_px=cfg.edge_sigma, centre_px=cfg.centre_sigma, nominal_height_m=cfg.nominal_height_m,
                       nominal_height_sigma_m=cfg.nominal_height_sigma_m,
-                      learnt_height_sigma_m=cfg.learnt_height_sigma_m, cut_margin_px=cfg.cut_margin_px)
+                      learnt_height_sigma_m=cfg.learnt_height_sigma_m, cut_margin_px=cfg.cut_margin_px,
+                      separation_m=cfg.separation_m, max_width_m=cfg.max_width_m)
 
 
 class _FrameDetections:
@@ -348,19 +349,23 @@ class FloorTracker:
             return track_rows, det_rows
         cost = cost_of(track_rows, det_rows, frame)
         pairs, lone_tracks, lone_dets = assign(cost, limit)
-        for r, col in pairs:
-            t, row = self._tracks[track_rows[r]], int(det_rows[col])
-            xy, cov = self._position_for(t, frame, row)
-            t.take(frame, row, stamp, xy, cov)
+        if len(pairs):
+            matched = [self._tracks[track_rows[r]] for r, _ in pairs]
+            rows = np.array([det_rows[col] for _, col in pairs], dtype=np.intp)
+            d2, second = self._floor_d2(matched, rows, frame)       # each pair: the diagonal (before any take)
+            for k, (t, row) in enumerate(zip(matched, rows.tolist())):
+                xy, cov = self._position_for(t, frame, row, float(d2[k, k]), bool(second[k, k]))
+                t.take(frame, row, stamp, xy, cov)
         return [track_rows[r] for r in lone_tracks], det_rows[lone_dets]
 
-    def _position_for(self, t: _FloorTrack, frame: _FrameDetections, row: int) -> tuple[np.ndarray, np.ndarray]:
-        """The reading of detection ``row`` that fits track ``t``: its second one where that fits better, a
-        head-top position measured again with the track's own learnt height (the frame used the nominal)."""
-        d2, second = self._floor_d2([t], np.array([row]), frame)
-        if second[0, 0]:
+    def _position_for(self, t: _FloorTrack, frame: _FrameDetections, row: int, d2: float,
+                      second: bool) -> tuple[np.ndarray, np.ndarray]:
+        """The reading of detection ``row`` that fits track ``t`` (``d2``, ``second``: their
+        :meth:`_floor_d2`): its second one where that fits better, a head-top position measured again with the
+        track's own learnt height (the frame used the nominal)."""
+        if second:
             return frame.alt_xy[row], frame.alt_cov[row]
-        if t.kalman is not None and np.isnan(d2[0, 0]) and frame.floor.doubtful[row]:
+        if t.kalman is not None and np.isnan(d2) and frame.floor.doubtful[row]:
             return np.full(2, np.nan), np.full((2, 2), np.nan)          # an occluder's depth: no position
         h = t.height_m
         if frame.floor.source[row] != HEAD or not np.isfinite(h):
