@@ -348,13 +348,17 @@ def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
     print(f"{'people':>6} {'old depth+colour+tracker':>26} {'new depth+descriptor+floor tracker':>36} {'ratio':>6}"
           f" | {'depth old/new':>14} {'colour/descriptor':>18} {'colour per box/gathered':>24}")
     stride = cfg.identifier.depth_stride
+    parts_line: list[str] = []
     for n in (5, 10):
         color, depth, frames = cost_scene(n)
         model = HsvColorModel.from_config(cfg.identifier)
         extractor = AppearanceExtractor.from_config(cfg)
         binning = HsvBinning.of(cfg.identifier)
-        from common.camera import box_depth_m
+        from common.camera import box_depth_m, box_depths_m
 
+        geometry = FloorTracker.from_config(cfg).geometry
+        own = [box_depths_m(depth, d.boxes) for d in frames]
+        cues = [geometry.measure(d.boxes, z.patch, own_depth_m=z.own) for d, z in zip(frames, own)]
         def old() -> None:
             tracker = Tracker(cfg.tracker)
             for d in frames:
@@ -374,6 +378,11 @@ def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
             "descriptor_new": lambda: [extractor.describe(color, d.boxes) for d in frames],
             "colour_gathered": lambda: [binning.of_bgr(resized_pixels(color, model.roi_boxes(d.boxes), model.roi_size)[0])
                                         for d in frames],
+            # the new update's parts, as it calls them
+            "part_depths": lambda: [box_depths_m(depth, d.boxes) for d in frames],
+            "part_cues": lambda: [geometry.measure(d.boxes, z.patch, own_depth_m=z.own) for d, z in zip(frames, own)],
+            "part_descriptors": lambda: [extractor.describe(color, d.boxes, hidden_by=m.hides, heights_m=m.height_m)
+                                         for d, m in zip(frames, cues)],
         }
         times: dict[str, list[float]] = {k: [] for k in ("old", "new", *parts)}
         for _ in range(rounds):
@@ -385,9 +394,14 @@ def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
         print(f"{n:>6} {med['old']:23.2f} ms {med['new']:33.2f} ms {med['old'] / med['new']:6.2f}"
               f" | {med['depth_old'] / med['depth_new']:14.2f} {med['colour_old'] / med['descriptor_new']:18.2f}"
               f" {med['colour_old'] / med['colour_gathered']:24.2f}")
+        rest = med["new"] - med["part_depths"] - med["part_cues"] - med["part_descriptors"]
+        parts_line.append(f"{n:>6}   depths (patch + own) {med['part_depths']:.2f} ms, floor cues {med['part_cues']:.2f} ms, "
+                          f"descriptors {med['part_descriptors']:.2f} ms, association, filters and snapshots {rest:.2f} ms")
     print("(new = the floor tracker's whole update: depth, floor positions, descriptors and association; "
           "old = per-box depth medians, the identifier's per-box colour resizing and the image tracker; "
           "colour gathered = the identifier's colour bins, exactly, from one gather and one LUT pass)")
+    print("the new update's parts (the same calls on the same frames, timed apart; the rest by difference):")
+    print("\n".join(parts_line))
 
 
 def main() -> int:
