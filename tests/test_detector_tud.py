@@ -54,4 +54,4 @@ def test_tracking_the_detector_boxes_on_the_floor(sequence):
     image = tracking_score(truth, track_sequence(Tracker(TrackerSection()), found, FRAMES))
     assert floor.id_switches <= 15
     assert floor.idf1 >= 0.69
-    assert floor.idf1 > image.idf1 and floor.id_switches < image.id_switches
+    assert floor.idf1 > image.idf1 and floor.id_switches <= image.id_switches

@@ -52,8 +52,8 @@ def test_the_image_tracker_leaves_the_floor_fields_unknown():
     (t,) = Tracker(load_config(None).tracker).update(Detections(np.array([[10.0, 10.0, 60.0, 150.0]]), np.ones(1)))
     assert np.isnan(t.floor_xy).all() and np.isnan(t.floor_cov).all() and np.isnan(t.height_m)
     assert t.descriptor is None and t.last_seen_ns is None
-    assert isinstance(make_tracker(load_config(None)), Tracker)
-    assert isinstance(make_tracker(load_config(None, overrides=['tracker.kind="floor"'])), FloorTracker)
+    assert isinstance(make_tracker(load_config(None)), FloorTracker)          # the default
+    assert isinstance(make_tracker(load_config(None, overrides=['tracker.kind="image"'])), Tracker)
 
 
 def hidden_walk(tracker, *, hidden: range, turn_rad: float = 0.0, newcomer: Person | None = None) -> list[dict]:
@@ -128,7 +128,8 @@ def test_perception_feeds_the_floor_tracker_the_odometry_at_each_frame():
             return seen[0]
 
     stage = PerceptionStage(load_config(None, overrides=['tracker.kind="floor"']), detector=Boxes())
-    assert keys.ODOM in stage.inputs and keys.ODOM not in PerceptionStage(load_config(None), detector=Boxes()).inputs
+    image = PerceptionStage(load_config(None, overrides=['tracker.kind="image"']), detector=Boxes())
+    assert keys.ODOM in stage.inputs and keys.ODOM not in image.inputs
     odom = keys.ODOM
     for stamp in (0, 100_000_000):
         stage.handle(odom, m.odometry(stamp, "odom", "base_link", 1.0, 0.0, math.pi / 2, 0.0, 0.0), stamp)

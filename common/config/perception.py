@@ -56,7 +56,7 @@ class TrackerSection:
     """How detections are linked into tracks whose ids survive short misses and crossings."""
 
     kind: Literal["image", "floor"] = setting(
-        "image", doc="image: boxes tracked in the image (a Kalman filter on the box); floor: people tracked on the "
+        "floor", doc="image: boxes tracked in the image (a Kalman filter on the box); floor: people tracked on the "
                      "floor in the odometry frame (metres, constant velocity), associated by floor distance, image "
                      "overlap and appearance, coasting while hidden or out of view (docs/tracking.md)")
     cost: Literal["iou", "centre"] = setting(
