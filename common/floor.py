@@ -151,8 +151,10 @@ class FloorMeasurements:
     depth might be an occluder's. A tracker may use whichever
     fits the track. ``doubtful``: the depth may be an occluder's (two overlapping boxes read one depth, and
     which is in front is unknown); without image cues, the second reading is then "nowhere known".
-    ``hides[i, j]``: box j's person may hide box i's where their boxes overlap (j is in front, or which is in
-    front is unknown).
+    ``hides[i, j]``: box j's person hides box i's where their boxes overlap: j is known to stand in front. Where
+    which is in front is unknown (two people side by side, feet on one image row, no depth), neither hides the
+    other: masking both ways left two such people's descriptors with a region or two each, whose distances
+    then said "alike" on too little (on TUD-Stadtmitte two side-by-side people swapped tracks so, twice).
     """
 
     xy: np.ndarray        # (N, 2) m
@@ -423,7 +425,7 @@ class _DepthOrder:
         self.behind, self.known = behind, known
         overlapping = _overlapping(boxes)
         self.in_front = overlapping & behind             # [i, j]: j is known to stand in front of i
-        self.hides = overlapping & (behind | ~known)     # [i, j]: j may stand in front of i
+        self.hides = self.in_front                        # a sample is masked only behind someone known in front
 
     def theirs(self, covering: np.ndarray) -> np.ndarray:
         """(N,): the box's depth is that of someone known to stand in front who covers its torso patch: no one

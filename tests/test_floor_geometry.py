@@ -64,6 +64,17 @@ def test_an_edge_cut_by_the_image_or_hidden_by_a_nearer_person_is_not_used():
     assert alone.source[0] == FOOT_HEAD
 
 
+def test_only_someone_known_to_stand_in_front_hides_an_overlapping_box():
+    geo = FloorGeometry(CAM)
+    left, _ = person_box(5.0, 0.2)
+    right, _ = person_box(5.0, -0.1)                 # side by side, overlapping: feet on one image row
+    near, _ = person_box(3.0, 0.0)                   # nearer, overlapping: feet lower in the image
+    side = geo.measure(np.array([left, right]))
+    assert not side.hides.any()                      # which is in front is unknown: neither masks the other
+    m = geo.measure(np.array([left, near]))
+    assert m.hides.tolist() == [[False, True], [False, False]]
+
+
 def test_a_depth_read_on_a_nearer_persons_coat_gives_way_to_confident_image_cues():
     # A camera above head height sees the far person's head over the near one's: a precise head-top cue.
     high = CameraModel(Intrinsics.from_fov(640, 480, 60.0, 49.5), mount_height_m=2.6)

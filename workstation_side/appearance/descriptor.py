@@ -106,8 +106,7 @@ class AppearanceExtractor:
         ``nearness`` (N,): larger is nearer the camera (e.g. minus the distance); by default the box
         height (people being of similar height, a taller box is a nearer person). A sample inside a
         nearer person's box is hidden. ``hidden_by`` (N, N), instead of ``nearness``: ``[i, j]`` when box
-        j's person may hide box i's (:attr:`common.floor.FloorMeasurements.hides`: in front, or not known
-        not to be). ``heights_m`` (N,) is carried into the descriptors (NaN unknown).
+        j's person hides box i's (:attr:`common.floor.FloorMeasurements.hides`: known to stand in front). ``heights_m`` (N,) is carried into the descriptors (NaN unknown).
         """
         b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         n = len(b)
