@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Protocol
 
+from common import messages as m
 from common.config import HeelerConfig
 from common.config.robot import LidarSection
 from robot_side.base import Base
@@ -41,6 +42,8 @@ class Devices:
     base: Base
     lidar: Lidar | None = None
     sim: Any = None  # the SimWorld when the simulator is the robot (robot_side.sim)
+    clock_ns: Callable[[], int] = m.now_ns  # what the devices stamp their measurements with
+    pace: Any = None  # a paced simulator's ConsumerPace (robot_side.sim.pacing), fed the workstation's verdicts
 
     def close(self) -> None:
         if self.lidar is not None:
@@ -50,36 +53,28 @@ class Devices:
 
 def build_devices(cfg: HeelerConfig, *, config_path: str = "config") -> Devices:
     """The devices the configuration asks for."""
-    world = None
     if "sim" in (cfg.camera_source.kind, cfg.base.kind, cfg.lidar.kind):
-        from robot_side.sim.devices import SimCameraSource, sim_world
+        from robot_side.sim.devices import sim_devices
 
-        world = sim_world(cfg, config_path=config_path)
-    source = SimCameraSource(world) if cfg.camera_source.kind == "sim" else make_source(cfg, config_path=config_path)
-    return Devices(source=source, base=make_base(cfg, world), lidar=make_lidar(cfg, world), sim=world)
+        return sim_devices(cfg, config_path=config_path)
+    return Devices(source=make_source(cfg, config_path=config_path), base=make_base(cfg), lidar=make_lidar(cfg))
 
 
-def make_base(cfg: HeelerConfig, world: Any = None) -> Base:
+def make_base(cfg: HeelerConfig) -> Base:
+    """The real base of ``base.kind`` (the simulated one is the simulator's: robot_side.sim.devices)."""
     if cfg.base.kind == "roboclaw":
         from robot_side.drivers.roboclaw.base import RoboClawBase
 
         return RoboClawBase(cfg.roboclaw, cfg.base)
-    if cfg.base.kind == "sim":
-        from robot_side.sim.devices import SimBase
-
-        return SimBase(world, time_scale=cfg.sim.time_scale)
     return KinematicBase(cfg.base)
 
 
-def make_lidar(cfg: HeelerConfig, world: Any = None) -> Lidar | None:
+def make_lidar(cfg: HeelerConfig) -> Lidar | None:
+    """The real LiDAR of ``lidar.kind``, or None (the simulated one is the simulator's)."""
     if cfg.lidar.kind == "rplidar":
         from robot_side.drivers.rplidar.driver import RPLidarDriver
 
         return RPLidarDriver(cfg.lidar)
-    if cfg.lidar.kind == "sim":
-        from robot_side.sim.devices import SimLidar
-
-        return SimLidar(world, rate_hz=cfg.sim.lidar_rate_hz)
     return None
 
 

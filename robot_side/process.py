@@ -53,7 +53,7 @@ class RobotProcess:
         self.safety.add_gate(self.link.gate)
         self.frames = RobotFrames.from_config(cfg)  # every frame id this robot publishes (common/ros/frames.py)
         self.base_loop = BaseLoop(self.wire, self.devices.base, self.safety, cfg.base, frames=self.frames,
-                                  covariance=OdometryCovariance(cfg.base, cfg.roboclaw))
+                                  covariance=OdometryCovariance(cfg.base, cfg.roboclaw), clock_ns=self.devices.clock_ns)
         self.streamer = CameraStreamer(self.wire, self.devices.source,
                                        Intrinsics.from_config(cfg.camera), ImageCodec.from_config(cfg.codecs),
                                        fps=cfg.camera.fps, frame_id=self.frames.color_optical,
@@ -86,6 +86,10 @@ class RobotProcess:
             self.devices.sim.on_truth = self._on_truth
             self.bus.produces(keys.SIM_TRUTH)
             self.status.add(self.devices.sim.status)
+        if self.devices.pace is not None:  # a paced simulator waits for what the workstation judged
+            pace = self.devices.pace
+            self.wire.subscribe(keys.TARGET, lambda msg, info: pace.on_judged(m.stamp_ns(msg.header.stamp)))
+            self.status.add(pace.status)
         self.cmd_vel_received = 0
         stages = cfg.placement.on("robot")
         self.companion = Companion(companion_command(cfg, stages, config_path=config_file, overrides=overrides)) \

@@ -27,6 +27,12 @@ class SimSection:
         doc="Real-time mode: start the world's clock once a workstation is alive, waiting at most this long, so a "
             "scenario starts when its follower can follow (one starting slowly on a loaded machine misses nothing); "
             "0: at once")
+    pace_lag_s: float = setting(
+        0.0, ge=0.0, le=10.0, unit="s",
+        doc="Real-time mode: while the newest frame the workstation has judged (its target messages) is more than "
+            "this far behind the world, the world runs at a tenth of real time, so a loaded workstation sees as "
+            "much of it as an idle one; everything the robot publishes is then stamped with the world's clock. "
+            "0: the world runs on the wall clock whatever the workstation keeps up with")
     robot_radius_m: float = setting(0.25, gt=0.05, le=1.0, unit="m",
                                     doc="Radius of the robot's footprint for collision detection")
     lidar_rate_hz: float = setting(10.0, ge=1.0, le=50.0, unit="Hz", doc="LiDAR revolutions per second (RPLIDAR A2: ~10)")

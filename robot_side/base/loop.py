@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from typing import Any
+from typing import Any, Callable
 
 from common import keys
 from common import messages as m
@@ -24,12 +24,15 @@ class BaseLoop:
     """Runs the base at ``rate_hz`` on the monotonic clock and publishes ``odom`` and ``tf`` (odom → base_link).
 
     ``frames`` names them (default: ``base.odom_frame``/``base.base_frame`` unprefixed); ``covariance``
-    follows the base's dead-reckoning uncertainty (default: zero covariances, unknown).
+    follows the base's dead-reckoning uncertainty (default: zero covariances, unknown); ``clock_ns`` stamps
+    odometry (default: the wall clock). Safety runs on the monotonic clock whatever stamps the odometry.
     """
 
     def __init__(self, wire: Wire, base: Base, safety: SafetyLayer, cfg: BaseSection, *,
-                 frames: RobotFrames | None = None, covariance: OdometryCovariance | None = None) -> None:
+                 frames: RobotFrames | None = None, covariance: OdometryCovariance | None = None,
+                 clock_ns: Callable[[], int] = m.now_ns) -> None:
         self._wire, self._base, self._safety, self._cfg = wire, base, safety, cfg
+        self._clock_ns = clock_ns  # odometry's stamps (a paced simulator's world clock)
         self._frames = frames or RobotFrames(cfg.odom_frame, cfg.base_frame, "", "", "", "")
         self.covariance = covariance
         self._stop = threading.Event()
@@ -87,7 +90,7 @@ class BaseLoop:
             last = now
             n += 1
             if n % odom_every == 0:
-                self.publish_odometry(m.now_ns())
+                self.publish_odometry(self._clock_ns())
             self._stop.wait(max(0.0, period - (time.monotonic() - now)))
 
     def status(self) -> Any:

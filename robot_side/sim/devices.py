@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from typing import Any, Callable, Iterator
 
 from common import messages as m
@@ -20,17 +21,20 @@ from common.config import HeelerConfig
 from common.errors import ConfigError
 from common.status import OK, WARN
 from robot_side.base import OdomState
-from robot_side.camera.sources import Frame
+from robot_side.camera.sources import Frame, make_source
+from robot_side.devices import Devices, make_lidar
+from robot_side.sim.pacing import ConsumerPace, WorldClock
 from robot_side.sim.world import SimWorld
 
 log = logging.getLogger(__name__)
 
 
 class SimBase:
-    """The Base protocol on the simulated robot; ``update`` moves world time."""
+    """The Base protocol on the simulated robot; ``update`` moves world time (``time_scale`` world seconds per
+    second, slowed further by ``pace`` while the workstation is behind)."""
 
-    def __init__(self, world: SimWorld, *, time_scale: float = 1.0) -> None:
-        self.world, self.time_scale = world, time_scale
+    def __init__(self, world: SimWorld, *, time_scale: float = 1.0, pace: ConsumerPace | None = None) -> None:
+        self.world, self.time_scale, self.pace = world, time_scale, pace
 
     def drive(self, vx: float, wz: float) -> None:
         self.world.robot.drive(vx, wz)
@@ -39,7 +43,7 @@ class SimBase:
         self.world.robot.stop()
 
     def update(self, dt: float) -> OdomState:
-        self.world.advance(dt * self.time_scale)
+        self.world.advance(dt * self.time_scale * (1.0 if self.pace is None else self.pace.rate()))
         return self.world.robot.odom()
 
     def close(self) -> None:
@@ -47,13 +51,32 @@ class SimBase:
 
 
 class SimCameraSource:
-    """A FrameSource that renders the world at its current time."""
+    """A FrameSource that renders the world at its current time.
 
-    def __init__(self, world: SimWorld, *, clock_ns: Callable[[], int] = m.now_ns) -> None:
+    ``period_s`` (a paced world): one frame per ``period_s`` of world time, however slowly it runs, so a
+    world slowed down for a loaded workstation is not rendered more often than it moves (``tolerance_s``:
+    half a base tick, the steps world time moves in)."""
+
+    def __init__(self, world: SimWorld, *, clock_ns: Callable[[], int] = m.now_ns, period_s: float | None = None,
+                 tolerance_s: float = 0.0) -> None:
         self.world, self._clock = world, clock_ns
+        self.period_s, self.tolerance_s = period_s, tolerance_s
+        self._next_s: float | None = None
+
+    def _wait_for_world_time(self) -> None:
+        """Until the world is a frame period on from the last frame (the ideal schedule, without bursts)."""
+        if self.period_s is None:
+            return
+        now = self.world.time_s
+        if self._next_s is None or now - self._next_s > self.period_s:
+            self._next_s = now  # the first frame, or a frame late by more than a period: from now on
+        while self.world.time_s < self._next_s - self.tolerance_s:
+            time.sleep(0.002)
+        self._next_s += self.period_s
 
     def frames(self) -> Iterator[Frame]:
         while True:
+            self._wait_for_world_time()
             stamp = self._clock()
             f = self.world.render(stamp)
             if self.world.on_truth is not None:
@@ -64,8 +87,9 @@ class SimCameraSource:
 class SimLidar:
     """The Lidar protocol: a thread that scans the world ``rate_hz`` times a second."""
 
-    def __init__(self, world: SimWorld, *, rate_hz: float = 10.0) -> None:
+    def __init__(self, world: SimWorld, *, rate_hz: float = 10.0, clock_ns: Callable[[], int] = m.now_ns) -> None:
         self.world, self.period = world, 1.0 / rate_hz
+        self._clock = clock_ns  # stamps (the rate is the wall clock's: the safety layer wants fresh scans)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.scans = 0
@@ -78,7 +102,7 @@ class SimLidar:
     def _run(self, on_scan: Callable[[Any], None]) -> None:
         try:
             while not self._stop.wait(self.period):
-                on_scan(self.world.scan(m.now_ns()))
+                on_scan(self.world.scan(self._clock()))
                 self.scans += 1
         except Exception as exc:  # report and stop scanning; the robot keeps running
             self.error = exc
@@ -92,6 +116,24 @@ class SimLidar:
     def status(self) -> Any:
         return m.diagnostic_status("robot/lidar", WARN if self.error else OK,
                                    f"sim: {self.error}" if self.error else "sim: scanning", {"scans": self.scans})
+
+
+def sim_devices(cfg: HeelerConfig, *, config_path: str = "config") -> Devices:
+    """The simulated robot's devices over one world (the camera or LiDAR may be real ones instead); paced
+    (``sim.pace_lag_s`` > 0), they stamp with the world's clock and the world waits for the workstation."""
+    world = sim_world(cfg, config_path=config_path)
+    clock: Callable[[], int] = m.now_ns
+    pace = None
+    if cfg.sim.pace_lag_s > 0:
+        clock = WorldClock(lambda: world.time_s)
+        pace = ConsumerPace(cfg.sim.pace_lag_s, clock)
+    source = (SimCameraSource(world, clock_ns=clock, period_s=1.0 / cfg.camera.fps if pace else None,
+                              tolerance_s=0.5 * cfg.sim.time_scale / cfg.base.rate_hz)
+              if cfg.camera_source.kind == "sim" else make_source(cfg, config_path=config_path))
+    lidar = (SimLidar(world, rate_hz=cfg.sim.lidar_rate_hz, clock_ns=clock) if cfg.lidar.kind == "sim"
+             else make_lidar(cfg))
+    return Devices(source=source, base=SimBase(world, time_scale=cfg.sim.time_scale, pace=pace), lidar=lidar,
+                   sim=world, clock_ns=clock, pace=pace)
 
 
 def sim_world(cfg: HeelerConfig, *, config_path: str = "config") -> SimWorld:
