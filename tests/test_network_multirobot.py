@@ -28,6 +28,8 @@ FOLLOW_AGAIN_FRAMES = 50  # after reaching the corridor, a robot must be followi
 #                          next this many frames its pipeline processed (5 s at the 10 fps the sims stream)
 REACH_GAP_M = 8.0  # how far behind its target a robot may come out of the lab door (docs/follow.md, two robots)
 SELECT_FRAMES = 60  # auto-select (5 steady frames) must have picked the target once a pipeline processed this many
+PACE_LAG_S = 0.15  # each world slows while its pipeline's newest verdict is further behind (10 fps: a frame
+#                    and 50 ms), so a loaded machine sees the world as an idle one would (docs/sim.md, paced)
 WITHIN_S = 45.0 + 5.0  # world seconds after the selection by which both robots must be following in the corridor
 
 
@@ -53,7 +55,7 @@ class ColorArchive:
         return None if data is None else ImageCodec.decode_color(data)
 
 
-def _fleet(*, fps: int, workstation_sets: tuple[str, ...] = ()):
+def _fleet(*, fps: int, workstation_sets: tuple[str, ...] = (), sim_sets: tuple[str, ...] = ()):
     """heeler router, one workstation process, then two heeler sim (the shipped configs, the port changed).
 
     The workstation is up before the simulated worlds start: a sim's scenario runs from its start, and on a
@@ -70,7 +72,7 @@ def _fleet(*, fps: int, workstation_sets: tuple[str, ...] = ()):
         archive = ColorArchive(probe)
         ws = WorkstationProcess(ws_cfg).start()
         robots = [heeler("sim", "--config", f"configs/two-robots-{ns}.toml", "--set", f"zenoh.robot.connect={ep}",
-                         "--set", f"camera.fps={fps}") for ns in ROBOTS]
+                         "--set", f"camera.fps={fps}", *(a for kv in sim_sets for a in ("--set", kv))) for ns in ROBOTS]
         assert wait_until(lambda: all(probe.latest_odom(ns) for ns in ROBOTS), 60), "the robots did not come up"
         yield dict(ws=ws, probe=probe, archive=archive, router=router, robots=robots)
     finally:
@@ -89,7 +91,8 @@ def fleet():
 @pytest.fixture(scope="module")
 def following_fleet():
     """The same, each pipeline selecting its robot's target by itself (the nearest person in front)."""
-    yield from _fleet(fps=10, workstation_sets=('perception.auto_select="nearest"', "perception.auto_select_frames=5"))
+    yield from _fleet(fps=10, workstation_sets=('perception.auto_select="nearest"', "perception.auto_select_frames=5"),
+                      sim_sets=(f"sim.pace_lag_s={PACE_LAG_S}",))
 
 
 class TestRouting:
