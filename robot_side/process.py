@@ -75,7 +75,7 @@ class RobotProcess:
         if hasattr(self.devices.base, "status"):
             self.status.add(self.devices.base.status)
         self.status.add(self.link.status)
-        self.link.on_change = lambda _state: self.status.publish_now()  # say why at once, not at the next period
+        self.link.on_change = self._on_link_change
         self.status.add(self.streamer.status)
         self.status.add(self._wire_status)
         if cfg.access_control.enabled:  # who is connected, and what each identity's grant lets it do here
@@ -94,6 +94,11 @@ class RobotProcess:
         stages = cfg.placement.on("robot")
         self.companion = Companion(companion_command(cfg, stages, config_path=config_file, overrides=overrides)) \
             if stages else None
+
+    def _on_link_change(self, state: str) -> None:
+        self.status.publish_now()  # say why at once, not at the next period
+        if state == "lost" and self.devices.pace is not None:
+            self.devices.pace.forget()  # an outage is no lag: the paced world runs at real time until verdicts return
 
     def _on_cmd_vel(self, msg: Any, info: SampleInfo) -> None:
         self.cmd_vel_received += 1

@@ -32,6 +32,8 @@ class Probe:
         self.odom: dict[str, list[tuple[float, float, float]]] = {ns: [] for ns in namespaces}  # (t, x, vx)
         # (the robot's stamp, vx): when the robot itself says it was at that speed, whatever the delivery took
         self.stamped: dict[str, list[tuple[float, float]]] = {ns: [] for ns in namespaces}
+        # the robot's wall-clock stamps of the statuses in which its safety layer commanded the base to 0
+        self.safety_stops: dict[str, list[float]] = {ns: [] for ns in namespaces}
         self.status: dict[str, dict[str, dict[str, str]]] = {ns: {} for ns in namespaces}
         self.messages: dict[str, dict[str, str]] = {ns: {} for ns in namespaces}
         self._lock = threading.Lock()
@@ -51,8 +53,10 @@ class Probe:
     def _on_status(self, ns: str, msg: Any) -> None:
         with self._lock:
             for st in msg.status:
-                self.status[ns][st.name] = m.status_values(st)
+                values = self.status[ns][st.name] = m.status_values(st)
                 self.messages[ns][st.name] = st.message
+                if st.name == "robot/safety" and values.get("stop_reason") and float(values.get("vx", "nan")) == 0.0:
+                    self.safety_stops[ns].append(m.stamp_ns(msg.header.stamp) / 1e9)
 
     def latest_odom(self, ns: str = "robot1") -> tuple[float, float, float] | None:
         with self._lock:
@@ -67,6 +71,13 @@ class Probe:
         ``after_wall_s``, or None: when it stopped, not when the news reached this process."""
         with self._lock:
             return next((t for t, vx in self.stamped[ns] if t >= after_wall_s and vx == 0.0), None)
+
+    def first_safety_stop(self, after_wall_s: float, ns: str = "robot1") -> float | None:
+        """The robot's own stamp (time.time() seconds) of its first status after ``after_wall_s`` in which the
+        safety layer commands the base to 0 (the robot publishes it the moment a stop begins); None if none yet.
+        For a paced simulator, whose odometry carries the world's clock and whose base brakes in world time."""
+        with self._lock:
+            return next((t for t in self.safety_stops[ns] if t >= after_wall_s), None)
 
     def value(self, name: str, key: str, default: str | None = None, ns: str = "robot1") -> str | None:
         with self._lock:

@@ -29,6 +29,7 @@ from tests.network_util import Probe, start_commander, stop_all
 # These tests are about link loss, not security (test_network_security.py is).
 INSECURE = ["--set", "zenoh.allow_insecure=true"]
 FOLLOW_WITHIN_FRAMES = 150  # perception frames (15 s at 10 fps) within which the robot follows (again)
+PACE_LAG_S = 0.15  # the simulated world slows while perception's newest verdict is further behind (a frame + 50 ms)
 
 
 def _ip(*args: str) -> subprocess.CompletedProcess:
@@ -99,16 +100,19 @@ def _moving(probe: Probe) -> bool:
     return (probe.latest_odom() or (0, 0, 0))[2] >= 0.29
 
 
-def _cut_and_see_it_stop(netns: Netns, probe: Probe) -> tuple[float, float]:
+def _cut_and_see_it_stop(netns: Netns, probe: Probe, *, paced: bool = False) -> tuple[float, float]:
     """Link down; the base is at 0 within 0.5 s and the robot sees the link lost. Returns both delays.
 
     When it stopped is the robot's own odometry stamp (the same host's clock): the probe's copy may be late
-    on a loaded machine, the robot's word for when its base reached 0 is not."""
+    on a loaded machine, the robot's word for when its base reached 0 is not. ``paced``: a paced simulator's
+    odometry carries the world's clock and its base brakes in world time, so what is timed is when its safety
+    layer commanded 0 (the robot's status, stamped by its wall clock); the base at rest is the unpaced test's."""
     cut_wall = time.time()
     netns.set_link(False)
     cut = time.monotonic()
-    assert wait_until(lambda: probe.first_stop(cut_wall) is not None, 10), "the base never stopped"
-    stopped = probe.first_stop(cut_wall) - cut_wall
+    first = probe.first_safety_stop if paced else probe.first_stop
+    assert wait_until(lambda: first(cut_wall) is not None, 10), "the base never stopped"
+    stopped = first(cut_wall) - cut_wall
     assert stopped < 0.5, stopped
     assert wait_until(lambda: probe.value("robot/link", "state") == "lost", 5)
     return stopped, time.monotonic() - cut
@@ -162,15 +166,17 @@ def test_a_robot_following_its_target_stops_when_the_link_is_cut_and_follows_aga
     its frames and sends the re-confirmation the robot's link guard waits for."""
     port = free_port()
     py = [sys.executable, "-m", "common.cli"]
-    # The simulated world's clock starts once the workstation is alive (sim.wait_for_workstation_s): on a loaded
-    # machine a workstation still starting up would otherwise find the target already gone.
+    # The simulated world's clock starts once the workstation is alive (sim.wait_for_workstation_s), and it runs
+    # slower while the workstation's perception is behind (sim.pace_lag_s; at real time while the link is lost):
+    # on a loaded machine a workstation still starting up, or judging frames late, would otherwise find the
+    # target already gone (docs/sim.md, paced).
     ws = subprocess.Popen([*netns.run_in(netns.ws), *py, "workstation", "--set",
                            f'zenoh.workstation.connect=["tcp/{netns.robot_ip}:{port}"]', "--set",
                            'detector.kind="oracle"', "--set", 'perception.auto_select="nearest"'], cwd=REPO,
                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     robot = subprocess.Popen([*netns.run_in(netns.robot), *py, "sim", "--scenario", "corridor_blue", "--set",
                               "camera.fps=10", "--set", f'zenoh.robot.listen=["tcp/0.0.0.0:{port}"]', *INSECURE,
-                              "--set", "sim.wait_for_workstation_s=120"],
+                              "--set", "sim.wait_for_workstation_s=120", "--set", f"sim.pace_lag_s={PACE_LAG_S}"],
                              cwd=REPO,
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     probe = None
@@ -187,7 +193,7 @@ def test_a_robot_following_its_target_stops_when_the_link_is_cut_and_follows_aga
         assert wait_until(following, 1.0), (f"the robot never followed ({judged()} frames judged)",
                                              {k: probe.message(k) for k in ("perception", "control", "robot/base")})
 
-        stopped, _lost = _cut_and_see_it_stop(netns, probe)
+        stopped, _lost = _cut_and_see_it_stop(netns, probe, paced=True)
         resumes = int(probe.value("robot/link", "resumes"))
         time.sleep(1.0)
         netns.set_link(True)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import threading
 import time
 from pathlib import Path
 
@@ -17,8 +16,8 @@ from common import keys
 from common import messages as m
 from common.codecs import ImageCodec
 from common.config import load_config
-from common.transport import Wire
 from tests.conftest import DATA, endpoint_overrides, free_port, heeler, wait_until
+from tests.network_util import Probe
 
 N_FRAMES = 12
 
@@ -43,34 +42,9 @@ def _make_frames(folder: Path) -> list[tuple[np.ndarray, np.ndarray]]:
     return frames
 
 
-class Probe:
-    """A test-side Zenoh client that watches odometry and status of robot1."""
-
-    def __init__(self, port: int) -> None:
-        cfg = load_config(None, overrides=[f'zenoh.workstation.connect=["tcp/127.0.0.1:{port}"]'])
-        self.wire = Wire.open(cfg, "probe")
-        self.odom: list[tuple[float, float, float]] = []  # (t, x, vx)
-        self.status: dict[str, dict[str, str]] = {}
-        self._lock = threading.Lock()
-        self.wire.subscribe(keys.ODOM, self._on_odom)
-        self.wire.subscribe(keys.STATUS, self._on_status)
-
-    def _on_odom(self, msg, info) -> None:
-        with self._lock:
-            self.odom.append((time.monotonic(), msg.pose.pose.position.x, msg.twist.twist.linear.x))
-
-    def _on_status(self, msg, info) -> None:
-        with self._lock:
-            for st in msg.status:
-                self.status[st.name] = m.status_values(st)
-
-    def latest_odom(self) -> tuple[float, float, float] | None:
-        with self._lock:
-            return self.odom[-1] if self.odom else None
-
-    def value(self, name: str, key: str, default: str | None = None) -> str | None:
-        with self._lock:
-            return self.status.get(name, {}).get(key, default)
+def _probe(port: int) -> Probe:
+    """A test-side client of the robot on loopback ``port`` (odometry, with the robot's own stamps, and status)."""
+    return Probe(load_config(None, overrides=[f'zenoh.workstation.connect=["tcp/127.0.0.1:{port}"]']))
 
 
 @pytest.fixture(scope="module")
@@ -82,11 +56,11 @@ def system(tmp_path_factory):
     robot = heeler("robot", *ep, "--set", 'camera_source.kind="folder"',
                    "--set", f'camera_source.color="{tmp / "color"}"', "--set", f'camera_source.depth="{tmp / "depth"}"',
                    "--set", "camera.fps=15", "--set", "status.bad_input_log_period_s=30")
-    probe = Probe(port)
+    probe = _probe(port)
     assert wait_until(lambda: probe.latest_odom() is not None, 20), "robot process did not come up"
     ws = heeler("workstation", *ep, "--save-frames", str(tmp / "saved"), "--set", "status.bad_input_log_period_s=30")
     yield dict(tmp=tmp, frames=frames, port=port, ep=ep, robot=robot, ws=ws, probe=probe)
-    probe.wire.close()
+    probe.close()
     for p in (ws, robot):
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
@@ -127,12 +101,17 @@ def test_killing_the_command_source_stops_the_base_within_half_a_second(system) 
     probe = system["probe"]
     driver = heeler("drive", "0.3", "0", "--for", "60", *system["ep"])
     assert wait_until(lambda: probe.latest_odom()[2] >= 0.29, 15), "the base never reached speed"
+    killed = time.time()  # the robot's odometry stamps are this host's wall clock
+    probe_clock_at_kill = time.monotonic()
     os.kill(driver.pid, signal.SIGKILL)
-    killed = time.monotonic()
     driver.wait(timeout=5)
-    assert wait_until(lambda: probe.latest_odom()[2] == 0.0, 3)
-    stopped = next(t for t, _x, vx in probe.odom if t > killed and vx == 0.0)
-    assert stopped - killed < 0.5, stopped - killed
+    assert wait_until(lambda: probe.first_stop(killed) is not None, 3), "the base never stopped"
+    # When the robot says its base was at 0 (its own stamp), not when this busy process heard of it: on a loaded
+    # machine the news comes late (docs/network.md, Tests).
+    stopped = probe.first_stop(killed) - killed
+    heard = next(t for t, _x, vx in probe.odom_since(0.0) if t > probe_clock_at_kill and vx == 0.0) - probe_clock_at_kill
+    print(f"kill → base at 0: {stopped:.3f} s by the robot's stamp, heard here after {heard:.3f} s")
+    assert stopped < 0.5, stopped
     assert "watchdog" in (probe.value("robot/base", "stop_reason") or "") or \
         wait_until(lambda: "watchdog" in (probe.value("robot/base", "stop_reason") or ""), 3)
 
@@ -173,7 +152,7 @@ def test_garbage_on_every_subscribed_key_is_counted_and_the_processes_keep_worki
     assert wait_until(lambda: int(probe.value("workstation/streams", "frames", "0")) > frames_before + 5, 10)
     proc = heeler("drive", "0.2", "0", "--for", "0.5", *system["ep"])
     proc.communicate(timeout=30)
-    assert any(vx > 0.1 for _t, _x, vx in probe.odom[-40:])
+    assert any(vx > 0.1 for _t, _x, vx in probe.odom_since(time.monotonic() - 5.0))
 
 
 # -- clients never hang silently (no robot running) ----------------------------------------------------------
@@ -319,11 +298,11 @@ def test_a_video_of_its_own_size_streams_at_its_own_rate_and_the_workstation_dec
     robot = heeler("robot", *sets)
     ws = probe = None
     try:
-        probe = Probe(port)
+        probe = _probe(port)
         sent: list[tuple[int, int]] = []  # (frame counter, header stamp)
         probe.wire.subscribe(keys.COLOR, lambda msg, info: sent.append((info.frame, m.stamp_ns(msg.header.stamp))))
         ws = heeler("workstation", *sets, "--save-frames", str(tmp_path / "saved"))
-        assert wait_until(lambda: int(probe.value("workstation/streams", "frames", "0") or 0) >= 12, 60), probe.status
+        assert wait_until(lambda: int(probe.value("workstation/streams", "frames", "0") or 0) >= 12, 60), probe.status["robot1"]
         first = sorted((tmp_path / "saved").glob("*_color.png"))[0]
         assert cv2.imread(str(first)).shape == (240, 320, 3)
         assert probe.value("workstation/streams", "bad:robot1/camera/color/image_raw/compressed") is None
@@ -334,7 +313,7 @@ def test_a_video_of_its_own_size_streams_at_its_own_rate_and_the_workstation_dec
         print(f"workstation decoded 320x240 frames; the robot streamed them at {rate:.1f} fps (video: 12 fps)")
     finally:
         if probe is not None:
-            probe.wire.close()
+            probe.close()
         for p in (ws, robot):
             if p is not None and p.poll() is None:
                 p.send_signal(signal.SIGINT)

@@ -58,6 +58,11 @@ def test_the_world_runs_slowed_only_while_the_newest_judged_frame_is_behind_by_m
     wall.s += QUIET_S + 0.1                        # no verdict for QUIET_S: nobody judges, real time
     assert pace.rate() == 1.0
     assert pace.behind_ticks == 2 and pace.ticks == 6
+    wall.s += 1.0
+    pace.on_judged(round(4.0 * NS))                # a workstation 2 s behind, heard just now ...
+    assert pace.rate() == BEHIND_RATE
+    pace.forget()                                  # ... and then its link is lost: an outage, real time
+    assert pace.rate() == 1.0
 
 
 def test_the_sim_base_moves_world_time_at_the_paces_rate() -> None:

@@ -9,7 +9,8 @@ outright: a frame lost on the way is never judged, and the next one must still c
 
 Paced, the world's clock stamps everything the simulated robot publishes (images, truth, odometry, scans),
 so the workstation, whose controller reads the stamps (common/clock.py), sees a consistent, slower world.
-With nobody judging (no ``target`` message for :data:`QUIET_S`: no perception, a lost link) it runs at real time.
+With nobody judging it runs at real time: no ``target`` message for :data:`QUIET_S` (no perception), or the
+workstation's link lost (the robot process calls :meth:`ConsumerPace.forget`) — an outage is the world's time.
 """
 
 from __future__ import annotations
@@ -57,6 +58,10 @@ class ConsumerPace:
         """The workstation judged the frame stamped ``stamp_ns`` (a ``target`` message)."""
         self._judged_ns = stamp_ns if self._judged_ns is None else max(self._judged_ns, stamp_ns)
         self._heard_s = self._monotonic()
+
+    def forget(self) -> None:
+        """The workstation's link is lost: nobody is judging (real time) until a verdict comes again."""
+        self._judged_ns = None
 
     def rate(self) -> float:
         """World seconds per wall second for the next step."""
