@@ -26,6 +26,10 @@ from typing import Any, Sequence
 from common.cli import Command
 
 FINISH_GRACE_S = 30.0  # wall seconds past the scenario's duration before the demo gives up waiting
+# Two processes: the world starts once the workstation is up and waits while its perception is behind
+# (docs/sim.md, paced), so a loaded machine runs the same scenario slower instead of losing the target to it.
+WAIT_FOR_WORKSTATION_S = 120.0
+PACE_LAG_S = 0.15
 
 
 def _free_port() -> int:
@@ -133,11 +137,13 @@ def run_two_processes(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
     """The sim and the workstation as processes over Zenoh; returns (row, network figures)."""
     from bench.evaluation import RunEvaluator
     from common.config import load_config
+    from robot_side.sim.pacing import BEHIND_RATE
     from robot_side.sim.scenario import load_scenario
 
     port = _free_port()
     ep = json.dumps([f"tcp/127.0.0.1:{port}"])
-    sets = demo_overrides(args) + [f"zenoh.robot.listen={ep}", f"zenoh.workstation.connect={ep}"]
+    sets = [f"sim.wait_for_workstation_s={WAIT_FOR_WORKSTATION_S}", f"sim.pace_lag_s={PACE_LAG_S}",
+            *demo_overrides(args), f"zenoh.robot.listen={ep}", f"zenoh.workstation.connect={ep}"]
     cfg = load_config(args.config, overrides=sets)
     scenario = load_scenario(cfg.sim.scenario, seed=cfg.sim.seed if cfg.sim.seed >= 0 else None)
     base = [sys.executable, "-m", "common.cli", *(["-q"] if not args.verbose else [])]
@@ -152,7 +158,8 @@ def run_two_processes(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
     try:
         procs.append(subprocess.Popen([*base, "sim", *conf]))
         watcher = Watcher(cfg, RunEvaluator(cfg.oracle, camera_fps=cfg.camera.fps, image_width=cfg.camera.width))
-        deadline = time.monotonic() + scenario.spec.duration_s + FINISH_GRACE_S
+        # A hang guard only: the run ends when the world's time does (a paced world may run slower than real time)
+        deadline = time.monotonic() + WAIT_FOR_WORKSTATION_S + scenario.spec.duration_s / BEHIND_RATE + FINISH_GRACE_S
         last_print, frames0, t0 = 0.0, 0, time.monotonic()
         while time.monotonic() < deadline:
             time.sleep(0.1)

@@ -42,10 +42,12 @@ def test_the_world_clock_starts_at_the_wall_clock_and_then_moves_with_world_time
 def test_the_world_runs_slowed_only_while_the_newest_judged_frame_is_behind_by_more_than_the_lag() -> None:
     world_s, wall = _Now(), _Now()
     clock = WorldClock(world_s, wall_ns=lambda: 0)
-    pace = ConsumerPace(0.15, clock, monotonic=wall)
+    pace = ConsumerPace(0.15, clock, first_verdict_s=3.0, monotonic=wall)
     assert clock() == 0  # the world starts: its stamps are its seconds here
+    assert pace.rate() == BEHIND_RATE              # waiting for the first verdict ...
+    wall.s += 3.1
     world_s.s = 5.0
-    assert pace.rate() == 1.0                      # nobody judges yet: real time
+    assert pace.rate() == 1.0                      # ... not for ever: nobody judges, real time
     pace.on_judged(round(4.9 * NS))
     assert pace.rate() == 1.0                      # 0.1 s behind: keeping up
     world_s.s = 5.2
@@ -57,7 +59,7 @@ def test_the_world_runs_slowed_only_while_the_newest_judged_frame_is_behind_by_m
     world_s.s = 6.0
     wall.s += QUIET_S + 0.1                        # no verdict for QUIET_S: nobody judges, real time
     assert pace.rate() == 1.0
-    assert pace.behind_ticks == 2 and pace.ticks == 6
+    assert pace.behind_ticks == 3 and pace.ticks == 7
     wall.s += 1.0
     pace.on_judged(round(4.0 * NS))                # a workstation 2 s behind, heard just now ...
     assert pace.rate() == BEHIND_RATE

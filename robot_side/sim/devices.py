@@ -23,7 +23,7 @@ from common.status import OK, WARN
 from robot_side.base import OdomState
 from robot_side.camera.sources import Frame, make_source
 from robot_side.devices import Devices, make_lidar
-from robot_side.sim.pacing import ConsumerPace, WorldClock
+from robot_side.sim.pacing import QUIET_S, ConsumerPace, WorldClock
 from robot_side.sim.world import SimWorld
 
 log = logging.getLogger(__name__)
@@ -126,7 +126,7 @@ def sim_devices(cfg: HeelerConfig, *, config_path: str = "config") -> Devices:
     pace = None
     if cfg.sim.pace_lag_s > 0:
         clock = WorldClock(lambda: world.time_s)
-        pace = ConsumerPace(cfg.sim.pace_lag_s, clock)
+        pace = ConsumerPace(cfg.sim.pace_lag_s, clock, first_verdict_s=max(QUIET_S, cfg.sim.wait_for_workstation_s))
     source = (SimCameraSource(world, clock_ns=clock, period_s=1.0 / cfg.camera.fps if pace else None,
                               tolerance_s=0.5 * cfg.sim.time_scale / cfg.base.rate_hz)
               if cfg.camera_source.kind == "sim" else make_source(cfg, config_path=config_path))

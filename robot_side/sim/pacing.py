@@ -4,7 +4,8 @@ On a loaded machine the workstation judges frames late; the world on the wall cl
 so the follower sees less of it per world second than an idle one would (and the target gets away for
 the host's sake, not the robot's). Paced, the world runs at real time while the newest frame the
 workstation has judged (the stamp of its latest ``target`` message) is at most ``pace_lag_s`` behind
-the world's present, and at :data:`BEHIND_RATE` of real time while it is further behind. It never stops
+the world's present, and at :data:`BEHIND_RATE` of real time while it is further behind, or while the first
+verdict is still to come (``first_verdict_s``: a workstation warming up judges its first frames seconds late). It never stops
 outright: a frame lost on the way is never judged, and the next one must still come.
 
 Paced, the world's clock stamps everything the simulated robot publishes (images, truth, odometry, scans),
@@ -45,12 +46,17 @@ class WorldClock:
 class ConsumerPace:
     """How fast the world may run: 1 while the workstation keeps up, :data:`BEHIND_RATE` while it is behind."""
 
-    def __init__(self, lag_s: float, clock: WorldClock, *, monotonic: Callable[[], float] = time.monotonic) -> None:
+    def __init__(self, lag_s: float, clock: WorldClock, *, first_verdict_s: float = QUIET_S,
+                 monotonic: Callable[[], float] = time.monotonic) -> None:
+        """``first_verdict_s``: from the first step, the world waits this long (wall) for the first verdict (a
+        workstation warming up, its first frames judged seconds late); then, still with none, it runs at real time."""
         self.lag_ns = round(lag_s * 1e9)
         self._clock = clock
         self._monotonic = monotonic
         self._judged_ns: int | None = None
         self._heard_s = -float("inf")
+        self._first_verdict_s = first_verdict_s
+        self._started_s: float | None = None
         self.behind_ticks = 0  # base ticks the world ran slowed (status)
         self.ticks = 0
 
@@ -66,7 +72,13 @@ class ConsumerPace:
     def rate(self) -> float:
         """World seconds per wall second for the next step."""
         self.ticks += 1
-        if self._judged_ns is None or self._monotonic() - self._heard_s > QUIET_S:
+        now = self._monotonic()
+        if self._started_s is None:
+            self._started_s = now
+        if self._judged_ns is None and self._heard_s == -float("inf") and now - self._started_s < self._first_verdict_s:
+            self.behind_ticks += 1
+            return BEHIND_RATE  # the first verdict is still to come
+        if self._judged_ns is None or now - self._heard_s > QUIET_S:
             return 1.0
         if self._clock() - self._judged_ns <= self.lag_ns:
             return 1.0
