@@ -10,15 +10,18 @@ online from confirmed target ROIs; a bin is the target's color if it holds at le
 drift under changing light still matches). f1 is the area ratio A_c / A_ROI: the share of a
 person's ROI whose pixels fall in the target's bins.
 
-All people of a frame are handled together: their ROIs are sampled on a fixed grid (nearest
-pixel, so every sample is a real pixel colour, not a blend across a shirt's edge), stacked into
-one small image, converted to HSV once and binned with array arithmetic.
+All people of a frame are handled together, in one compiled pass: their ROIs are sampled on a fixed grid
+(nearest pixel, as ``cv2.resize(INTER_NEAREST)`` picks it, so every sample is a real pixel colour, not a
+blend across a shirt's edge), each sample converted to HSV as ``cv2.cvtColor`` converts it and binned.
 """
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
+
+from workstation_side.identifier.feature_kernels import hsv_tables, member_share, roi_bins
+
+_SDIV, _HDIV = hsv_tables()
 
 
 class HsvColorModel:
@@ -57,30 +60,21 @@ class HsvColorModel:
         return np.stack([b[:, 0] + u0 * w, b[:, 1] + v0 * h, b[:, 0] + u1 * w, b[:, 1] + v1 * h], axis=1)
 
     def bins(self, image_bgr: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Bin index of every resampled ROI pixel (N, rh*rw), and which boxes had a usable ROI (N,)."""
+        """Bin index of every resampled ROI pixel (N, rh*rw), and which boxes had a usable ROI (N,).
+
+        One compiled pass over all ROIs (:func:`.feature_kernels.roi_bins`): each ROI resampled as
+        ``cv2.resize(INTER_NEAREST)`` would, each pixel converted as ``cv2.cvtColor(BGR2HSV)`` would and binned,
+        in one call for the frame. An unusable ROI's row is the darkest value bin (it is never read)."""
+        if image_bgr.dtype != np.uint8:
+            raise TypeError(f"the color image must be 8-bit BGR, not {image_bgr.dtype}")
         rw, rh = self.roi_size
-        H, W = image_bgr.shape[:2]
-        b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-        if not len(b):
-            return np.zeros((0, rh * rw), dtype=np.int64), np.zeros(0, dtype=bool)
-        rois = self.roi_boxes(b)
-        lo = np.maximum(np.floor(rois[:, :2]), 0.0)
-        hi = np.minimum(np.ceil(rois[:, 2:]), [W, H])
-        x0, y0 = lo.astype(int).T.tolist()
-        x1, y1 = hi.astype(int).T.tolist()
-        ok = ((b[:, 2] - b[:, 0]) >= self.min_box_px) & ((b[:, 3] - b[:, 1]) >= self.min_box_px) \
-            & (hi[:, 0] - lo[:, 0] >= 2) & (hi[:, 1] - lo[:, 1] >= 2)
-        strip = np.zeros((rh, rw * len(b), 3), dtype=np.uint8)
-        for i in np.flatnonzero(ok):
-            strip[:, i * rw:(i + 1) * rw] = cv2.resize(image_bgr[y0[i]:y1[i], x0[i]:x1[i]], (rw, rh),
-                                                       interpolation=cv2.INTER_NEAREST)
-        hsv = cv2.cvtColor(strip, cv2.COLOR_BGR2HSV).reshape(rh, len(b), rw, 3).transpose(1, 0, 2, 3)
-        hsv = hsv.reshape(len(b), rh * rw, 3).astype(np.int32)
-        h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
-        chromatic = (s >= self.s_min) & (v >= self.v_min)
-        hue_bin = np.minimum(h * self.hue_bins // 180, self.hue_bins - 1)
-        value_bin = self.hue_bins + np.minimum(v * self.value_bins // 256, self.value_bins - 1)
-        return np.where(chromatic, hue_bin, value_bin), ok
+        b = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
+        out = np.empty((len(b), rh * rw), dtype=np.int64)
+        ok = np.empty(len(b), dtype=np.bool_)
+        if len(b):
+            roi_bins(image_bgr, b, np.asarray(self.roi, dtype=np.float64), float(self.min_box_px), rw, rh,
+                     self.s_min, self.v_min, self.hue_bins, self.value_bins, _SDIV, _HDIV, out, ok)
+        return out, ok
 
     def histogram(self, bins: np.ndarray) -> np.ndarray:
         """Normalised bin histogram of one ROI's pixel bins."""
@@ -129,8 +123,9 @@ class HsvColorModel:
         """f1 of every person: share of ROI pixels in the target's bins; NaN without a usable ROI."""
         if self.hist is None:
             return np.full(len(bins), np.nan)
-        ratio = self.member_bins()[bins].mean(axis=1) if bins.size else np.zeros(len(bins))
-        return np.where(ok, ratio, np.nan)
+        out = np.empty(len(bins))
+        member_share(bins, self.member_bins(), ok, out)
+        return out
 
     def features(self, image_bgr: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(f1 per box, the pixel bins so a confirmed target ROI can be learnt without re-binning)."""

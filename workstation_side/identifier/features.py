@@ -4,6 +4,9 @@ f1 color area ratio (eq. 1, see :mod:`.color`), f2 height difference (eq. 6–7)
 angle difference (eq. 8–9), f4 modified IoU (eq. 10). All in [0, 1], NaN where unknown (no
 valid depth, no usable ROI, or no reference yet). Geometry comes from :mod:`common.camera`:
 the box centre is (u_min + u_max)/2 (eq. 2 corrected), heights need a valid depth.
+
+The loops over a frame's people (depths, overlaps, features) are compiled (:mod:`.feature_kernels`), and
+give what the numpy expressions they replaced gave, bit for bit: a frame costs a few calls, not a hundred.
 """
 
 from __future__ import annotations
@@ -12,9 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from common.camera import CameraModel, box_centres, box_depth_m
+from common.camera import _TOP_MM as TOP_MM
+from common.camera import _patch_bounds as patch_bounds  # the same patches as box_depth_m's, bit for bit
+from common.camera import CameraModel, box_depth_m
+from workstation_side.identifier import feature_kernels as kernels
 
 COLOR, HEIGHT, LOCATION, IOU = range(4)
+_DEPTH_OPTIONS = box_depth_m.__kwdefaults__  # box_depth_m's own defaults: box_depths gives its answers
 N_FEATURES = 4
 PERSON_WIDTH_M = 0.45  # a person's width with the arms, as a box shows it
 PARTIAL_WIDTH = 0.5    # a box narrower than this share of that at its distance shows only part of a person
@@ -39,6 +46,22 @@ class Reference:
     angle_slack_deg: float = 0.0  # how far the target may have moved unseen: differences within it count as 0
 
 
+def box_depths(depth_mm: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """:func:`common.camera.box_depth_m` with its defaults (the same grid samples, the same exact medians, so
+    the same distances), compiled: one call per frame instead of ~30 numpy calls."""
+    b = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
+    out = np.zeros(len(b))
+    if not len(b):
+        return out
+    h, w = depth_mm.shape[:2]
+    o = _DEPTH_OPTIONS
+    finite = np.isfinite(b).all(axis=1)
+    bounds = patch_bounds(b, o["patch"], w, h)
+    kernels.robust_depths(depth_mm, bounds, finite, o["grid"][0], o["grid"][1], o["min_mm"], o["max_mm"],
+                          o["cluster_m"] * 1000.0, o["min_valid_fraction"], TOP_MM, out)
+    return out
+
+
 def measure(camera: CameraModel, boxes: np.ndarray, depth_mm: np.ndarray | None, *,
             depth_stride: int = 1) -> Measurements:
     """Distances from the depth image (robust, see ``box_depth_m``), heights and angles of all boxes.
@@ -52,26 +75,23 @@ def measure(camera: CameraModel, boxes: np.ndarray, depth_mm: np.ndarray | None,
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     if depth_mm is not None and len(b):
         s = max(int(depth_stride), 1)
-        z = box_depth_m(depth_mm[::s, ::s], b / s)
+        z = box_depths(depth_mm[::s, ::s], b / s)
     else:
         z = np.zeros(len(b))
-    heights = camera.heights_m(b, z)
-    partial = (b[:, 2] - b[:, 0]) < PARTIAL_WIDTH * camera.intrinsics.fx * PERSON_WIDTH_M / np.where(z > 0, z, np.inf)
-    heights = np.where((b[:, 1] > 1.0) & ~partial, heights, np.nan)
-    angles = camera.horizontal_angle_deg(box_centres(b)[:, 0])
-    return Measurements(np.where(z > 0, z, np.nan), heights, angles)
+    distance, heights = np.empty(len(b)), np.empty(len(b))
+    kernels.finish_measurements(np.ascontiguousarray(b), z, camera.heights_m(b, z),
+                                PARTIAL_WIDTH * camera.intrinsics.fx * PERSON_WIDTH_M, distance, heights)
+    angles = camera.horizontal_angle_deg((b[:, 0] + b[:, 2]) / 2.0)  # the box centre's column
+    return Measurements(distance, heights, angles)
 
 
 def modified_iou(boxes: np.ndarray, ref: np.ndarray) -> np.ndarray:
     """|A_i ∩ B| / min(|A_i|, |B|) of every box against one box (eq. 10); 0 for empty boxes."""
-    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    b = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
     r = np.asarray(ref, dtype=np.float64).reshape(4).tolist()
-    iw = np.maximum(np.minimum(b[:, 2], r[2]) - np.maximum(b[:, 0], r[0]), 0.0)
-    ih = np.maximum(np.minimum(b[:, 3], r[3]) - np.maximum(b[:, 1], r[1]), 0.0)
-    area = np.maximum(b[:, 2] - b[:, 0], 0.0) * np.maximum(b[:, 3] - b[:, 1], 0.0)
-    ref_area = max(r[2] - r[0], 0.0) * max(r[3] - r[1], 0.0)  # plain floats
-    smaller = np.minimum(area, ref_area)
-    return np.where(smaller > 0, iw * ih / np.where(smaller > 0, smaller, 1.0), 0.0)
+    out = np.empty(len(b))
+    kernels.modified_iou(b, r[0], r[1], r[2], r[3], out)
+    return out
 
 
 def pairwise_overlap(boxes: np.ndarray, overlaps: np.ndarray | None = None) -> np.ndarray:
@@ -84,13 +104,9 @@ def pairwise_overlap(boxes: np.ndarray, overlaps: np.ndarray | None = None) -> n
 
 def overlap_matrix(boxes: np.ndarray) -> np.ndarray:
     """Modified IoU of every pair of boxes, 0 on the diagonal."""
-    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-    iw = np.maximum(np.minimum(b[:, None, 2], b[None, :, 2]) - np.maximum(b[:, None, 0], b[None, :, 0]), 0.0)
-    ih = np.maximum(np.minimum(b[:, None, 3], b[None, :, 3]) - np.maximum(b[:, None, 1], b[None, :, 1]), 0.0)
-    area = np.maximum(b[:, 2] - b[:, 0], 0.0) * np.maximum(b[:, 3] - b[:, 1], 0.0)
-    smaller = np.minimum(area[:, None], area[None, :])
-    m = np.where(smaller > 0, iw * ih / np.where(smaller > 0, smaller, 1.0), 0.0)
-    np.fill_diagonal(m, 0.0)
+    b = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
+    m = np.empty((len(b), len(b)))
+    kernels.overlap_matrix(b, m)
     return m
 
 
@@ -103,10 +119,10 @@ def occluded_by_nearer(boxes: np.ndarray, threshold: float, overlaps: np.ndarray
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     if len(b) < 2:
         return np.zeros(len(b), dtype=bool)
-    m = overlap_matrix(b) if overlaps is None else overlaps
-    tall = b[:, 3] - b[:, 1]
-    nearer = tall[None, :] > tall[:, None]
-    return np.any((m > threshold) & nearer, axis=1)
+    m = overlap_matrix(b) if overlaps is None else np.ascontiguousarray(overlaps, dtype=np.float64)
+    out = np.empty(len(b), dtype=np.bool_)
+    kernels.occluded(np.ascontiguousarray(b), m, float(threshold), out)
+    return out
 
 
 def closeness(diff: np.ndarray, bound: float) -> np.ndarray:
@@ -120,12 +136,11 @@ def feature_matrix(color: np.ndarray, m: Measurements, boxes: np.ndarray, ref: R
     n = len(color)
     f = np.full((n, N_FEATURES), np.nan)
     f[:, COLOR] = color
-    f[:, HEIGHT] = closeness(m.height_m - ref.height_m, height_bound_m)
+    kernels.closeness_into(np.asarray(m.height_m, dtype=np.float64), float(ref.height_m), 0.0, height_bound_m,
+                           f[:, HEIGHT])
+    if use_location and (ref.box is not None or not np.isnan(ref.angle_h_deg)):
+        kernels.closeness_into(np.asarray(m.angle_h_deg, dtype=np.float64), float(ref.angle_h_deg),
+                               float(ref.angle_slack_deg), angle_bound_deg, f[:, LOCATION])
     if use_location and ref.box is not None:
-        f[:, LOCATION] = closeness(np.maximum(np.abs(m.angle_h_deg - ref.angle_h_deg) - ref.angle_slack_deg, 0.0),
-                                   angle_bound_deg)
         f[:, IOU] = modified_iou(boxes, ref.box)
-    elif use_location and not np.isnan(ref.angle_h_deg):
-        f[:, LOCATION] = closeness(np.maximum(np.abs(m.angle_h_deg - ref.angle_h_deg) - ref.angle_slack_deg, 0.0),
-                                   angle_bound_deg)
     return f

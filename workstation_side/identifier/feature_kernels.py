@@ -1,0 +1,317 @@
+"""The identifier's per-frame measurements, compiled (numba): box depths, colour bins, overlaps, features.
+
+A frame is a few people: every array is a few hundred numbers, so numpy code spends its time calling numpy
+(~100 calls of a few µs each per frame for depths, colour bins, overlaps and features, measured in
+bench/identifier.py), not computing. Each loop here does one frame in one call.
+
+Every kernel computes what the numpy code it replaces computed, bit for bit (tests/test_identifier_features_kernels.py):
+
+* :func:`robust_depths` — :func:`common.camera.box_depth_m` over the same grid samples: the median by
+  selection (quickselect with a three-way partition, so the many equal millimetres of a flat torso cost
+  nothing), not by sorting; medians are exact, so the answer is the same;
+* :func:`roi_bins` — ``cv2.resize(..., INTER_NEAREST)`` of each ROI (OpenCV's source column
+  ``floor(x · (1 / (dst / src)))``, in the same double arithmetic), then ``cv2.cvtColor(BGR2HSV)``'s integer
+  formula (its 12-bit fixed-point division tables; checked on all 2²⁴ colours), then the bins;
+* :func:`overlap_matrix`, :func:`modified_iou`, :func:`closeness_into` — the same IEEE operations in the
+  same order as the numpy expressions (numba does not reassociate or fuse them without ``fastmath``); NaN
+  propagates through min and max as ``np.minimum``/``np.maximum`` propagate it.
+
+Compiled once and cached beside this file (``cache=True``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+HSV_SHIFT = 12  # OpenCV's fixed-point shift in its 8-bit BGR → HSV conversion
+
+
+@njit(cache=True)
+def _max(a: float, b: float) -> float:
+    """``np.maximum``: NaN if either is NaN."""
+    return a if (a >= b or a != a) else b
+
+
+@njit(cache=True)
+def _min(a: float, b: float) -> float:
+    """``np.minimum``: NaN if either is NaN."""
+    return a if (a <= b or a != a) else b
+
+
+# -- depth ---------------------------------------------------------------------------------------------
+@njit(cache=True)
+def _select(a: np.ndarray, n: int, k: int) -> int:
+    """The k-th smallest of ``a[:n]`` (0-based); reorders ``a[:n]`` so that ``a[:k]`` holds values ≤ it.
+
+    Three-way partition around a median-of-three pivot: runs of equal values (a flat depth patch) end the
+    search at once instead of degrading it."""
+    lo, hi = 0, n - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        x, y, z = a[lo], a[mid], a[hi]
+        pivot = max(min(x, y), min(max(x, y), z))
+        lt, i, gt = lo, lo, hi
+        while i <= gt:
+            v = a[i]
+            if v < pivot:
+                a[i], a[lt] = a[lt], v
+                lt += 1
+                i += 1
+            elif v > pivot:
+                a[i], a[gt] = a[gt], v
+                gt -= 1
+            else:
+                i += 1
+        if k < lt:
+            hi = lt - 1
+        elif k > gt:
+            lo = gt + 1
+        else:
+            return pivot
+    return a[k]
+
+
+@njit(cache=True)
+def _median(a: np.ndarray, n: int) -> float:
+    """Median of ``a[:n]`` (n ≥ 1): the mean of the two middle values, as ``common.camera._run_median``."""
+    hi = _select(a, n, n // 2)
+    lo = hi
+    if n % 2 == 0:  # the largest of the lower half
+        lo = a[0]
+        for j in range(1, n // 2):
+            if a[j] > lo:
+                lo = a[j]
+    return (lo + hi) / 2.0
+
+
+@njit(cache=True)
+def robust_depths(depth: np.ndarray, bounds: np.ndarray, finite: np.ndarray, grid_cols: int, grid_rows: int,
+                  min_mm: int, max_mm: int, radius_mm: float, min_valid_fraction: float, top_mm: int,
+                  out: np.ndarray) -> None:
+    """``out[i]``: box i's forward distance (m, 0 = none), as :func:`common.camera.box_depth_m` finds it.
+
+    ``bounds`` (N, 4) are the patches' integer pixel bounds (x0, y0, x1, y1); ``finite`` (N,) whether the box
+    was finite. The patch is sampled at columns x0 + ⌊pw·(2j+1) / (2·grid_cols)⌋ (rows alike), each pixel once;
+    the samples in [min_mm, max_mm] are valid; the median of the valid ones, then of those within
+    ``radius_mm`` of it, is the distance — when at least ``min_valid_fraction`` of the patch's distinct samples
+    were valid and the cluster is not empty."""
+    h, w = depth.shape
+    buf = np.empty(grid_cols * grid_rows, dtype=np.int64)
+    near = np.empty(grid_cols * grid_rows, dtype=np.int64)
+    cols = np.empty(grid_cols, dtype=np.int64)
+    rows = np.empty(grid_rows, dtype=np.int64)
+    for i in range(bounds.shape[0]):
+        out[i] = 0.0
+        x0, y0, x1, y1 = bounds[i, 0], bounds[i, 1], bounds[i, 2], bounds[i, 3]
+        pw, ph = max(x1 - x0, 0), max(y1 - y0, 0)
+        distinct = min(pw, grid_cols) * min(ph, grid_rows)
+        if not finite[i] or distinct == 0:
+            continue
+        for j in range(grid_cols):
+            cols[j] = x0 + (pw * (2 * j + 1)) // (2 * grid_cols)
+        for j in range(grid_rows):
+            rows[j] = y0 + (ph * (2 * j + 1)) // (2 * grid_rows)
+        n = 0
+        for r in range(grid_rows):
+            if r > 0 and rows[r] == rows[r - 1]:
+                continue
+            rr = min(rows[r], h - 1)
+            for c in range(grid_cols):
+                if c > 0 and cols[c] == cols[c - 1]:
+                    continue
+                v = np.int64(depth[rr, min(cols[c], w - 1)])
+                if min_mm <= v <= max_mm:
+                    buf[n] = v
+                    n += 1
+        if n == 0 or not n >= min_valid_fraction * distinct:
+            continue
+        first = _median(buf, n)
+        # |v - first| <= r for integer millimetres v: ceil(first - r) <= v <= floor(first + r).
+        low = min(max(math.ceil(first - radius_mm), 0), top_mm)
+        high = min(max(math.floor(first + radius_mm) + 1, 0), top_mm)
+        m = 0
+        for j in range(n):
+            if low <= buf[j] < high:
+                near[m] = buf[j]
+                m += 1
+        if m > 0:  # none when the two middle values straddle a gap: no one distance, no depth
+            out[i] = _median(near, m) / 1000.0
+
+
+# -- colour ----------------------------------------------------------------------------------------------
+def hsv_tables() -> tuple[np.ndarray, np.ndarray]:
+    """OpenCV's division tables of its 8-bit BGR → HSV (hue range 180): saturation 255/v and hue 30/diff,
+    in 12-bit fixed point, rounded half to even as its ``saturate_cast<int>(double)``."""
+    i = np.arange(1, 256, dtype=np.float64)
+    sdiv = np.zeros(256, dtype=np.int64)
+    hdiv = np.zeros(256, dtype=np.int64)
+    sdiv[1:] = np.rint((255 << HSV_SHIFT) / i)
+    hdiv[1:] = np.rint((180 << HSV_SHIFT) / (6.0 * i))
+    return sdiv, hdiv
+
+
+@njit(cache=True)
+def _hsv(b: int, g: int, r: int, sdiv: np.ndarray, hdiv: np.ndarray) -> tuple[int, int, int]:
+    """OpenCV's ``COLOR_BGR2HSV`` of one 8-bit pixel: hue 0–179, saturation and value 0–255."""
+    v = max(b, g, r)
+    diff = v - min(b, g, r)
+    half = 1 << (HSV_SHIFT - 1)
+    s = (diff * sdiv[v] + half) >> HSV_SHIFT
+    if v == r:
+        h = g - b
+    elif v == g:
+        h = b - r + 2 * diff
+    else:
+        h = r - g + 4 * diff
+    h = (h * hdiv[diff] + half) >> HSV_SHIFT
+    if h < 0:
+        h += 180
+    return min(h, 255), s, v
+
+
+@njit(cache=True)
+def hsv_of(bgr: np.ndarray, sdiv: np.ndarray, hdiv: np.ndarray, out: np.ndarray) -> None:
+    """:func:`_hsv` of every pixel of a (P, 3) uint8 array into ``out`` (P, 3): to check it against OpenCV."""
+    for p in range(bgr.shape[0]):
+        h, s, v = _hsv(np.int64(bgr[p, 0]), np.int64(bgr[p, 1]), np.int64(bgr[p, 2]), sdiv, hdiv)
+        out[p, 0], out[p, 1], out[p, 2] = h, s, v
+
+
+@njit(cache=True)
+def nearest_source(dst: int, src: int, out: np.ndarray) -> None:
+    """Source index of each of ``dst`` destination pixels when ``cv2.resize`` maps ``src`` pixels to ``dst``
+    with ``INTER_NEAREST``: ⌊x · (1 / (dst / src))⌋, at most src − 1 (OpenCV's resizeNN, in its arithmetic)."""
+    inv = 1.0 / (dst / src)
+    for x in range(dst):
+        out[x] = min(int(math.floor(x * inv)), src - 1)
+
+
+@njit(cache=True)
+def roi_bins(image: np.ndarray, boxes: np.ndarray, roi: np.ndarray, min_box_px: float, roi_w: int, roi_h: int,
+             s_min: int, v_min: int, hue_bins: int, value_bins: int, sdiv: np.ndarray, hdiv: np.ndarray,
+             out: np.ndarray, ok: np.ndarray) -> None:
+    """``out[i]`` (roi_h · roi_w,): the colour bin of every pixel of box i's ROI resampled to roi_w × roi_h;
+    ``ok[i]``: whether the box and its ROI were large enough (a box not ok is sampled as black, as the numpy
+    code's zeroed strip was).
+
+    The ROI is ``roi`` (u0, v0, u1, v1) of the box, its pixel bounds the floor of its low and the ceiling of
+    its high edges, within the image. Chromatic pixels (S ≥ s_min and V ≥ v_min) go to hue bins
+    ⌊H · hue_bins / 180⌋, the others to value bins hue_bins + ⌊V · value_bins / 256⌋."""
+    H, W = image.shape[0], image.shape[1]
+    sx = np.empty(roi_w, dtype=np.int64)
+    sy = np.empty(roi_h, dtype=np.int64)
+    for i in range(boxes.shape[0]):
+        bw, bh = boxes[i, 2] - boxes[i, 0], boxes[i, 3] - boxes[i, 1]
+        lo_x = _max(np.floor(boxes[i, 0] + roi[0] * bw), 0.0)  # np.floor: NaN stays NaN (a bad box is not ok)
+        lo_y = _max(np.floor(boxes[i, 1] + roi[1] * bh), 0.0)
+        hi_x = _min(np.ceil(boxes[i, 0] + roi[2] * bw), float(W))
+        hi_y = _min(np.ceil(boxes[i, 1] + roi[3] * bh), float(H))
+        ok[i] = bw >= min_box_px and bh >= min_box_px and hi_x - lo_x >= 2 and hi_y - lo_y >= 2
+        if not ok[i]:
+            out[i, :] = hue_bins  # black: V = 0, the darkest value bin
+            continue
+        x0, y0 = int(lo_x), int(lo_y)
+        nearest_source(roi_w, int(hi_x) - x0, sx)
+        nearest_source(roi_h, int(hi_y) - y0, sy)
+        k = 0
+        for y in range(roi_h):
+            row = y0 + sy[y]
+            for x in range(roi_w):
+                col = x0 + sx[x]
+                h, s, v = _hsv(np.int64(image[row, col, 0]), np.int64(image[row, col, 1]),
+                               np.int64(image[row, col, 2]), sdiv, hdiv)
+                if s >= s_min and v >= v_min:
+                    out[i, k] = min(h * hue_bins // 180, hue_bins - 1)
+                else:
+                    out[i, k] = hue_bins + min(v * value_bins // 256, value_bins - 1)
+                k += 1
+
+
+@njit(cache=True)
+def member_share(bins: np.ndarray, member: np.ndarray, ok: np.ndarray, out: np.ndarray) -> None:
+    """``out[i]``: the share of row i's bins that are ``member`` bins; NaN where not ``ok``."""
+    n = bins.shape[1]
+    for i in range(bins.shape[0]):
+        if not ok[i]:
+            out[i] = np.nan
+            continue
+        count = 0
+        for k in range(n):
+            count += member[bins[i, k]]
+        out[i] = count / n if n else 0.0
+
+
+# -- overlaps and features --------------------------------------------------------------------------------
+@njit(cache=True)
+def _area(b: np.ndarray, i: int) -> float:
+    return _max(b[i, 2] - b[i, 0], 0.0) * _max(b[i, 3] - b[i, 1], 0.0)
+
+
+@njit(cache=True)
+def _miou(a0: float, a1: float, a2: float, a3: float, area_a: float,
+          b0: float, b1: float, b2: float, b3: float, area_b: float) -> float:
+    """|A ∩ B| / min(|A|, |B|) (eq. 10); 0 where the smaller is empty (or not a number)."""
+    iw = _max(_min(a2, b2) - _max(a0, b0), 0.0)
+    ih = _max(_min(a3, b3) - _max(a1, b1), 0.0)
+    smaller = _min(area_a, area_b)
+    return iw * ih / smaller if smaller > 0 else 0.0
+
+
+@njit(cache=True)
+def overlap_matrix(b: np.ndarray, out: np.ndarray) -> None:
+    """``out[i, j]``: modified IoU of boxes i and j (N, 4); 0 on the diagonal."""
+    n = b.shape[0]
+    for i in range(n):
+        ai = _area(b, i)
+        for j in range(n):
+            if i == j:
+                out[i, j] = 0.0
+            else:
+                out[i, j] = _miou(b[i, 0], b[i, 1], b[i, 2], b[i, 3], ai, b[j, 0], b[j, 1], b[j, 2], b[j, 3],
+                                  _area(b, j))
+
+
+@njit(cache=True)
+def modified_iou(b: np.ndarray, r0: float, r1: float, r2: float, r3: float, out: np.ndarray) -> None:
+    """``out[i]``: modified IoU of box i against the box (r0, r1, r2, r3)."""
+    ref_area = _max(r2 - r0, 0.0) * _max(r3 - r1, 0.0)
+    for i in range(b.shape[0]):
+        out[i] = _miou(b[i, 0], b[i, 1], b[i, 2], b[i, 3], _area(b, i), r0, r1, r2, r3, ref_area)
+
+
+@njit(cache=True)
+def closeness_into(diff: np.ndarray, ref: float, slack: float, bound: float, out: np.ndarray) -> None:
+    """``out[i]`` = 1 − min(max(|diff[i] − ref| − slack, 0), bound) / bound (eq. 7 and 9; with no slack the
+    max leaves |·| as it is); NaN stays NaN."""
+    for i in range(diff.shape[0]):
+        d = _max(abs(diff[i] - ref) - slack, 0.0)
+        out[i] = 1.0 - _min(d, bound) / bound
+
+
+@njit(cache=True)
+def occluded(b: np.ndarray, overlaps: np.ndarray, threshold: float, out: np.ndarray) -> None:
+    """``out[i]``: whether box i overlaps (mIoU > threshold) a taller box (a nearer person)."""
+    n = b.shape[0]
+    for i in range(n):
+        tall = b[i, 3] - b[i, 1]
+        out[i] = False
+        for j in range(n):
+            if overlaps[i, j] > threshold and b[j, 3] - b[j, 1] > tall:
+                out[i] = True
+                break
+
+
+@njit(cache=True)
+def finish_measurements(b: np.ndarray, z: np.ndarray, heights: np.ndarray, partial_px_m: float,
+                        distance_out: np.ndarray, height_out: np.ndarray) -> None:
+    """Distances (NaN without depth) and heights (NaN for a box whose top is at the image's edge, or narrower
+    than ``partial_px_m`` / z px: part of a person) from depths ``z`` (0 = none) and raw ``heights``."""
+    for i in range(b.shape[0]):
+        zi = z[i]
+        expected = partial_px_m / (zi if zi > 0 else np.inf)
+        partial = b[i, 2] - b[i, 0] < expected
+        height_out[i] = heights[i] if (b[i, 1] > 1.0 and not partial) else np.nan
+        distance_out[i] = zi if zi > 0 else np.nan
