@@ -15,20 +15,28 @@ rounds); the ratios are river / heeler.
 (blue, white, black; 450 frames each, seeds 0..RUNS-1): same-shirt look-alikes of 185 and 173 cm, a
 same-shirt person crossing between robot and target, missed detections, jitter, frames without
 depth, new track ids after occlusions. A run succeeds with a tracking rate ≥ 0.99 and no wrong pick.
+
+``--ref DIR`` also times another checkout's identifier (e.g. ``/work/main``, the code before a change) on the
+same frames, in a worker process whose turns alternate with this one's, round by round: the "ref" columns
+and ref / heeler are before ÷ after, measured side by side. The worker writes nothing into DIR (no
+bytecode; numba's cache goes to the temporary directory).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
 import sys
+import tempfile
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-import os  # noqa: E402
+REF_ROOT = "HEELER_BENCH_ROOT"  # the worker of --ref DIR imports heeler from DIR
+sys.path.insert(0, os.environ.get(REF_ROOT) or str(Path(__file__).resolve().parent.parent))
 
 from bench._report import side_by_side_cpu_us, table, write_json  # noqa: E402
 from workstation_side.identifier.boosting import OzaBoost  # noqa: E402
@@ -63,15 +71,16 @@ def frames_of(people: int, n: int, camera: CameraModel, seed: int) -> list[Obser
     return out
 
 
-def measure_case(people: int, learners: int, frames: list[Observation], cfg, camera: CameraModel, repeat: int) -> dict:
-    from river import ensemble, tree
-
+def identifier_cases(learners: int, frames: list[Observation], cfg, camera: CameraModel) -> tuple[dict, object]:
+    """The timed calls of the identifier, ``{name: (fn, calls per round)}``, and the identifier: ``update``
+    (the whole frame) and ``features`` (measure + color + reference + feature matrix), each on the frames in
+    turn, after a selection and the training frames."""
     icfg = replace(cfg.identifier, learners=learners)
     ident = TargetIdentifier(icfg, camera)
     ident.select(frames[0], track_id=1)
     for obs in frames[1:]:
         ident.update(obs)                         # past training, into tracking
-    turn = {"update": 0, "features": 0, "heeler": 0, "river": 0}
+    turn = {"update": 0, "features": 0}
 
     def next_index(who: str) -> int:
         turn[who] = (turn[who] + 1) % len(frames)
@@ -84,10 +93,27 @@ def measure_case(people: int, learners: int, frames: list[Observation], cfg, cam
         return feature_matrix(f1, m, obs.boxes, ref, height_bound_m=icfg.height_bound_m,
                               angle_bound_deg=icfg.angle_bound_deg)
 
+    n = len(frames)
+    return {"update": (lambda: ident.update(frames[next_index("update")]), n),
+            "features": (lambda: features(frames[next_index("features")]), n)}, (ident, features)
+
+
+def measure_case(people: int, learners: int, frames: list[Observation], cfg, camera: CameraModel, repeat: int,
+                 ref: "RefWorker | None" = None) -> dict:
+    from river import ensemble, tree
+
+    cases, (ident, features) = identifier_cases(learners, frames, cfg, camera)
+    turn = {"heeler": 0, "river": 0}
+
+    def next_index(who: str) -> int:
+        turn[who] = (turn[who] + 1) % len(frames)
+        return turn[who]
+
     feats = [features(obs) for obs in frames]
     labels = [(np.arange(len(f)) == 0).astype(int) for f in feats]
-    ours = OzaBoost(feats[0].shape[1], 2, n_models=learners, seed=icfg.seed)
-    theirs = ensemble.AdaBoostClassifier(tree.HoeffdingTreeClassifier(max_depth=1), n_models=learners, seed=icfg.seed)
+    ours = OzaBoost(feats[0].shape[1], 2, n_models=learners, seed=cfg.identifier.seed)
+    theirs = ensemble.AdaBoostClassifier(tree.HoeffdingTreeClassifier(max_depth=1), n_models=learners,
+                                         seed=cfg.identifier.seed)
 
     def heeler_model() -> None:
         i = next_index("heeler")
@@ -107,15 +133,84 @@ def measure_case(people: int, learners: int, frames: list[Observation], cfg, cam
             heeler_model()
             river_model()
     n = len(frames)
-    us = side_by_side_cpu_us({"update": (lambda: ident.update(frames[next_index("update")]), n),
-                              "features": (lambda: features(frames[next_index("features")]), n),
-                              "heeler_model": (heeler_model, n), "river_model": (river_model, max(n // 4, 4))},
-                             rounds=repeat)
+    cases |= {"heeler_model": (heeler_model, n), "river_model": (river_model, max(n // 4, 4))}
+    if ref is None:
+        us = side_by_side_cpu_us(cases, rounds=repeat)
+    else:
+        us = ref.interleaved(cases, people, learners, frames, rounds=repeat)
     river = us["features"] + us["river_model"]
-    return {"people": people, "learners": learners, "heeler_us_per_frame": us["update"], "features_us": us["features"],
-            "river_us_per_frame": river, "ratio": river / us["update"], "model_heeler_us": us["heeler_model"],
-            "model_river_us": us["river_model"], "model_ratio": us["river_model"] / us["heeler_model"],
-            "state": ident.state_name}
+    row = {"people": people, "learners": learners, "heeler_us_per_frame": us["update"], "features_us": us["features"],
+           "river_us_per_frame": river, "ratio": river / us["update"], "model_heeler_us": us["heeler_model"],
+           "model_river_us": us["river_model"], "model_ratio": us["river_model"] / us["heeler_model"],
+           "state": ident.state_name}
+    if ref is not None:
+        row |= {"ref_heeler_us_per_frame": us["ref_update"], "ref_features_us": us["ref_features"],
+                "ref_ratio": us["ref_update"] / us["update"], "ref_features_ratio": us["ref_features"] / us["features"]}
+    return row
+
+
+class RefWorker:
+    """Another checkout's identifier timed in a process of its own (``--ref DIR``), its rounds taking turns
+    with this process's: one JSON request and answer per line on the worker's stdin and stdout."""
+
+    def __init__(self, root: Path) -> None:
+        if not (root / "workstation_side" / "identifier").is_dir():
+            raise SystemExit(f"--ref {root}: not a heeler checkout (no workstation_side/identifier)")
+        self.folder = tempfile.TemporaryDirectory(prefix="heeler-bench-ref-")
+        env = os.environ | {REF_ROOT: str(root), "PYTHONDONTWRITEBYTECODE": "1",
+                            "NUMBA_CACHE_DIR": str(Path(tempfile.gettempdir()) / "heeler-bench-ref-numba")}
+        self.proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--serve"], cwd=root, env=env,
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+
+    def ask(self, request: dict) -> dict:
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write(json.dumps(request) + "\n")
+        self.proc.stdin.flush()
+        for line in self.proc.stdout:
+            if line.startswith("{"):
+                return json.loads(line)
+        raise RuntimeError(f"the --ref worker exited ({self.proc.wait()})")
+
+    def interleaved(self, cases: dict, people: int, learners: int, frames: list[Observation], *,
+                    rounds: int) -> dict[str, float]:
+        """Best µs per call of each local case and of the worker's (``ref_`` + name), rounds alternating."""
+        path = Path(self.folder.name) / f"frames_{people}.npz"
+        np.savez(path, color=np.stack([f.color for f in frames]), depth=np.stack([f.depth for f in frames]),
+                 ids=np.stack([f.track_ids for f in frames]), boxes=np.stack([f.boxes for f in frames]))
+        self.ask({"frames": str(path), "learners": learners})
+        best: dict[str, float] = {}
+        names = list(cases)
+        for r in range(rounds):
+            order = names if r % 2 == 0 else names[::-1]
+            mine = lambda: side_by_side_cpu_us({k: cases[k] for k in order}, rounds=1)  # noqa: E731
+            theirs = lambda: {f"ref_{k}": v for k, v in self.ask({"round": r}).items()}  # noqa: E731
+            for got in ((mine(), theirs()) if r % 2 == 0 else (theirs(), mine())):
+                for k, v in got.items():
+                    best[k] = min(best.get(k, float("inf")), v)
+        return best
+
+    def close(self) -> None:
+        if self.proc.stdin is not None:
+            self.proc.stdin.close()
+        self.proc.wait(timeout=60)
+        self.folder.cleanup()
+
+
+def serve() -> None:
+    """The ``--ref`` worker: set up the identifier on the frames it is sent, then time a round on request."""
+    cfg = load_config(None)
+    camera = CameraModel.from_config(cfg.camera)
+    cases: dict = {}
+    for line in sys.stdin:
+        request = json.loads(line)
+        if "frames" in request:
+            z = np.load(request["frames"])
+            frames = [Observation(c, d, i, b) for c, d, i, b in zip(z["color"], z["depth"], z["ids"], z["boxes"])]
+            cases = identifier_cases(request["learners"], frames, cfg, camera)[0]
+            answer: dict = {"ready": True}
+        else:
+            answer = side_by_side_cpu_us(cases, rounds=1)
+        print(json.dumps(answer), flush=True)
 
 
 def corridor_runs(runs: int, cfg, camera: CameraModel) -> dict:
@@ -149,15 +244,26 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--repeat", type=int, default=5, help="best of this many interleaved timing rounds")
     ap.add_argument("--corridor", type=int, default=0, metavar="RUNS",
                     help="also follow through the synthetic corridor RUNS times per shirt color")
+    ap.add_argument("--ref", type=Path, metavar="DIR",
+                    help="also time the identifier of the heeler checkout DIR (e.g. /work/main), turns interleaved")
+    ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.serve:
+        serve()
+        return {}
     cfg = load_config(None)
     camera = CameraModel.from_config(cfg.camera)
     load0 = os.getloadavg()[0]
     rows = []
-    for people in args.people:
-        frames = frames_of(people, args.frames, camera, seed=people)
-        for learners in args.learners:
-            rows.append(measure_case(people, learners, frames, cfg, camera, args.repeat))
+    ref = RefWorker(args.ref.resolve()) if args.ref else None
+    try:
+        for people in args.people:
+            frames = frames_of(people, args.frames, camera, seed=people)
+            for learners in args.learners:
+                rows.append(measure_case(people, learners, frames, cfg, camera, args.repeat, ref))
+    finally:
+        if ref is not None:
+            ref.close()
     load = (load0 + os.getloadavg()[0]) / 2
     print(f"CPU µs per frame, same frames, turns interleaved, best of {args.repeat} rounds (load average {load:.1f})")
     print("identifier: features + predict + update (+ decision for heeler); classifier: predict + learn alone")
@@ -165,6 +271,12 @@ def main(argv: list[str] | None = None) -> dict:
                  "classifier: heeler us", "river us", "river / heeler"],
                 [[r["people"], r["learners"], r["heeler_us_per_frame"], r["features_us"], r["river_us_per_frame"],
                   r["ratio"], r["model_heeler_us"], r["model_river_us"], r["model_ratio"]] for r in rows]))
+    if args.ref:
+        print(f"\n{args.ref} (ref) side by side, its turns interleaved with these: ref / heeler = before / after")
+        print(table(["people", "learners", "ref us", "heeler us", "ref / heeler", "ref features us",
+                     "heeler features us", "ref / heeler"],
+                    [[r["people"], r["learners"], r["ref_heeler_us_per_frame"], r["heeler_us_per_frame"],
+                      r["ref_ratio"], r["ref_features_us"], r["features_us"], r["ref_features_ratio"]] for r in rows]))
     out: dict = {"cases": rows, "load_avg": load, "figures": {"identifier.load_avg": load}}
     for r in rows:
         if r["learners"] == 40:

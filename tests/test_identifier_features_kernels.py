@@ -203,7 +203,7 @@ def test_box_depths_of_flat_patches_and_a_gap():
     boxes = np.array([[100.0, 50.0, 200.0, 400.0], [250.0, 50.0, 390.0, 400.0], [500.0, 10.0, 600.0, 300.0]])
     got = box_depths(depth, boxes)
     assert np.array_equal(got, box_depth_m(depth, boxes))
-    assert got[0] == 2.0 and got[2] == 6.0
+    assert got.tolist() == [2.0, 0.0, 6.0]
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -242,3 +242,21 @@ def test_measure_is_the_numpy_code(seed):
             for a, b in zip((got.distance_m, got.height_m, got.angle_h_deg),
                             (want.distance_m, want.height_m, want.angle_h_deg)):
                 assert np.array_equal(a, b, equal_nan=True)
+
+
+def test_median16_is_numpys_median():
+    rng = np.random.default_rng(11)
+    coarse, fine = np.empty(256, dtype=np.int64), np.empty(256, dtype=np.int64)
+    cases = [np.array([255, 256]), np.array([255, 256, 300, 10]), np.array([7]), np.full(512, 4000)]
+    cases += [rng.integers(lo, lo + span, n) for n in (1, 2, 3, 64, 511, 512) for lo, span in ((150, 12000), (1000, 300))]
+    for a in cases:
+        buf = a.astype(np.int64).copy()
+        assert kernels.median16(buf, len(buf), coarse, fine) == np.median(a), a
+
+
+def test_occluded_only_above_the_threshold():
+    boxes = np.array([[0.0, 0.0, 10.0, 10.0], [7.0, 0.0, 17.0, 20.0]])   # 30 px² of the smaller's 100: 0.3
+    m = overlap_matrix(boxes)
+    assert m[0, 1] == 0.3
+    assert occluded_by_nearer(boxes, 0.3, m).tolist() == [False, False]
+    assert occluded_by_nearer(boxes, 0.29, m).tolist() == [True, False]     # the shorter box is behind

@@ -17,11 +17,14 @@ blend across a shirt's edge), each sample converted to HSV as ``cv2.cvtColor`` c
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
-from workstation_side.identifier.feature_kernels import hsv_tables, member_share, roi_bins
+from workstation_side.identifier import feature_kernels
 
-_SDIV, _HDIV = hsv_tables()
+_SDIV, _HDIV = feature_kernels.hsv_tables()
+bin_tables = lru_cache(maxsize=8)(feature_kernels.bin_tables)
 
 
 class HsvColorModel:
@@ -72,8 +75,9 @@ class HsvColorModel:
         out = np.empty((len(b), rh * rw), dtype=np.int64)
         ok = np.empty(len(b), dtype=np.bool_)
         if len(b):
-            roi_bins(image_bgr, b, np.asarray(self.roi, dtype=np.float64), float(self.min_box_px), rw, rh,
-                     self.s_min, self.v_min, self.hue_bins, self.value_bins, _SDIV, _HDIV, out, ok)
+            hue_bin, value_bin = bin_tables(self.hue_bins, self.value_bins)
+            feature_kernels.roi_bins(image_bgr, b, np.asarray(self.roi, dtype=np.float64), float(self.min_box_px), rw, rh,
+                     self.s_min, self.v_min, hue_bin, value_bin, _SDIV, _HDIV, out, ok)
         return out, ok
 
     def histogram(self, bins: np.ndarray) -> np.ndarray:
@@ -124,7 +128,7 @@ class HsvColorModel:
         if self.hist is None:
             return np.full(len(bins), np.nan)
         out = np.empty(len(bins))
-        member_share(bins, self.member_bins(), ok, out)
+        feature_kernels.member_share(bins, self.member_bins(), ok, out)
         return out
 
     def features(self, image_bgr: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

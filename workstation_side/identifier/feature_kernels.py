@@ -6,9 +6,8 @@ bench/identifier.py), not computing. Each loop here does one frame in one call.
 
 Every kernel computes what the numpy code it replaces computed, bit for bit (tests/test_identifier_features_kernels.py):
 
-* :func:`robust_depths` — :func:`common.camera.box_depth_m` over the same grid samples: the median by
-  selection (quickselect with a three-way partition, so the many equal millimetres of a flat torso cost
-  nothing), not by sorting; medians are exact, so the answer is the same;
+* :func:`robust_depths` — :func:`common.camera.box_depth_m` over the same grid samples: the medians by an
+  exact radix selection on the 16-bit millimetres, not by sorting, so the answer is the same;
 * :func:`roi_bins` — ``cv2.resize(..., INTER_NEAREST)`` of each ROI (OpenCV's source column
   ``floor(x · (1 / (dst / src)))``, in the same double arithmetic), then ``cv2.cvtColor(BGR2HSV)``'s integer
   formula (its 12-bit fixed-point division tables; checked on all 2²⁴ colours), then the bins;
@@ -43,47 +42,40 @@ def _min(a: float, b: float) -> float:
 
 # -- depth ---------------------------------------------------------------------------------------------
 @njit(cache=True)
-def _select(a: np.ndarray, n: int, k: int) -> int:
-    """The k-th smallest of ``a[:n]`` (0-based); reorders ``a[:n]`` so that ``a[:k]`` holds values ≤ it.
-
-    Three-way partition around a median-of-three pivot: runs of equal values (a flat depth patch) end the
-    search at once instead of degrading it."""
-    lo, hi = 0, n - 1
-    while lo < hi:
-        mid = (lo + hi) // 2
-        x, y, z = a[lo], a[mid], a[hi]
-        pivot = max(min(x, y), min(max(x, y), z))
-        lt, i, gt = lo, lo, hi
-        while i <= gt:
-            v = a[i]
-            if v < pivot:
-                a[i], a[lt] = a[lt], v
-                lt += 1
-                i += 1
-            elif v > pivot:
-                a[i], a[gt] = a[gt], v
-                gt -= 1
-            else:
-                i += 1
-        if k < lt:
-            hi = lt - 1
-        elif k > gt:
-            lo = gt + 1
-        else:
-            return pivot
-    return a[k]
+def _bucket(counts: np.ndarray, k: int) -> tuple[int, int]:
+    """The bucket holding the k-th (0-based) of the counted values, and k's rank within that bucket."""
+    b = 0
+    while k >= counts[b]:
+        k -= counts[b]
+        b += 1
+    return b, k
 
 
 @njit(cache=True)
-def _median(a: np.ndarray, n: int) -> float:
-    """Median of ``a[:n]`` (n ≥ 1): the mean of the two middle values, as ``common.camera._run_median``."""
-    hi = _select(a, n, n // 2)
-    lo = hi
-    if n % 2 == 0:  # the largest of the lower half
-        lo = a[0]
-        for j in range(1, n // 2):
-            if a[j] > lo:
-                lo = a[j]
+def _fine_counts(a: np.ndarray, n: int, high: int, fine: np.ndarray) -> None:
+    """Counts of the low bytes of the values of ``a[:n]`` whose high byte is ``high``."""
+    fine[:] = 0
+    for j in range(n):
+        if a[j] >> 8 == high:
+            fine[a[j] & 255] += 1
+
+
+@njit(cache=True)
+def median16(a: np.ndarray, n: int, coarse: np.ndarray, fine: np.ndarray) -> float:
+    """Median of the 16-bit values ``a[:n]`` (n ≥ 1): the mean of the two middle values, as
+    ``common.camera._run_median`` takes it from its sorted samples. Exact, by a two-pass radix selection
+    (counts of the high bytes, then of the low bytes under the middle's): two or three passes over the
+    samples however many of them are equal, and few data-dependent branches to mispredict."""
+    coarse[:] = 0
+    for j in range(n):
+        coarse[a[j] >> 8] += 1
+    high_lo, k_lo = _bucket(coarse, (n - 1) // 2)
+    high_hi, k_hi = _bucket(coarse, n // 2)
+    _fine_counts(a, n, high_lo, fine)
+    lo = (high_lo << 8) | _bucket(fine, k_lo)[0]
+    if high_hi != high_lo:  # the two middle values in different buckets: the upper one is its bucket's first
+        _fine_counts(a, n, high_hi, fine)
+    hi = (high_hi << 8) | _bucket(fine, k_hi)[0]
     return (lo + hi) / 2.0
 
 
@@ -101,6 +93,8 @@ def robust_depths(depth: np.ndarray, bounds: np.ndarray, finite: np.ndarray, gri
     h, w = depth.shape
     buf = np.empty(grid_cols * grid_rows, dtype=np.int64)
     near = np.empty(grid_cols * grid_rows, dtype=np.int64)
+    coarse = np.empty(256, dtype=np.int64)
+    fine = np.empty(256, dtype=np.int64)
     cols = np.empty(grid_cols, dtype=np.int64)
     rows = np.empty(grid_rows, dtype=np.int64)
     for i in range(bounds.shape[0]):
@@ -128,7 +122,7 @@ def robust_depths(depth: np.ndarray, bounds: np.ndarray, finite: np.ndarray, gri
                     n += 1
         if n == 0 or not n >= min_valid_fraction * distinct:
             continue
-        first = _median(buf, n)
+        first = median16(buf, n, coarse, fine)
         # |v - first| <= r for integer millimetres v: ceil(first - r) <= v <= floor(first + r).
         low = min(max(math.ceil(first - radius_mm), 0), top_mm)
         high = min(max(math.floor(first + radius_mm) + 1, 0), top_mm)
@@ -137,8 +131,10 @@ def robust_depths(depth: np.ndarray, bounds: np.ndarray, finite: np.ndarray, gri
             if low <= buf[j] < high:
                 near[m] = buf[j]
                 m += 1
-        if m > 0:  # none when the two middle values straddle a gap: no one distance, no depth
-            out[i] = _median(near, m) / 1000.0
+        if m == n:  # every valid sample is near the median (a person with nothing behind): the same median
+            out[i] = first / 1000.0
+        elif m > 0:  # none when the two middle values straddle a gap: no one distance, no depth
+            out[i] = median16(near, m, coarse, fine) / 1000.0
 
 
 # -- colour ----------------------------------------------------------------------------------------------
@@ -154,22 +150,29 @@ def hsv_tables() -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
-def _hsv(b: int, g: int, r: int, sdiv: np.ndarray, hdiv: np.ndarray) -> tuple[int, int, int]:
-    """OpenCV's ``COLOR_BGR2HSV`` of one 8-bit pixel: hue 0–179, saturation and value 0–255."""
-    v = max(b, g, r)
-    diff = v - min(b, g, r)
-    half = 1 << (HSV_SHIFT - 1)
-    s = (diff * sdiv[v] + half) >> HSV_SHIFT
+def _hue(b: int, g: int, r: int, v: int, diff: int, hdiv: np.ndarray) -> int:
+    """OpenCV's hue (0–179) of a pixel with value ``v`` and ``diff`` = v − min."""
     if v == r:
         h = g - b
     elif v == g:
         h = b - r + 2 * diff
     else:
         h = r - g + 4 * diff
-    h = (h * hdiv[diff] + half) >> HSV_SHIFT
-    if h < 0:
-        h += 180
-    return min(h, 255), s, v
+    h = (h * hdiv[diff] + (1 << (HSV_SHIFT - 1))) >> HSV_SHIFT
+    return h + 180 if h < 0 else h
+
+
+@njit(cache=True)
+def _saturation(v: int, diff: int, sdiv: np.ndarray) -> int:
+    return (diff * sdiv[v] + (1 << (HSV_SHIFT - 1))) >> HSV_SHIFT
+
+
+@njit(cache=True)
+def _hsv(b: int, g: int, r: int, sdiv: np.ndarray, hdiv: np.ndarray) -> tuple[int, int, int]:
+    """OpenCV's ``COLOR_BGR2HSV`` of one 8-bit pixel: hue 0–179, saturation and value 0–255."""
+    v = max(b, g, r)
+    diff = v - min(b, g, r)
+    return _hue(b, g, r, v, diff, hdiv), _saturation(v, diff, sdiv), v
 
 
 @njit(cache=True)
@@ -189,17 +192,25 @@ def nearest_source(dst: int, src: int, out: np.ndarray) -> None:
         out[x] = min(int(math.floor(x * inv)), src - 1)
 
 
+def bin_tables(hue_bins: int, value_bins: int) -> tuple[np.ndarray, np.ndarray]:
+    """The bin of every 8-bit hue (⌊H · hue_bins / 180⌋, at most hue_bins − 1) and of every value
+    (hue_bins + ⌊V · value_bins / 256⌋, at most the last): the kernel looks them up instead of dividing."""
+    level = np.arange(256, dtype=np.int64)
+    return (np.minimum(level * hue_bins // 180, hue_bins - 1),
+            hue_bins + np.minimum(level * value_bins // 256, value_bins - 1))
+
+
 @njit(cache=True)
 def roi_bins(image: np.ndarray, boxes: np.ndarray, roi: np.ndarray, min_box_px: float, roi_w: int, roi_h: int,
-             s_min: int, v_min: int, hue_bins: int, value_bins: int, sdiv: np.ndarray, hdiv: np.ndarray,
-             out: np.ndarray, ok: np.ndarray) -> None:
+             s_min: int, v_min: int, hue_bin: np.ndarray, value_bin: np.ndarray, sdiv: np.ndarray,
+             hdiv: np.ndarray, out: np.ndarray, ok: np.ndarray) -> None:
     """``out[i]`` (roi_h · roi_w,): the colour bin of every pixel of box i's ROI resampled to roi_w × roi_h;
     ``ok[i]``: whether the box and its ROI were large enough (a box not ok is sampled as black, as the numpy
     code's zeroed strip was).
 
     The ROI is ``roi`` (u0, v0, u1, v1) of the box, its pixel bounds the floor of its low and the ceiling of
-    its high edges, within the image. Chromatic pixels (S ≥ s_min and V ≥ v_min) go to hue bins
-    ⌊H · hue_bins / 180⌋, the others to value bins hue_bins + ⌊V · value_bins / 256⌋."""
+    its high edges, within the image. Chromatic pixels (S ≥ s_min and V ≥ v_min) go to ``hue_bin[H]``, the
+    others to ``value_bin[V]`` (:func:`bin_tables`)."""
     H, W = image.shape[0], image.shape[1]
     sx = np.empty(roi_w, dtype=np.int64)
     sy = np.empty(roi_h, dtype=np.int64)
@@ -211,7 +222,7 @@ def roi_bins(image: np.ndarray, boxes: np.ndarray, roi: np.ndarray, min_box_px: 
         hi_y = _min(np.ceil(boxes[i, 1] + roi[3] * bh), float(H))
         ok[i] = bw >= min_box_px and bh >= min_box_px and hi_x - lo_x >= 2 and hi_y - lo_y >= 2
         if not ok[i]:
-            out[i, :] = hue_bins  # black: V = 0, the darkest value bin
+            out[i, :] = value_bin[0]
             continue
         x0, y0 = int(lo_x), int(lo_y)
         nearest_source(roi_w, int(hi_x) - x0, sx)
@@ -221,12 +232,13 @@ def roi_bins(image: np.ndarray, boxes: np.ndarray, roi: np.ndarray, min_box_px: 
             row = y0 + sy[y]
             for x in range(roi_w):
                 col = x0 + sx[x]
-                h, s, v = _hsv(np.int64(image[row, col, 0]), np.int64(image[row, col, 1]),
-                               np.int64(image[row, col, 2]), sdiv, hdiv)
-                if s >= s_min and v >= v_min:
-                    out[i, k] = min(h * hue_bins // 180, hue_bins - 1)
+                b, g, r = np.int64(image[row, col, 0]), np.int64(image[row, col, 1]), np.int64(image[row, col, 2])
+                v = max(b, g, r)
+                diff = v - min(b, g, r)
+                if v >= v_min and _saturation(v, diff, sdiv) >= s_min:
+                    out[i, k] = hue_bin[_hue(b, g, r, v, diff, hdiv)]
                 else:
-                    out[i, k] = hue_bins + min(v * value_bins // 256, value_bins - 1)
+                    out[i, k] = value_bin[v]
                 k += 1
 
 

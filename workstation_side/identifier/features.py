@@ -22,6 +22,8 @@ from workstation_side.identifier import feature_kernels as kernels
 
 COLOR, HEIGHT, LOCATION, IOU = range(4)
 _DEPTH_OPTIONS = box_depth_m.__kwdefaults__  # box_depth_m's own defaults: box_depths gives its answers
+if not 0 <= _DEPTH_OPTIONS["min_mm"] <= _DEPTH_OPTIONS["max_mm"] < TOP_MM:  # the kernel's medians are of 16-bit values
+    raise ValueError(f"box_depth_m's depth range {_DEPTH_OPTIONS['min_mm']}..{_DEPTH_OPTIONS['max_mm']} mm is not 16-bit")
 N_FEATURES = 4
 PERSON_WIDTH_M = 0.45  # a person's width with the arms, as a box shows it
 PARTIAL_WIDTH = 0.5    # a box narrower than this share of that at its distance shows only part of a person
