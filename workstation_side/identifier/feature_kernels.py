@@ -11,7 +11,7 @@ Every kernel computes what the numpy code it replaces computed, bit for bit (tes
 * :func:`roi_bins` — ``cv2.resize(..., INTER_NEAREST)`` of each ROI (OpenCV's source column
   ``floor(x · (1 / (dst / src)))``, in the same double arithmetic), then ``cv2.cvtColor(BGR2HSV)``'s integer
   formula (its 12-bit fixed-point division tables; checked on all 2²⁴ colours), then the bins;
-* :func:`overlap_matrix`, :func:`modified_iou`, :func:`closeness_into` — the same IEEE operations in the
+* :func:`overlap_matrix`, :func:`modified_iou`, :func:`feature_rows` — the same IEEE operations in the
   same order as the numpy expressions (numba does not reassociate or fuse them without ``fastmath``); NaN
   propagates through min and max as ``np.minimum``/``np.maximum`` propagate it.
 
@@ -80,13 +80,13 @@ def median16(a: np.ndarray, n: int, coarse: np.ndarray, fine: np.ndarray) -> flo
 
 
 @njit(cache=True)
-def robust_depths(depth: np.ndarray, bounds: np.ndarray, finite: np.ndarray, grid_cols: int, grid_rows: int,
+def robust_depths(depth: np.ndarray, bounds: np.ndarray, boxes: np.ndarray, grid_cols: int, grid_rows: int,
                   min_mm: int, max_mm: int, radius_mm: float, min_valid_fraction: float, top_mm: int,
                   out: np.ndarray) -> None:
     """``out[i]``: box i's forward distance (m, 0 = none), as :func:`common.camera.box_depth_m` finds it.
 
-    ``bounds`` (N, 4) are the patches' integer pixel bounds (x0, y0, x1, y1); ``finite`` (N,) whether the box
-    was finite. The patch is sampled at columns x0 + ⌊pw·(2j+1) / (2·grid_cols)⌋ (rows alike), each pixel once;
+    ``bounds`` (N, 4) are the patches' integer pixel bounds (x0, y0, x1, y1) of the ``boxes``; a box that is not
+    finite has no depth. The patch is sampled at columns x0 + ⌊pw·(2j+1) / (2·grid_cols)⌋ (rows alike), each pixel once;
     the samples in [min_mm, max_mm] are valid; the median of the valid ones, then of those within
     ``radius_mm`` of it, is the distance — when at least ``min_valid_fraction`` of the patch's distinct samples
     were valid and the cluster is not empty."""
@@ -102,7 +102,9 @@ def robust_depths(depth: np.ndarray, bounds: np.ndarray, finite: np.ndarray, gri
         x0, y0, x1, y1 = bounds[i, 0], bounds[i, 1], bounds[i, 2], bounds[i, 3]
         pw, ph = max(x1 - x0, 0), max(y1 - y0, 0)
         distinct = min(pw, grid_cols) * min(ph, grid_rows)
-        if not finite[i] or distinct == 0:
+        finite = np.isfinite(boxes[i, 0]) and np.isfinite(boxes[i, 1]) and np.isfinite(boxes[i, 2]) \
+            and np.isfinite(boxes[i, 3])
+        if not finite or distinct == 0:
             continue
         for j in range(grid_cols):
             cols[j] = x0 + (pw * (2 * j + 1)) // (2 * grid_cols)
@@ -295,15 +297,6 @@ def modified_iou(b: np.ndarray, r0: float, r1: float, r2: float, r3: float, out:
 
 
 @njit(cache=True)
-def closeness_into(diff: np.ndarray, ref: float, slack: float, bound: float, out: np.ndarray) -> None:
-    """``out[i]`` = 1 − min(max(|diff[i] − ref| − slack, 0), bound) / bound (eq. 7 and 9; with no slack the
-    max leaves |·| as it is); NaN stays NaN."""
-    for i in range(diff.shape[0]):
-        d = _max(abs(diff[i] - ref) - slack, 0.0)
-        out[i] = 1.0 - _min(d, bound) / bound
-
-
-@njit(cache=True)
 def occluded(b: np.ndarray, overlaps: np.ndarray, threshold: float, out: np.ndarray) -> None:
     """``out[i]``: whether box i overlaps (mIoU > threshold) a taller box (a nearer person)."""
     n = b.shape[0]
@@ -327,3 +320,22 @@ def finish_measurements(b: np.ndarray, z: np.ndarray, heights: np.ndarray, parti
         partial = b[i, 2] - b[i, 0] < expected
         height_out[i] = heights[i] if (b[i, 1] > 1.0 and not partial) else np.nan
         distance_out[i] = zi if zi > 0 else np.nan
+
+
+@njit(cache=True)
+def feature_rows(color: np.ndarray, height: np.ndarray, angle: np.ndarray, boxes: np.ndarray, ref_height: float,
+                 height_bound: float, location: bool, ref_angle: float, angle_slack: float, angle_bound: float,
+                 iou: bool, ref_box: np.ndarray, out: np.ndarray) -> None:
+    """``out`` (N, 4): color, height closeness, location closeness (NaN unless ``location``), modified IoU
+    against ``ref_box`` (NaN unless ``iou``) of every person."""
+    ref_area = _max(ref_box[2] - ref_box[0], 0.0) * _max(ref_box[3] - ref_box[1], 0.0)
+    for i in range(out.shape[0]):
+        out[i, 0] = color[i]
+        out[i, 1] = 1.0 - _min(_max(abs(height[i] - ref_height), 0.0), height_bound) / height_bound
+        out[i, 2] = np.nan
+        if location:
+            out[i, 2] = 1.0 - _min(_max(abs(angle[i] - ref_angle) - angle_slack, 0.0), angle_bound) / angle_bound
+        out[i, 3] = np.nan
+        if iou:
+            out[i, 3] = _miou(boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3], _area(boxes, i),
+                              ref_box[0], ref_box[1], ref_box[2], ref_box[3], ref_area)

@@ -57,10 +57,8 @@ def box_depths(depth_mm: np.ndarray, boxes: np.ndarray) -> np.ndarray:
         return out
     h, w = depth_mm.shape[:2]
     o = _DEPTH_OPTIONS
-    finite = np.isfinite(b).all(axis=1)
-    bounds = patch_bounds(b, o["patch"], w, h)
-    kernels.robust_depths(depth_mm, bounds, finite, o["grid"][0], o["grid"][1], o["min_mm"], o["max_mm"],
-                          o["cluster_m"] * 1000.0, o["min_valid_fraction"], TOP_MM, out)
+    kernels.robust_depths(depth_mm, patch_bounds(b, o["patch"], w, h), b, o["grid"][0], o["grid"][1], o["min_mm"],
+                          o["max_mm"], o["cluster_m"] * 1000.0, o["min_valid_fraction"], TOP_MM, out)
     return out
 
 
@@ -132,17 +130,18 @@ def closeness(diff: np.ndarray, bound: float) -> np.ndarray:
     return 1.0 - np.minimum(np.abs(diff), bound) / bound
 
 
+_NO_BOX = np.zeros(4)
+
+
 def feature_matrix(color: np.ndarray, m: Measurements, boxes: np.ndarray, ref: Reference, *,
                    height_bound_m: float, angle_bound_deg: float, use_location: bool = True) -> np.ndarray:
     """(N, 4) features [color, height, location, IoU]; location and IoU NaN when ``use_location`` is off."""
-    n = len(color)
-    f = np.full((n, N_FEATURES), np.nan)
-    f[:, COLOR] = color
-    kernels.closeness_into(np.asarray(m.height_m, dtype=np.float64), float(ref.height_m), 0.0, height_bound_m,
-                           f[:, HEIGHT])
-    if use_location and (ref.box is not None or not np.isnan(ref.angle_h_deg)):
-        kernels.closeness_into(np.asarray(m.angle_h_deg, dtype=np.float64), float(ref.angle_h_deg),
-                               float(ref.angle_slack_deg), angle_bound_deg, f[:, LOCATION])
-    if use_location and ref.box is not None:
-        f[:, IOU] = modified_iou(boxes, ref.box)
+    f = np.empty((len(color), N_FEATURES))
+    location = use_location and (ref.box is not None or not np.isnan(ref.angle_h_deg))
+    iou = use_location and ref.box is not None
+    kernels.feature_rows(np.asarray(color, dtype=np.float64), np.asarray(m.height_m, dtype=np.float64),
+                         np.asarray(m.angle_h_deg, dtype=np.float64), np.ascontiguousarray(boxes, dtype=np.float64),
+                         float(ref.height_m), height_bound_m, location, float(ref.angle_h_deg),
+                         float(ref.angle_slack_deg), angle_bound_deg, iou,
+                         np.asarray(ref.box if iou else _NO_BOX, dtype=np.float64).reshape(4), f)
     return f
