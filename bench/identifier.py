@@ -36,7 +36,11 @@ from pathlib import Path
 import numpy as np
 
 REF_ROOT = "HEELER_BENCH_ROOT"  # the worker of --ref DIR imports heeler from DIR
-sys.path.insert(0, os.environ.get(REF_ROOT) or str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+if os.environ.get(REF_ROOT):  # the --ref worker: this checkout's bench modules (a package: they stay these), DIR's heeler
+    import bench  # noqa: F401
+
+    sys.path.insert(0, os.environ[REF_ROOT])
 
 from bench._report import side_by_side_cpu_us, table, write_json  # noqa: E402
 from workstation_side.identifier.boosting import OzaBoost  # noqa: E402
@@ -81,6 +85,9 @@ def identifier_cases(learners: int, frames: list[Observation], cfg, camera: Came
     for obs in frames[1:]:
         ident.update(obs)                         # past training, into tracking
     turn = {"update": 0, "features": 0}
+    # The paper mode's colour model: the identifier's own before identifier.mode, its mode's since (--ref runs
+    # this against checkouts of either).
+    color = ident.color if hasattr(ident, "color") else ident.mode.color
 
     def next_index(who: str) -> int:
         turn[who] = (turn[who] + 1) % len(frames)
@@ -88,7 +95,7 @@ def identifier_cases(learners: int, frames: list[Observation], cfg, camera: Came
 
     def features(obs: Observation) -> np.ndarray:
         m = measure(camera, obs.boxes, obs.depth, depth_stride=icfg.depth_stride)
-        f1, _ = ident.color.features(obs.color, obs.boxes)
+        f1, _ = color.features(obs.color, obs.boxes)
         ref = ident.memory.reference(use_location=True, slack_per_frame_deg=0.0, max_slack_deg=0.0, iou_frames=1)
         return feature_matrix(f1, m, obs.boxes, ref, height_bound_m=icfg.height_bound_m,
                               angle_bound_deg=icfg.angle_bound_deg)
@@ -191,7 +198,10 @@ class RefWorker:
 
     def close(self) -> None:
         if self.proc.stdin is not None:
-            self.proc.stdin.close()
+            try:
+                self.proc.stdin.close()
+            except BrokenPipeError:  # the worker is gone already (its error is on stderr)
+                pass
         self.proc.wait(timeout=60)
         self.folder.cleanup()
 
