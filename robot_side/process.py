@@ -53,7 +53,7 @@ class RobotProcess:
         self.safety.add_gate(self.link.gate)
         self.frames = RobotFrames.from_config(cfg)  # every frame id this robot publishes (common/ros/frames.py)
         self.base_loop = BaseLoop(self.wire, self.devices.base, self.safety, cfg.base, frames=self.frames,
-                                  covariance=OdometryCovariance(cfg.base, cfg.roboclaw))
+                                  covariance=OdometryCovariance(cfg.base, cfg.roboclaw), clock_ns=self.devices.clock_ns)
         self.streamer = CameraStreamer(self.wire, self.devices.source,
                                        Intrinsics.from_config(cfg.camera), ImageCodec.from_config(cfg.codecs),
                                        fps=cfg.camera.fps, frame_id=self.frames.color_optical,
@@ -75,7 +75,7 @@ class RobotProcess:
         if hasattr(self.devices.base, "status"):
             self.status.add(self.devices.base.status)
         self.status.add(self.link.status)
-        self.link.on_change = lambda _state: self.status.publish_now()  # say why at once, not at the next period
+        self.link.on_change = self._on_link_change
         self.status.add(self.streamer.status)
         self.status.add(self._wire_status)
         if cfg.access_control.enabled:  # who is connected, and what each identity's grant lets it do here
@@ -86,10 +86,19 @@ class RobotProcess:
             self.devices.sim.on_truth = self._on_truth
             self.bus.produces(keys.SIM_TRUTH)
             self.status.add(self.devices.sim.status)
+        if self.devices.pace is not None:  # a paced simulator waits for what the workstation judged
+            pace = self.devices.pace
+            self.wire.subscribe(keys.TARGET, lambda msg, info: pace.on_judged(m.stamp_ns(msg.header.stamp)))
+            self.status.add(pace.status)
         self.cmd_vel_received = 0
         stages = cfg.placement.on("robot")
         self.companion = Companion(companion_command(cfg, stages, config_path=config_file, overrides=overrides)) \
             if stages else None
+
+    def _on_link_change(self, state: str) -> None:
+        self.status.publish_now()  # say why at once, not at the next period
+        if state == "lost" and self.devices.pace is not None:
+            self.devices.pace.forget()  # an outage is no lag: the paced world runs at real time until verdicts return
 
     def _on_cmd_vel(self, msg: Any, info: SampleInfo) -> None:
         self.cmd_vel_received += 1

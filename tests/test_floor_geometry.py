@@ -64,6 +64,17 @@ def test_an_edge_cut_by_the_image_or_hidden_by_a_nearer_person_is_not_used():
     assert alone.source[0] == FOOT_HEAD
 
 
+def test_only_someone_known_to_stand_in_front_hides_an_overlapping_box():
+    geo = FloorGeometry(CAM)
+    left, _ = person_box(5.0, 0.2)
+    right, _ = person_box(5.0, -0.1)                 # side by side, overlapping: feet on one image row
+    near, _ = person_box(3.0, 0.0)                   # nearer, overlapping: feet lower in the image
+    side = geo.measure(np.array([left, right]))
+    assert not side.hides.any()                      # which is in front is unknown: neither masks the other
+    m = geo.measure(np.array([left, near]))
+    assert m.hides.tolist() == [[False, True], [False, False]]
+
+
 def test_a_depth_read_on_a_nearer_persons_coat_gives_way_to_confident_image_cues():
     # A camera above head height sees the far person's head over the near one's: a precise head-top cue.
     high = CameraModel(Intrinsics.from_fov(640, 480, 60.0, 49.5), mount_height_m=2.6)
@@ -76,9 +87,12 @@ def test_a_depth_read_on_a_nearer_persons_coat_gives_way_to_confident_image_cues
     m = geo.measure(boxes, np.array([z_near, z_near]), heights)
     assert m.source.tolist() == [HEAD, DEPTH]
     assert m.xy[0] == pytest.approx([8.0, 0.0], abs=0.4)
-    # Their own depth is kept; and so is a depth no nearer box covers, whatever the image cues say.
+    # Their own depth is kept. A depth that no box covers but that the image cues put metres away is someone
+    # else's too (an occluder the detector missed): the image cues stand, and the depth is no second reading.
     assert geo.measure(boxes, np.array([z_far, z_near]), heights).source.tolist() == [DEPTH, DEPTH]
-    assert geo.measure(boxes[:1], np.array([z_near]), heights[:1]).source.tolist() == [DEPTH]
+    alone = geo.measure(boxes[:1], np.array([z_near]), heights[:1])
+    assert alone.source.tolist() == [FOOT_HEAD] and alone.xy[0] == pytest.approx([8.0, 0.0], abs=0.4)
+    assert np.isnan(alone.alt_xy[0]).all()
 
 
 def test_projection_inverts_the_ray_to_the_floor():
