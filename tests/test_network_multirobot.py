@@ -139,8 +139,8 @@ def test_each_robot_follows_its_own_target(following_fleet) -> None:
     for ns in ROBOTS:
         probe.wires[ns].subscribe(keys.SIM_TRUTH, lambda msg, info, ns=ns: truths[ns].append(msg))
     perceptions = [p.stages["perception"] for p in ws.pipelines]
-    assert wait_until(lambda: all(st.selections == 1 or st.timing.frames >= SELECT_FRAMES for st in perceptions), 120)
-    assert [st.selections for st in perceptions] == [1, 1], [st.timing.frames for st in perceptions]
+    assert wait_until(lambda: all(st.selection.selections == 1 or st.timing.frames >= SELECT_FRAMES for st in perceptions), 120)
+    assert [st.selection.selections for st in perceptions] == [1, 1], [st.timing.frames for st in perceptions]
     assert wait_until(lambda: all(truths[ns] for ns in ROBOTS), 30)
     selected_at = {ns: truths[ns][-1].sim_time_s for ns in ROBOTS}  # world time (the sims' own clocks)
 

@@ -128,8 +128,7 @@ def test_perception_feeds_the_floor_tracker_the_odometry_at_each_frame():
             return seen[0]
 
     stage = PerceptionStage(load_config(None, overrides=['tracker.kind="floor"']), detector=Boxes())
-    image = PerceptionStage(load_config(None, overrides=['tracker.kind="image"']), detector=Boxes())
-    assert keys.ODOM in stage.inputs and keys.ODOM not in image.inputs
+    assert keys.ODOM in stage.inputs  # (with either tracker: the identifier places people on the floor too)
     odom = keys.ODOM
     for stamp in (0, 100_000_000):
         stage.handle(odom, m.odometry(stamp, "odom", "base_link", 1.0, 0.0, math.pi / 2, 0.0, 0.0), stamp)
