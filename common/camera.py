@@ -176,7 +176,7 @@ class CameraModel:
         return np.where(valid, h, np.nan)
 
 
-def _patch_bounds(boxes: np.ndarray, patch: tuple[float, float, float, float], w: int, h: int) -> np.ndarray:
+def patch_bounds(boxes: np.ndarray, patch: tuple[float, float, float, float], w: int, h: int) -> np.ndarray:
     """Integer pixel bounds (x0, y0, x1, y1) of each box's patch: floor of the low and ceil of the high
     edges, clipped to the image; (N, 4)."""
     if not np.isfinite(boxes).all():
@@ -190,14 +190,14 @@ def _patch_bounds(boxes: np.ndarray, patch: tuple[float, float, float, float], w
 
 
 _CEIL_SIGN = np.array([1.0, 1.0, -1.0, -1.0])
-_TOP_MM = 65535  # the largest uint16: where invalid samples sort
+TOP_MM = 65535  # the largest uint16: where invalid samples sort
 
 
 def _run_median(keys: np.ndarray, start: np.ndarray, count: np.ndarray) -> np.ndarray:
     """Median of the millimetres of each sorted run ``keys[start:start + count]``; NaN where count is 0."""
     last = keys.size - 1
-    lo = keys[np.minimum(start + np.maximum(count - 1, 0) // 2, last)] & _TOP_MM
-    hi = keys[np.minimum(start + count // 2, last)] & _TOP_MM
+    lo = keys[np.minimum(start + np.maximum(count - 1, 0) // 2, last)] & TOP_MM
+    hi = keys[np.minimum(start + count // 2, last)] & TOP_MM
     med = (lo + hi) / 2.0
     med[count <= 0] = np.nan
     return med
@@ -262,10 +262,10 @@ def _box_depths(depth_mm: np.ndarray, boxes: np.ndarray, *, patch: tuple[float, 
     n = len(b)
     if not n:
         return np.zeros(0), np.zeros(0)
-    if max_mm >= _TOP_MM:
-        raise ValueError(f"max_mm must be below {_TOP_MM} (invalid samples sort there)")
+    if max_mm >= TOP_MM:
+        raise ValueError(f"max_mm must be below {TOP_MM} (invalid samples sort there)")
     h, w = depth_mm.shape[:2]
-    x0, y0, x1, y1 = _patch_bounds(b, patch, w, h).T
+    x0, y0, x1, y1 = patch_bounds(b, patch, w, h).T
     pw, ph = np.maximum(x1 - x0, 0), np.maximum(y1 - y0, 0)
     gc, gr = grid
     cols = x0[:, None] + (pw[:, None] * (2 * np.arange(gc) + 1)) // (2 * gc)    # in [x0, x1)
@@ -301,20 +301,20 @@ def _robust_medians(vals: np.ndarray, invalid: np.ndarray, distinct: np.ndarray,
     ``vals`` is overwritten (sorted in place)."""
     n = len(vals)
     out = np.zeros(n, dtype=np.float64)
-    vals[invalid] = _TOP_MM
+    vals[invalid] = TOP_MM
     vals.sort(axis=1, kind="stable")                                            # valid samples first
     samples = vals.shape[1]
     row_key = np.arange(n, dtype=np.int64) << 16
     keys = (vals + row_key[:, None]).ravel()                                    # sorted: row, then mm
     row_start = np.arange(n) * samples
-    n_valid = np.searchsorted(keys, row_key + _TOP_MM) - row_start
+    n_valid = np.searchsorted(keys, row_key + TOP_MM) - row_start
     first = _run_median(keys, row_start, n_valid)
     has = n_valid > 0
     # |v - first| <= r for integer millimetres v: ceil(first - r) <= v <= floor(first + r).
     radius = cluster_m * 1000.0
     first[~has] = 0.0
-    low = np.minimum(np.maximum(np.ceil(first - radius), 0), _TOP_MM).astype(np.int64)
-    high = np.minimum(np.maximum(np.floor(first + radius) + 1, 0), _TOP_MM).astype(np.int64)
+    low = np.minimum(np.maximum(np.ceil(first - radius), 0), TOP_MM).astype(np.int64)
+    high = np.minimum(np.maximum(np.floor(first + radius) + 1, 0), TOP_MM).astype(np.int64)
     start, stop = np.searchsorted(keys, np.concatenate([row_key + low, row_key + high])).reshape(2, n)
     count = np.maximum(np.minimum(stop, row_start + n_valid) - start, 0)
     # count is 0 when the two middle values straddle a gap: no one distance, no depth.

@@ -15,8 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from common.camera import _TOP_MM as TOP_MM
-from common.camera import _patch_bounds as patch_bounds  # the same patches as box_depth_m's, bit for bit
+from common.camera import TOP_MM, patch_bounds  # the same patches as box_depth_m's, bit for bit
 from common.camera import CameraModel, box_depth_m
 from workstation_side.identifier import feature_kernels as kernels
 
