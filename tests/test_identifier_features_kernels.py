@@ -173,6 +173,12 @@ def test_colour_bins_and_area_ratio_are_the_numpy_codes(seed):
     want = np.where(ok, model.member_bins()[bins].mean(axis=1), np.nan)
     assert np.array_equal(model.area_ratio(bins, ok), want, equal_nan=True)
     assert np.isnan(model.area_ratio(bins, ok)[~ok]).all()
+    for b in (boxes, bad_boxes(rng), np.zeros((0, 4))):  # bins and f1 in one call: the two calls' answers
+        f1, got_bins = model.features(image, b)
+        bins, ok = model.bins(image, b)
+        assert np.array_equal(got_bins, bins) and np.array_equal(f1, model.area_ratio(bins, ok), equal_nan=True)
+    f1, _ = HsvColorModel().features(image, boxes)
+    assert np.isnan(f1).all()  # nothing learnt yet
 
 
 def test_colour_bins_read_a_view_of_the_image():
@@ -260,3 +266,69 @@ def test_occluded_only_above_the_threshold():
     assert m[0, 1] == 0.3
     assert occluded_by_nearer(boxes, 0.3, m).tolist() == [False, False]
     assert occluded_by_nearer(boxes, 0.29, m).tolist() == [True, False]     # the shorter box is behind
+
+
+# -- the frame's look in one compiled call (look_kernel) against the step-by-step code -------------------------
+class _Cfg:
+    depth_stride, overlap_ambiguous = 2, 0.3
+
+
+def _same_look(got, want) -> None:
+    for a, b in zip((got.meas.distance_m, got.meas.height_m, got.meas.angle_h_deg, got.overlap, got.visible),
+                    (want.meas.distance_m, want.meas.height_m, want.meas.angle_h_deg, want.overlap, want.visible)):
+        assert a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_look_at_in_one_call_is_the_step_by_step_code(seed):
+    from types import SimpleNamespace
+
+    from workstation_side.identifier.features import look_at, look_at_numpy
+    rng = np.random.default_rng(400 + seed)
+    depth = random_depth(rng)
+    for boxes in (random_boxes(rng, 9), bad_boxes(rng), random_boxes(rng, 1), np.zeros((0, 4)),
+                  np.round(random_boxes(rng, 12))):  # whole pixels: edges near a whole pixel ask the numpy code
+        for d in (depth, None):
+            for stride in (1, 2, 3):
+                cfg = SimpleNamespace(depth_stride=stride, overlap_ambiguous=0.3)
+                obs = SimpleNamespace(boxes=boxes, depth=d, visible=None)
+                _same_look(look_at(CAMERA, obs, cfg), look_at_numpy(CAMERA, obs, cfg))
+                got, want = measure(CAMERA, boxes, d, depth_stride=stride), reference_measure(CAMERA, boxes, d, stride)
+                for a, b in zip((got.distance_m, got.height_m, got.angle_h_deg),
+                                (want.distance_m, want.height_m, want.angle_h_deg)):
+                    assert np.array_equal(a, b, equal_nan=True)
+
+
+def test_patch_bounds_in_the_kernel_are_blas_or_ask_for_it():
+    """Edges near a whole pixel are refused (the numpy code gives them); every other is patch_bounds' own."""
+    from common.camera import patch_bounds
+    rng = np.random.default_rng(7)
+    patch = np.array([0.35, 0.15, 0.65, 0.55])
+    for kind in range(3):
+        refused = 0
+        for _ in range(300):
+            boxes = rng.uniform(-50, 700, (8, 4))
+            boxes[:, 2:] += np.abs(boxes[:, :2])
+            boxes = np.round(boxes) if kind == 1 else (np.round(boxes * 2) / 2 if kind == 2 else boxes)
+            out = np.empty((8, 4), dtype=np.intp)
+            if kernels.patch_bounds_of(np.ascontiguousarray(boxes), patch, 320, 240, out):
+                assert np.array_equal(out, patch_bounds(boxes, tuple(patch), 320, 240))
+            else:
+                refused += 1
+        assert refused < 300 if kind else refused == 0, kind  # only boxes on whole or half pixels are ever refused
+
+
+def test_heights_of_a_tilted_floor_and_the_linear_model_are_the_numpy_codes():
+    from types import SimpleNamespace
+
+    from common.camera import FloorPlane
+    from workstation_side.identifier.features import look_at, look_at_numpy
+    rng = np.random.default_rng(8)
+    depth = random_depth(rng)
+    boxes = random_boxes(rng, 9)
+    cfg = SimpleNamespace(depth_stride=2, overlap_ambiguous=0.3)
+    obs = SimpleNamespace(boxes=boxes, depth=depth, visible=None)
+    for cam in (CameraModel(CAMERA.intrinsics, floor=FloorPlane(0.05, 0.99, 0.1, -1.4)),
+                CameraModel(CAMERA.intrinsics, angle_model="linear"),
+                CameraModel(CAMERA.intrinsics, floor=FloorPlane(0.0, 0.7, 0.0, -1.0))):
+        _same_look(look_at(cam, obs, cfg), look_at_numpy(cam, obs, cfg))

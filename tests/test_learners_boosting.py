@@ -129,3 +129,19 @@ def test_iris_bench_smoke(tmp_path):
     assert "OzaBoost (40 stumps)" in run.stdout
     from bench.boosting import FIGURES
     assert set(data["figures"]) == set(FIGURES)
+
+
+def test_learning_a_frame_just_scored_in_one_call_is_the_step_by_step_update():
+    """learn_many on the array predict_proba_many just scored (one compiled call) gives what the separate
+    answers, chains and learning give (the path of a frame not just scored), bit for bit."""
+    rng = np.random.default_rng(1)
+    fused, steps = OzaBoost(4, 2, n_models=40, seed=3), OzaBoost(4, 2, n_models=40, seed=3)
+    for _ in range(200):
+        X = rng.random((int(rng.integers(1, 8)), 4))
+        X[rng.random(X.shape) < 0.1] = np.nan
+        Y = (rng.random(len(X)) < 0.3).astype(int)
+        assert np.array_equal(fused.predict_proba_many(X), steps.predict_proba_many(X))
+        fused.learn_many(X, Y)
+        steps.learn_many(X.copy(), Y)  # another array: answered afresh, then chained and learnt step by step
+    assert np.array_equal(fused.lam_sc, steps.lam_sc) and np.array_equal(fused.lam_sw, steps.lam_sw)
+    assert np.array_equal(fused.weak.bank.sums, steps.weak.bank.sums)

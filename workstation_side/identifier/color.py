@@ -25,6 +25,7 @@ from workstation_side.identifier import feature_kernels
 
 _SDIV, _HDIV = feature_kernels.hsv_tables()
 bin_tables = lru_cache(maxsize=8)(feature_kernels.bin_tables)
+_NO_MEMBER = np.zeros(1, dtype=np.bool_)
 
 
 class HsvColorModel:
@@ -39,6 +40,7 @@ class HsvColorModel:
         self.min_mass, self.rate, self.min_box_px = min_mass, rate, min_box_px
         self.hist: np.ndarray | None = None
         self._member: np.ndarray | None = None
+        self._roi = np.asarray(roi, dtype=np.float64)
 
     @classmethod
     def from_config(cls, cfg) -> "HsvColorModel":  # cfg: IdentifierSection
@@ -132,6 +134,18 @@ class HsvColorModel:
         return out
 
     def features(self, image_bgr: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(f1 per box, the pixel bins so a confirmed target ROI can be learnt without re-binning)."""
-        bins, ok = self.bins(image_bgr, boxes)
-        return self.area_ratio(bins, ok), bins
+        """(f1 per box, the pixel bins so a confirmed target ROI can be learnt without re-binning): :meth:`bins`
+        and :meth:`area_ratio` in one compiled call (:func:`.feature_kernels.roi_features`)."""
+        if image_bgr.dtype != np.uint8:
+            raise TypeError(f"the color image must be 8-bit BGR, not {image_bgr.dtype}")
+        rw, rh = self.roi_size
+        b = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
+        n = len(b)
+        out, ok, share = np.empty((n, rh * rw), dtype=np.int64), np.empty(n, dtype=np.bool_), np.empty(n)
+        if n:
+            hue_bin, value_bin = bin_tables(self.hue_bins, self.value_bins)
+            learnt = self.hist is not None
+            feature_kernels.roi_features(image_bgr, b, self._roi, float(self.min_box_px), rw, rh, self.s_min,
+                                         self.v_min, hue_bin, value_bin, _SDIV, _HDIV,
+                                         self.member_bins() if learnt else _NO_MEMBER, learnt, out, ok, share)
+        return share, out

@@ -214,9 +214,14 @@ def roi_bins(image: np.ndarray, boxes: np.ndarray, roi: np.ndarray, min_box_px: 
     its high edges, within the image. Chromatic pixels (S ≥ s_min and V ≥ v_min) go to ``hue_bin[H]``, the
     others to ``value_bin[V]`` (:func:`bin_tables`)."""
     H, W = image.shape[0], image.shape[1]
+    n = boxes.shape[0]
     sx = np.empty(roi_w, dtype=np.int64)
     sy = np.empty(roi_h, dtype=np.int64)
-    for i in range(boxes.shape[0]):
+    # Gather every sample of every ROI first, then convert: the gather's loads are independent and few
+    # instructions apart, so many cache misses are in flight at once (a frame fresh from the decoder or the
+    # detector is seldom all in cache), not the one or two the conversion's long loop body leaves room for.
+    pix = np.empty((n, roi_h * roi_w, 3), dtype=np.uint8)
+    for i in range(n):
         bw, bh = boxes[i, 2] - boxes[i, 0], boxes[i, 3] - boxes[i, 1]
         lo_x = _max(np.floor(boxes[i, 0] + roi[0] * bw), 0.0)  # np.floor: NaN stays NaN (a bad box is not ok)
         lo_y = _max(np.floor(boxes[i, 1] + roi[1] * bh), 0.0)
@@ -224,7 +229,6 @@ def roi_bins(image: np.ndarray, boxes: np.ndarray, roi: np.ndarray, min_box_px: 
         hi_y = _min(np.ceil(boxes[i, 1] + roi[3] * bh), float(H))
         ok[i] = bw >= min_box_px and bh >= min_box_px and hi_x - lo_x >= 2 and hi_y - lo_y >= 2
         if not ok[i]:
-            out[i, :] = value_bin[0]
             continue
         x0, y0 = int(lo_x), int(lo_y)
         nearest_source(roi_w, int(hi_x) - x0, sx)
@@ -234,14 +238,20 @@ def roi_bins(image: np.ndarray, boxes: np.ndarray, roi: np.ndarray, min_box_px: 
             row = y0 + sy[y]
             for x in range(roi_w):
                 col = x0 + sx[x]
-                b, g, r = np.int64(image[row, col, 0]), np.int64(image[row, col, 1]), np.int64(image[row, col, 2])
-                v = max(b, g, r)
-                diff = v - min(b, g, r)
-                if v >= v_min and _saturation(v, diff, sdiv) >= s_min:
-                    out[i, k] = hue_bin[_hue(b, g, r, v, diff, hdiv)]
-                else:
-                    out[i, k] = value_bin[v]
+                pix[i, k, 0], pix[i, k, 1], pix[i, k, 2] = image[row, col, 0], image[row, col, 1], image[row, col, 2]
                 k += 1
+    for i in range(n):
+        if not ok[i]:
+            out[i, :] = value_bin[0]
+            continue
+        for k in range(roi_h * roi_w):
+            b, g, r = np.int64(pix[i, k, 0]), np.int64(pix[i, k, 1]), np.int64(pix[i, k, 2])
+            v = max(b, g, r)
+            diff = v - min(b, g, r)
+            if v >= v_min and _saturation(v, diff, sdiv) >= s_min:
+                out[i, k] = hue_bin[_hue(b, g, r, v, diff, hdiv)]
+            else:
+                out[i, k] = value_bin[v]
 
 
 @njit(cache=True)
@@ -256,6 +266,20 @@ def member_share(bins: np.ndarray, member: np.ndarray, ok: np.ndarray, out: np.n
         for k in range(n):
             count += member[bins[i, k]]
         out[i] = count / n if n else 0.0
+
+
+@njit(cache=True)
+def roi_features(image: np.ndarray, boxes: np.ndarray, roi: np.ndarray, min_box_px: float, roi_w: int, roi_h: int,
+                 s_min: int, v_min: int, hue_bin: np.ndarray, value_bin: np.ndarray, sdiv: np.ndarray,
+                 hdiv: np.ndarray, member: np.ndarray, learnt: bool, out: np.ndarray, ok: np.ndarray,
+                 share: np.ndarray) -> None:
+    """:func:`roi_bins`, then f1 (:func:`member_share` of the ``member`` bins; NaN for all before the model has
+    ``learnt``) into ``share``: a frame's colour feature in one call."""
+    roi_bins(image, boxes, roi, min_box_px, roi_w, roi_h, s_min, v_min, hue_bin, value_bin, sdiv, hdiv, out, ok)
+    if learnt:
+        member_share(out, member, ok, share)
+    else:
+        share[:] = np.nan
 
 
 # -- overlaps and features --------------------------------------------------------------------------------
@@ -339,3 +363,121 @@ def feature_rows(color: np.ndarray, height: np.ndarray, angle: np.ndarray, boxes
         if iou:
             out[i, 3] = _miou(boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3], _area(boxes, i),
                               ref_box[0], ref_box[1], ref_box[2], ref_box[3], ref_area)
+
+
+# -- a frame's look in one call ---------------------------------------------------------------------------------
+EPS = 2.0 ** -52
+
+
+@njit(cache=True)
+def _finite_or_zero(x: float) -> float:
+    """``np.nan_to_num(x, nan=0, posinf=0, neginf=0)``."""
+    return x if np.isfinite(x) else 0.0
+
+
+@njit(cache=True)
+def _edge(a: float, ma: float, b: float, mb: float) -> tuple[float, bool]:
+    """⌊a·ma + b·mb⌋ as ``common.camera.patch_bounds``'s matrix product gives it, and whether that is certain.
+
+    The product's two terms may be summed by BLAS in either order and with or without a fused multiply-add,
+    which differ in the last bit: the floor is certain when every such sum has the same one (within a few
+    ulps of the exact sum no integer lies), or when a term is exactly 0 (one rounding, however it is done)."""
+    p, q = a * ma, b * mb
+    s = p + q
+    if p == 0.0 or q == 0.0:
+        return math.floor(s), True
+    tol = 8.0 * EPS * (abs(p) + abs(q))
+    lo, hi = math.floor(s - tol), math.floor(s + tol)
+    return float(lo), lo == hi
+
+
+@njit(cache=True)
+def patch_bounds_of(boxes: np.ndarray, patch: np.ndarray, w: int, h: int, out: np.ndarray) -> bool:
+    """``out`` (N, 4) intp: :func:`common.camera.patch_bounds` of ``boxes`` (the floors of the patch's low
+    edges, the ceilings of its high ones, clipped to the w × h image); False when an edge lies too near a whole
+    pixel to be sure of BLAS's last bit (``out`` is then incomplete: ask the numpy code)."""
+    fx0, fy0, fx1, fy1 = patch[0], patch[1], patch[2], patch[3]
+    any_bad = False
+    for i in range(boxes.shape[0]):
+        for k in range(4):
+            if not np.isfinite(boxes[i, k]):
+                any_bad = True
+    for i in range(boxes.shape[0]):
+        b0, b1, b2, b3 = boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3]
+        if any_bad:  # patch_bounds zeroes every non-finite coordinate (of a frame with any)
+            b0, b1, b2, b3 = _finite_or_zero(b0), _finite_or_zero(b1), _finite_or_zero(b2), _finite_or_zero(b3)
+        e0, ok0 = _edge(b0, 1 - fx0, b2, fx0)
+        e1, ok1 = _edge(b1, 1 - fy0, b3, fy0)
+        e2, ok2 = _edge(b0, -(1 - fx1), b2, -fx1)
+        e3, ok3 = _edge(b1, -(1 - fy1), b3, -fy1)
+        if not (ok0 and ok1 and ok2 and ok3):
+            return False
+        out[i, 0] = int(min(max(e0, 0.0), float(w)))
+        out[i, 1] = int(min(max(e1, 0.0), float(h)))
+        out[i, 2] = int(min(max(-e2, 0.0), float(w)))
+        out[i, 3] = int(min(max(-e3, 0.0), float(h)))
+    return True
+
+
+@njit(cache=True)
+def level_heights(boxes: np.ndarray, z: np.ndarray, fx: float, fy: float, cx: float, cy: float, floor: np.ndarray,
+                  norm: float, out: np.ndarray) -> None:
+    """:meth:`common.camera.CameraModel.heights_m` of a pinhole camera over a floor with a = c = 0 (``floor`` =
+    (a, b, c, d)): the box's top-centre pixel back-projected to depth z, its height above the floor; NaN
+    without depth. With a = c = 0 the floor's dot product has one inexact term, so it is the same however BLAS
+    sums it (NaN and infinities propagate alike)."""
+    a, b, c, d = floor[0], floor[1], floor[2], floor[3]
+    sign = 1.0 if b >= 0 else -1.0
+    for i in range(boxes.shape[0]):
+        zi = z[i]
+        u = (boxes[i, 0] + boxes[i, 2]) / 2.0
+        x = (u - cx) / fx * zi
+        y = (boxes[i, 1] - cy) / fy * zi
+        h = -sign * (x * a + y * b + zi * c + d) / norm
+        out[i] = h if zi > 0 else np.nan
+
+
+@njit(cache=True)
+def look_kernel(depth: np.ndarray, has_depth: bool, boxes: np.ndarray, stride: int, bounds: np.ndarray,
+                bounds_given: bool, patch: np.ndarray, grid_cols: int, grid_rows: int, min_mm: int, max_mm: int,
+                radius_mm: float, min_valid_fraction: float, top_mm: int, camera: np.ndarray, floor: np.ndarray,
+                partial_px_m: float, occlusion: bool, threshold: float, z: np.ndarray, distance: np.ndarray,
+                height: np.ndarray, overlaps: np.ndarray, overlap: np.ndarray, hidden: np.ndarray) -> bool:
+    """A frame's measurements in one call: :func:`..features.measure` (distances from the depth image read every
+    ``stride``-th pixel, heights over a level floor) and, with ``occlusion``, :func:`..features.look_at`'s
+    overlaps: the modified IoU of every pair, each box's largest, and who stands behind a nearer overlapping
+    person (no distance or height of their own). ``camera`` = (fx, fy, cx, cy, floor normal's norm).
+
+    False when the patch bounds need the numpy code (:func:`patch_bounds_of`): pass them as ``bounds`` with
+    ``bounds_given`` then."""
+    n = boxes.shape[0]
+    if has_depth and n:
+        sb = boxes / stride
+        if not bounds_given:
+            h, w = depth.shape
+            if not patch_bounds_of(sb, patch, w, h, bounds):
+                return False
+        robust_depths(depth, bounds, sb, grid_cols, grid_rows, min_mm, max_mm, radius_mm, min_valid_fraction,
+                      top_mm, z)
+    else:
+        z[:] = 0.0
+    raw = np.empty(n)
+    level_heights(boxes, z, camera[0], camera[1], camera[2], camera[3], floor, camera[4], raw)
+    finish_measurements(boxes, z, raw, partial_px_m, distance, height)
+    if not occlusion:
+        return True
+    overlap_matrix(boxes, overlaps)
+    if n < 2:
+        overlap[:] = 0.0
+        hidden[:] = False
+        return True
+    occluded(boxes, overlaps, threshold, hidden)
+    for i in range(n):
+        m = overlaps[i, 0]
+        for j in range(1, n):
+            m = _max(m, overlaps[i, j])  # np.max: NaN if any
+        overlap[i] = m
+        if hidden[i]:
+            distance[i] = np.nan
+            height[i] = np.nan
+    return True

@@ -11,6 +11,7 @@ give what the numpy expressions they replaced gave, bit for bit: a frame costs a
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,6 +72,13 @@ def measure(camera: CameraModel, boxes: np.ndarray, depth_mm: np.ndarray | None,
     its distance (a sliver at the image's side or beside a door frame): what is left of a person half out
     of view (a shoulder, an arm) need not reach up to the head.
     """
+    return _look(camera, boxes, depth_mm, depth_stride, None)[0]
+
+
+def measure_numpy(camera: CameraModel, boxes: np.ndarray, depth_mm: np.ndarray | None, *,
+                  depth_stride: int = 1) -> Measurements:
+    """:func:`measure` a few compiled calls at a time, through ``common.camera``'s numpy code: what it gives for any
+    camera (a tilted floor, the linear angle model), and the reference it is held to."""
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     if depth_mm is not None and len(b):
         s = max(int(depth_stride), 1)
@@ -82,6 +90,61 @@ def measure(camera: CameraModel, boxes: np.ndarray, depth_mm: np.ndarray | None,
                                 PARTIAL_WIDTH * camera.intrinsics.fx * PERSON_WIDTH_M, distance, heights)
     angles = camera.horizontal_angle_deg((b[:, 0] + b[:, 2]) / 2.0)  # the box centre's column
     return Measurements(distance, heights, angles)
+
+
+_NO_DEPTH = np.zeros((1, 1), dtype=np.uint16)
+_PATCH = np.asarray(_DEPTH_OPTIONS["patch"], dtype=np.float64)
+_cameras: "weakref.WeakKeyDictionary[CameraModel, tuple]" = weakref.WeakKeyDictionary()
+
+
+def _camera_constants(camera: CameraModel) -> np.ndarray | None:
+    """(fx, fy, cx, cy, the floor normal's norm) and the floor (a, b, c, d) of a pinhole camera over a floor
+    with a = c = 0 (every level camera's), which the compiled heights reproduce bit for bit; None otherwise."""
+    entry = _cameras.get(camera)
+    if entry is None or entry[0] is not camera.intrinsics or entry[1] is not camera.floor \
+            or entry[2] != camera.angle_model:
+        k, f = camera.intrinsics, camera.floor
+        consts = None
+        if camera.angle_model == "pinhole" and f.a == 0.0 and f.c == 0.0:
+            norm = float(np.linalg.norm(np.array([f.a, f.b, f.c], dtype=np.float64)))  # as FloorPlane.height_of
+            consts = (np.array([k.fx, k.fy, k.cx, k.cy, norm]), np.array([f.a, f.b, f.c, f.d]))
+        entry = _cameras[camera] = (camera.intrinsics, camera.floor, camera.angle_model, consts)
+    return entry[3]
+
+
+def _look(camera: CameraModel, boxes: np.ndarray, depth_mm: np.ndarray | None, depth_stride: int,
+          threshold: float | None) -> tuple[Measurements, np.ndarray, np.ndarray]:
+    """Measurements, and with an occlusion ``threshold`` the overlaps of :func:`look_at` (each box's largest mIoU
+    with another; the measurements of people behind a nearer one dropped): one compiled call per frame."""
+    b = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
+    n = len(b)
+    consts = _camera_constants(camera)
+    if consts is None:  # another camera model: the numpy code
+        m = measure_numpy(camera, b, depth_mm, depth_stride=depth_stride)
+        if threshold is None:
+            return m, np.zeros(0), np.zeros(n, dtype=bool)
+        pairs = overlap_matrix(b)
+        hidden = occluded_by_nearer(b, threshold, pairs)
+        if hidden.any():
+            m = Measurements(np.where(hidden, np.nan, m.distance_m), np.where(hidden, np.nan, m.height_m),
+                             m.angle_h_deg)
+        return m, pairwise_overlap(b, pairs), hidden
+    s = max(int(depth_stride), 1)
+    depth = _NO_DEPTH if depth_mm is None else depth_mm[::s, ::s]
+    bounds = np.empty((n, 4), dtype=np.intp)
+    z, distance, height = np.empty(n), np.empty(n), np.empty(n)
+    pairs, overlap, hidden = np.empty((n, n)), np.empty(n), np.empty(n, dtype=np.bool_)
+    o = _DEPTH_OPTIONS
+    args = (o["grid"][0], o["grid"][1], o["min_mm"], o["max_mm"], o["cluster_m"] * 1000.0, o["min_valid_fraction"],
+            TOP_MM, consts[0], consts[1], PARTIAL_WIDTH * camera.intrinsics.fx * PERSON_WIDTH_M,
+            threshold is not None, 0.0 if threshold is None else float(threshold), z, distance, height, pairs,
+            overlap, hidden)
+    if not kernels.look_kernel(depth, depth_mm is not None, b, s, bounds, False, _PATCH, *args):
+        h, w = depth.shape[:2]  # an edge too near a whole pixel: the bounds as BLAS gives them
+        bounds = np.ascontiguousarray(patch_bounds(b / s, o["patch"], w, h))
+        kernels.look_kernel(depth, True, b, s, bounds, True, _PATCH, *args)
+    angles = camera.horizontal_angle_deg((b[:, 0] + b[:, 2]) / 2.0)  # numpy's arctan2 (it may be SIMD's)
+    return Measurements(distance, height, angles), overlap, hidden
 
 
 def modified_iou(boxes: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -159,7 +222,14 @@ class Look:
 
 def look_at(camera: CameraModel, obs, cfg) -> Look:
     """:class:`Look` of an observation (``obs``: identifier Observation; ``cfg``: IdentifierSection)."""
-    m = measure(camera, obs.boxes, obs.depth, depth_stride=cfg.depth_stride)
+    m, overlap, _ = _look(camera, obs.boxes, obs.depth, cfg.depth_stride, cfg.overlap_ambiguous)
+    visible = np.ones(len(overlap), dtype=bool) if obs.visible is None else obs.visible
+    return Look(m, overlap, visible)
+
+
+def look_at_numpy(camera: CameraModel, obs, cfg) -> Look:
+    """:func:`look_at` step by step (:func:`measure_numpy`, then the overlaps): the reference it is held to."""
+    m = measure_numpy(camera, obs.boxes, obs.depth, depth_stride=cfg.depth_stride)
     pairs = overlap_matrix(obs.boxes)
     hidden = occluded_by_nearer(obs.boxes, cfg.overlap_ambiguous, pairs)
     if hidden.any():  # a nearer person's depth would give them someone else's height

@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from workstation_side.identifier.boosting.poisson import poisson_from_uniform
-from workstation_side.identifier.learners.stump_kernels import answer, learn_sample
+from workstation_side.identifier.learners.stump_kernels import answer, learn_sample, learn_weighted
 
 
 @njit(cache=True)
@@ -68,6 +68,26 @@ def frame_draws(U: np.ndarray, lam0: np.ndarray, outcomes: np.ndarray, lam_sc: n
 
 
 @njit(cache=True)
+def learn_scored_frame(stats: np.ndarray, lam_sc: np.ndarray, lam_sw: np.ndarray, U: np.ndarray, lam0: np.ndarray,
+                       log_odds: np.ndarray, able: np.ndarray, X: np.ndarray, y: np.ndarray) -> None:
+    """A two-class frame just scored (``log_odds``, ``able`` of :func:`..learners.stump_kernels.score_two_class`)
+    learnt in one call: each stump's outcome on each sample as ``answers_two_class`` gives it, the chains of
+    :func:`frame_draws`, and the stumps learning the k's (``learn_weighted``) — three calls of
+    ``OzaBoost.learn_many``, in their order and arithmetic (the bank then settles)."""
+    S, L = U.shape
+    ks = np.empty((S, L))
+    for s in range(S):
+        lam = lam0[s]
+        positive = y[s] == 1
+        for m in range(L):
+            ks[s, m] = poisson_from_uniform(U[s, m], lam)
+            if lam > 0.0:
+                r = 0 if not able[s, m] else (1 if (log_odds[s, m] > 0.0) == positive else -1)
+                lam = step(m, r, lam, lam_sc, lam_sw)
+    learn_weighted(stats, X, y, ks)
+
+
+@njit(cache=True)
 def model_weights(lam_sc: np.ndarray, lam_sw: np.ndarray, prior: float, max_odds: float, out: np.ndarray) -> None:
     """Each learner's vote log((1 − ε)/ε) into ``out``: (1 − ε)/ε = (λsc + a)/(λsw + a) with ``prior`` a, capped
     at ``max_odds``; 0 where ε ≥ ½ (λsc ≤ λsw, which includes learners that never answered)."""
@@ -86,6 +106,8 @@ def warm() -> None:
     frame_draws(one, lam, np.zeros((1, 1), dtype=np.int8), np.zeros(1), np.zeros(1), np.zeros((1, 1)))
     sequence(sums, np.zeros(1), np.zeros(1), one, lam, one, np.zeros(1, dtype=np.intp), 1e-4, False)
     model_weights(np.zeros(1), np.zeros(1), 1.0, 2.0, np.zeros(1))
+    learn_scored_frame(sums, np.zeros(1), np.zeros(1), one, lam, one, np.zeros((1, 1), dtype=np.bool_), one,
+                       np.zeros(1, dtype=np.intp))
     step(0, 1, 1.0, np.zeros(1), np.zeros(1))  # from Python: the chains of other weak learners
 
 

@@ -39,7 +39,8 @@ import math
 import numpy as np
 
 from workstation_side.identifier.boosting.ensemble import LearnerFactory, WeakEnsemble, weighted_vote
-from workstation_side.identifier.boosting.oza_kernels import frame_draws, model_weights, sequence, step
+from workstation_side.identifier.boosting.oza_kernels import (frame_draws, learn_scored_frame, model_weights, sequence,
+                                                              step)
 from workstation_side.identifier.boosting.poisson import poisson_from_uniform
 from workstation_side.identifier.learners.base import FeatureVector, OnlineClassifier, as_matrix, as_vector
 from workstation_side.identifier.learners.stump import BinaryScores
@@ -114,6 +115,11 @@ class OzaBoost(OnlineClassifier):
             return
         bank = self.weak.bank
         scores, self._scores = self._scores, None
+        if bank is not None and bank.binary and scores is not None and scores.X is X:
+            self._learnt()  # the frame just scored: its answers, chains and learning in one compiled call
+            learn_scored_frame(bank.sums, self.lam_sc, self.lam_sw, U, lam, scores.log_odds, scores.able, X, Y)
+            bank.settle()
+            return
         if bank is not None:
             table = bank.answers(X, Y, scores)
         else:

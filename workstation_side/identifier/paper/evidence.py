@@ -25,10 +25,6 @@ class TrackRecord:
     streak: int = 0                # consecutive frames with a score >= accept
 
 
-def _blend(old: float, new: float, alpha: float) -> float:
-    return new if np.isnan(old) else old + alpha * (new - old)
-
-
 class TrackEvidence:
     """Windowed per-track height/color match and target-score streaks."""
 
@@ -39,21 +35,25 @@ class TrackEvidence:
 
     def update(self, frame_no: int, track_ids: np.ndarray, scores: np.ndarray, color: np.ndarray,
                height: np.ndarray, clear_view: np.ndarray, accept: float) -> None:
+        # Python floats, NaN tested as x != x: a frame's few people cost no numpy call each.
+        alpha, tracks, previous = self.alpha, self.tracks, frame_no - 1
         for tid, s, c, h, clear in zip(track_ids.tolist(), scores.tolist(), color.tolist(), height.tolist(),
                                        clear_view.tolist()):
-            rec = self.tracks.get(tid)
+            rec = tracks.get(tid)
             if rec is None:
-                rec = self.tracks[tid] = TrackRecord(first_seen=frame_no, last_seen=frame_no)
-            rec.streak = (rec.streak + 1 if rec.last_seen == frame_no - 1 else 1) if s >= accept else 0
+                rec = tracks[tid] = TrackRecord(first_seen=frame_no, last_seen=frame_no)
+            rec.streak = (rec.streak + 1 if rec.last_seen == previous else 1) if s >= accept else 0
             rec.last_seen = frame_no
-            if clear and not np.isnan(h):
-                rec.height, rec.height_n = _blend(rec.height, h, self.alpha), rec.height_n + 1
-            if clear and not np.isnan(c):
-                rec.color, rec.color_n = _blend(rec.color, c, self.alpha), rec.color_n + 1
-        if len(self.tracks) > 64:
-            stale = [t for t, r in self.tracks.items() if r.last_seen < frame_no - self.forget_after]
+            if clear and h == h:
+                old = rec.height
+                rec.height, rec.height_n = (h if old != old else old + alpha * (h - old)), rec.height_n + 1
+            if clear and c == c:
+                old = rec.color
+                rec.color, rec.color_n = (c if old != old else old + alpha * (c - old)), rec.color_n + 1
+        if len(tracks) > 64:
+            stale = [t for t, r in tracks.items() if r.last_seen < frame_no - self.forget_after]
             for t in stale:
-                del self.tracks[t]
+                del tracks[t]
 
     def get(self, track_id: int) -> TrackRecord | None:
         return self.tracks.get(track_id)

@@ -3,6 +3,8 @@ is learnt from a confirmed frame (paper §3, §4.1)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from common.camera import CameraModel
@@ -45,6 +47,11 @@ def pretrained(n_features: int, thresholds, cfg: IdentifierSection, derive=None,
     for x, y in zip(X, Y):
         classifier.learn_one(x, int(y))
     return classifier
+
+
+def _nanmax(values: list[float]) -> float:
+    """``ndarray.max()`` of Python floats: NaN if any is NaN."""
+    return math.nan if any(v != v for v in values) else max(values)
 
 
 class PaperMode:
@@ -111,10 +118,11 @@ class PaperMode:
             memory.companions.update(t for t in frame.obs.track_ids.tolist() if t != tid)
         if frame.overlap[i] > cfg.overlap_ambiguous:
             return
-        others = np.delete(frame.scores, i)
-        if not trusted and (frame.scores[i] < cfg.accept_score
-                            or (len(others) and frame.scores[i] - others.max() < cfg.update_margin)):
-            return
+        if not trusted:
+            scores = frame.scores.tolist()
+            mine = scores.pop(i)
+            if mine < cfg.accept_score or (scores and mine - _nanmax(scores) < cfg.update_margin):
+                return
         Y = np.zeros(len(frame.X), dtype=int)
         Y[i] = 1
         self.classifier.learn_many(frame.X, Y)

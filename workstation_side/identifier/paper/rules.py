@@ -113,9 +113,8 @@ class PaperRules:
     def another_shirt(self, frame: Frame) -> np.ndarray:
         """People clear of other boxes whose color matches the target's less than ``color_veto``: not the
         target, whatever location and height say."""
-        f1 = frame.features[:, COLOR]
-        with np.errstate(invalid="ignore"):
-            return (f1 < self.cfg.color_veto) & (frame.overlap <= self.cfg.overlap_ambiguous)
+        # NaN compares False without a warning: no np.errstate (a few µs per call) is needed.
+        return (frame.features[:, COLOR] < self.cfg.color_veto) & (frame.overlap <= self.cfg.overlap_ambiguous)
 
     def newcomers_unproven(self, frame: Frame, memory: TargetMemory, frame_scale: float) -> None:
         """The followed track is lost: tracks born in the last ``window_frames`` (nominal) were seen beside a
