@@ -332,3 +332,15 @@ def test_heights_of_a_tilted_floor_and_the_linear_model_are_the_numpy_codes():
                 CameraModel(CAMERA.intrinsics, angle_model="linear"),
                 CameraModel(CAMERA.intrinsics, floor=FloorPlane(0.0, 0.7, 0.0, -1.0))):
         _same_look(look_at(cam, obs, cfg), look_at_numpy(cam, obs, cfg))
+
+
+def test_learning_bins_in_one_call_is_the_numpy_blend():
+    rng = np.random.default_rng(9)
+    model, want = HsvColorModel(rate=0.07), None
+    for _ in range(30):
+        bins = rng.integers(0, model.n_bins, rng.choice([0, 1, 384]))
+        counts = np.bincount(bins, minlength=model.n_bins).astype(np.float64)
+        h = counts / max(counts.sum(), 1.0)
+        want = h if want is None else (1.0 - model.rate) * want + model.rate * h
+        model.learn_bins(bins)
+        assert np.array_equal(model.hist, want)

@@ -97,8 +97,12 @@ class HsvColorModel:
         return True
 
     def learn_bins(self, bins: np.ndarray) -> None:
-        h = self.histogram(bins)
-        self.hist = h if self.hist is None else (1.0 - self.rate) * self.hist + self.rate * h
+        """Learn (first call) or blend in at ``rate`` one ROI's pixel bins (:meth:`histogram`), in one compiled call."""
+        out = np.empty(self.n_bins)
+        first = self.hist is None
+        feature_kernels.blend_histogram(np.ascontiguousarray(bins), out if first else self.hist, first,
+                                        float(self.rate), out)
+        self.hist = out
         self._member = None
 
     def member_bins(self) -> np.ndarray:

@@ -203,6 +203,23 @@ def bin_tables(hue_bins: int, value_bins: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
+def _pixel_bin(b: int, g: int, r: int, s_min: int, v_min: int, hue_bin: np.ndarray, value_bin: np.ndarray,
+               sdiv: np.ndarray, hdiv: np.ndarray) -> int:
+    """A pixel's bin: ``hue_bin[H]`` if chromatic (S ≥ s_min and V ≥ v_min), else ``value_bin[V]`` — :func:`_hsv`'s
+    arithmetic without its branches (each case computed, the right one selected), so that the many pixels of a
+    frame cost no branch mispredictions: the shirt's edge and the background are no pattern to predict."""
+    v = max(b, g, r)
+    diff = v - min(b, g, r)
+    h_r, h_g, h_b = g - b, b - r + 2 * diff, r - g + 4 * diff
+    h = h_r if v == r else (h_g if v == g else h_b)
+    h = (h * hdiv[diff] + (1 << (HSV_SHIFT - 1))) >> HSV_SHIFT
+    h += 180 * (h < 0)
+    chromatic = (v >= v_min) & (((diff * sdiv[v] + (1 << (HSV_SHIFT - 1))) >> HSV_SHIFT) >= s_min)
+    by_hue, by_value = hue_bin[h], value_bin[v]
+    return by_hue if chromatic else by_value
+
+
+@njit(cache=True)
 def roi_bins(image: np.ndarray, boxes: np.ndarray, roi: np.ndarray, min_box_px: float, roi_w: int, roi_h: int,
              s_min: int, v_min: int, hue_bin: np.ndarray, value_bin: np.ndarray, sdiv: np.ndarray,
              hdiv: np.ndarray, out: np.ndarray, ok: np.ndarray) -> None:
@@ -245,13 +262,8 @@ def roi_bins(image: np.ndarray, boxes: np.ndarray, roi: np.ndarray, min_box_px: 
             out[i, :] = value_bin[0]
             continue
         for k in range(roi_h * roi_w):
-            b, g, r = np.int64(pix[i, k, 0]), np.int64(pix[i, k, 1]), np.int64(pix[i, k, 2])
-            v = max(b, g, r)
-            diff = v - min(b, g, r)
-            if v >= v_min and _saturation(v, diff, sdiv) >= s_min:
-                out[i, k] = hue_bin[_hue(b, g, r, v, diff, hdiv)]
-            else:
-                out[i, k] = value_bin[v]
+            out[i, k] = _pixel_bin(np.int64(pix[i, k, 0]), np.int64(pix[i, k, 1]), np.int64(pix[i, k, 2]), s_min,
+                                   v_min, hue_bin, value_bin, sdiv, hdiv)
 
 
 @njit(cache=True)
@@ -280,6 +292,21 @@ def roi_features(image: np.ndarray, boxes: np.ndarray, roi: np.ndarray, min_box_
         member_share(out, member, ok, share)
     else:
         share[:] = np.nan
+
+
+@njit(cache=True)
+def blend_histogram(bins: np.ndarray, hist: np.ndarray, first: bool, rate: float, out: np.ndarray) -> None:
+    """``out``: the normalised histogram of ``bins`` (counts / max(their sum, 1)), or with a model already learnt
+    (not ``first``) ``(1 − rate)·hist + rate·that`` — ``HsvColorModel.learn_bins``'s numpy expressions (the
+    counts are whole numbers: summed in any order, the same)."""
+    out[:] = 0.0
+    for k in range(bins.shape[0]):
+        out[bins[k]] += 1.0
+    total = max(float(bins.shape[0]), 1.0)
+    keep = 1.0 - rate
+    for j in range(out.shape[0]):
+        h = out[j] / total
+        out[j] = h if first else keep * hist[j] + rate * h
 
 
 # -- overlaps and features --------------------------------------------------------------------------------

@@ -7,6 +7,8 @@ where a person can be and what they look like instead.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from common.camera import CameraModel
@@ -28,16 +30,19 @@ class PaperRules:
     def correction_candidate(self, frame: Frame, memory: TargetMemory, i: int) -> int | None:
         """Another track whose windowed height match beats the followed one's (row ``i``) by ``switch_margin``."""
         cfg = self.cfg
-        mine = self.evidence.get(int(frame.obs.track_ids[i]))
+        tracks = self.evidence.tracks
+        ids = frame.obs.track_ids.tolist()
+        mine = tracks.get(ids[i])
         need = cfg.reid_frames
         if mine is None or mine.height_n < need:
             return None
         best, best_h = None, mine.height + cfg.switch_margin
-        for k, tid in enumerate(frame.obs.track_ids.tolist()):
-            rec = self.evidence.get(tid)
+        no_color = mine.color != mine.color  # NaN
+        for k, tid in enumerate(ids):
+            rec = tracks.get(tid)
             if k == i or rec is None or rec.height_n < need or rec.last_seen != frame.frame_no:
                 continue
-            color_ok = np.isnan(mine.color) or np.isnan(rec.color) or rec.color >= mine.color - cfg.switch_margin
+            color_ok = no_color or rec.color != rec.color or rec.color >= mine.color - cfg.switch_margin
             if rec.height >= best_h and rec.height >= 1.0 - cfg.switch_margin and color_ok:
                 best, best_h = k, rec.height
         return best
@@ -135,7 +140,7 @@ class PaperRules:
         """Whether the target could be at ``distance_m`` now, ``frames`` nominal (30 fps) frames after it was
         last seen."""
         last = memory.distance_m
-        if np.isnan(distance_m) or np.isnan(last):
+        if distance_m != distance_m or last != last:  # NaN
             return True
         return abs(distance_m - last) <= REACH_SLACK_M + self.cfg.lost_range_rate_m * frames
 
@@ -145,7 +150,7 @@ class PaperRules:
         ``worn`` when this frame is no evidence either way (no color, or someone else's shirt in the ROI)."""
         cfg = self.cfg
         f1 = float(frame.features[i, COLOR])
-        if cfg.color_veto <= 0 or not np.isfinite(f1) or frame.overlap[i] > cfg.overlap_ambiguous:
+        if cfg.color_veto <= 0 or not math.isfinite(f1) or frame.overlap[i] > cfg.overlap_ambiguous:
             return worn
         return worn + frame_scale if f1 < cfg.color_veto else 0.0
 
