@@ -111,14 +111,16 @@ def robust_depths(depth: np.ndarray, bounds: np.ndarray, boxes: np.ndarray, grid
         for j in range(grid_rows):
             rows[j] = y0 + (ph * (2 * j + 1)) // (2 * grid_rows)
         n = 0
-        for r in range(grid_rows):
-            if r > 0 and rows[r] == rows[r - 1]:
+        # Down the columns: consecutive loads fall on different rows (cache lines, pages), so many are in flight
+        # at once. The samples' order is no matter: the medians count them.
+        for c in range(grid_cols):
+            if c > 0 and cols[c] == cols[c - 1]:
                 continue
-            rr = min(rows[r], h - 1)
-            for c in range(grid_cols):
-                if c > 0 and cols[c] == cols[c - 1]:
+            cc = min(cols[c], w - 1)
+            for r in range(grid_rows):
+                if r > 0 and rows[r] == rows[r - 1]:
                     continue
-                v = np.int64(depth[rr, min(cols[c], w - 1)])
+                v = np.int64(depth[min(rows[r], h - 1), cc])
                 if min_mm <= v <= max_mm:
                     buf[n] = v
                     n += 1
@@ -250,13 +252,12 @@ def roi_bins(image: np.ndarray, boxes: np.ndarray, roi: np.ndarray, min_box_px: 
         x0, y0 = int(lo_x), int(lo_y)
         nearest_source(roi_w, int(hi_x) - x0, sx)
         nearest_source(roi_h, int(hi_y) - y0, sy)
-        k = 0
-        for y in range(roi_h):
-            row = y0 + sy[y]
-            for x in range(roi_w):
-                col = x0 + sx[x]
+        for x in range(roi_w):  # down the columns: consecutive loads fall on different rows (cache lines, pages)
+            col = x0 + sx[x]
+            for y in range(roi_h):
+                row = y0 + sy[y]
+                k = y * roi_w + x
                 pix[i, k, 0], pix[i, k, 1], pix[i, k, 2] = image[row, col, 0], image[row, col, 1], image[row, col, 2]
-                k += 1
     for i in range(n):
         if not ok[i]:
             out[i, :] = value_bin[0]
