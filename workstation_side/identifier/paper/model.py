@@ -113,7 +113,7 @@ class PaperMode:
         tid = int(frame.obs.track_ids[i])
         memory.observe(tid, frame.obs.boxes[i], float(frame.meas.angle_h_deg[i]),
                        continuous=tid == memory.track_id, distance_m=float(frame.meas.distance_m[i]))
-        other_shirt = bool(self.rules.another_shirt(frame)[i])
+        other_shirt = self.rules.in_another_shirt(frame, i)
         if not other_shirt:  # beside someone in another shirt under the target's id proves nothing about anyone
             memory.companions.update(t for t in frame.obs.track_ids.tolist() if t != tid)
         if frame.overlap[i] > cfg.overlap_ambiguous:

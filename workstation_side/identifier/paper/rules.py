@@ -121,6 +121,10 @@ class PaperRules:
         # NaN compares False without a warning: no np.errstate (a few µs per call) is needed.
         return (frame.features[:, COLOR] < self.cfg.color_veto) & (frame.overlap <= self.cfg.overlap_ambiguous)
 
+    def in_another_shirt(self, frame: Frame, i: int) -> bool:
+        """:meth:`another_shirt` of person ``i`` alone: two scalars compared, no array built."""
+        return bool(frame.features[i, COLOR] < self.cfg.color_veto and frame.overlap[i] <= self.cfg.overlap_ambiguous)
+
     def newcomers_unproven(self, frame: Frame, memory: TargetMemory, frame_scale: float) -> None:
         """The followed track is lost: tracks born in the last ``window_frames`` (nominal) were seen beside a
         track that may already not have been the target's — a tracker swapping ids gives the target a new
