@@ -18,11 +18,11 @@ and the per-frame cost of descriptor + tracker against the old per-box code.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import sys
 import time
-import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any, Callable
 
@@ -33,11 +33,12 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from bench.mot_metrics import Frames, read_mot, track_sequence, tracking_score  # noqa: E402
-from common.camera import CameraModel, FloorPlane, Intrinsics  # noqa: E402
+from common.camera import CameraModel  # noqa: E402
 from common.config import HeelerConfig, load_config  # noqa: E402
 from workstation_side.appearance import AppearanceDistance, AppearanceExtractor, Descriptors, HsvBinning  # noqa: E402
 from workstation_side.appearance.sampling import resized_pixels  # noqa: E402
 from workstation_side.detection.types import Detections  # noqa: E402
+from workstation_side.track.calibration import tsai_camera_settings  # noqa: E402
 from workstation_side.tracking import FloorTracker, FrameContext, Tracker  # noqa: E402
 
 DATA = Path(os.environ.get("HEELER_DATA", REPO.parent / "shared" / "data"))
@@ -48,21 +49,9 @@ TUD_PERIOD_NS = 40_000_000  # 25 fps
 
 # -- TUD-Stadtmitte ---------------------------------------------------------------------------------------
 def tud_camera(calib: Path = TUD / "calib.xml") -> CameraModel:
-    """The camera of a Tsai calibration file (Willson's convention, millimetres), radial distortion ignored."""
-    root = ET.parse(calib).getroot()
-    g, i, e = (root.find(k).attrib for k in ("Geometry", "Intrinsic", "Extrinsic"))  # type: ignore[union-attr]
-    f, sx = float(i["focal"]), float(i["sx"])
-    rx, ry, rz = (float(e[k]) for k in ("rx", "ry", "rz"))
-    t = np.array([float(e[k]) for k in ("tx", "ty", "tz")]) / 1000.0
-    sa, ca, sb, cb, sg, cg = math.sin(rx), math.cos(rx), math.sin(ry), math.cos(ry), math.sin(rz), math.cos(rz)
-    rot = np.array([[cb * cg, cg * sa * sb - ca * sg, sa * sg + ca * cg * sb],
-                    [cb * sg, sa * sb * sg + ca * cg, ca * sb * sg - cg * sa],
-                    [-sb, cb * sa, ca * cb]])
-    normal = rot[:, 2]                                  # the world's z (up from the ground) in camera coordinates
-    d = -float(normal @ t)
-    intr = Intrinsics(int(g["width"]), int(g["height"]), f / float(g["dpx"]) * sx, f / float(g["dpy"]),
-                      float(i["cx"]), float(i["cy"]))
-    return CameraModel(intr, mount_height_m=abs(d), floor=FloorPlane(*normal, d))
+    """The camera of TUD-Stadtmitte's Tsai calibration file, as ``heeler track`` reads it (radial distortion ignored)."""
+    cam = dataclasses.replace(load_config(None).camera, width=640, height=480, **tsai_camera_settings(calib))
+    return CameraModel.from_config(cam)
 
 
 def tud_images() -> dict[int, np.ndarray]:

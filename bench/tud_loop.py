@@ -9,6 +9,8 @@ truth (``../shared/data/tud_stadtmitte``). The per-frame loop is heeler's own: `
 (tests/test_track_cli.py). Detection does not depend on who is followed, so the detector runs once and each
 person's pass replays its boxes; tracking and identification run in every pass.
 
+The camera is the sequence's own (``calib.xml``, :func:`sequence_config`), as ``heeler track`` reads it.
+
 Per ground-truth id: it is selected as the track that best overlaps its box at the first frame where some
 track does (the operator's click), then from there on, over its visible frames (it is in the truth):
 
@@ -184,6 +186,16 @@ def follow_person(cfg: HeelerConfig, person: int, images: Mapping[int, np.ndarra
 
 # -- the data --------------------------------------------------------------------------------------
 
+def sequence_config(cfg: HeelerConfig, folder: Path = DATA) -> HeelerConfig:
+    """``cfg`` with the camera that took the sequence, as ``heeler track FOLDER --fps 25`` reads it: the size,
+    25 fps, and ``calib.xml``'s focal lengths, principal point, height and tilt
+    (:mod:`workstation_side.track.calibration`). Without it every person would stand at the robot camera's
+    distances: no depth here, so the floor positions come from the foot point and head top."""
+    from workstation_side.track.sources import open_input
+
+    return open_input(folder, fps=FPS).camera_config(cfg)
+
+
 def load(folder: Path = DATA) -> tuple[dict[int, np.ndarray], Frames]:
     """The frames (BGR) and the ground truth of TUD-Stadtmitte."""
     import cv2
@@ -218,10 +230,20 @@ def _stamp(frame: int, fps: float = FPS) -> int:
 
 
 def evaluate(cfg: HeelerConfig, images: Mapping[int, np.ndarray], truth: Frames, *, gt: bool = False,
-             persons: Iterable[int] | None = None) -> list[PersonResult]:
-    people = truth if gt else detected_people(cfg, images)
+             persons: Iterable[int] | None = None, people: Frames | None = None) -> list[PersonResult]:
+    """Every person (or ``persons``) followed; ``people`` are the tracks already computed, if they are."""
+    if people is None:
+        people = truth if gt else detected_people(cfg, images)
     ids = sorted({int(i) for ids, _ in truth.values() for i in ids}) if persons is None else list(persons)
     return [follow_person(cfg, p, images, people, truth) for p in ids]
+
+
+def tracks_score(people: Frames, truth: Frames) -> dict[str, float]:
+    """CLEAR-MOT switches, MOTA and IDF1 of the tracks perception gives the identifier (confirmed, seen)."""
+    from bench.mot_metrics import tracking_score
+
+    score = tracking_score(truth, dict(people))
+    return {k: getattr(score, k) for k in ("id_switches", "idf1", "idp", "idr", "mota")}
 
 
 def summarise(results: Sequence[PersonResult], truth: Frames) -> dict:
@@ -271,16 +293,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not (args.data / "gt.txt").is_file():
         print(f"TUD-Stadtmitte not found at {args.data} (provide ../shared/data or --data)", file=sys.stderr)
         return 2
-    cfg = load_config(args.config, overrides=args.overrides)
+    cfg = sequence_config(load_config(args.config, overrides=args.overrides), args.data)
     images, truth = load(args.data)
     doc: dict[str, Any] = {"command": " ".join(sys.argv), "figures": {}}
     for gt in ((False, True) if args.both else (args.gt,)):
         mode = "gt" if gt else "detector"
-        results = evaluate(cfg, images, truth, gt=gt)
+        people = truth if gt else detected_people(cfg, images)
+        results = evaluate(cfg, images, truth, people=people)
         source = "ground-truth boxes" if gt else f"detector {cfg.detector.kind} + tracker {cfg.tracker.kind}"
         print(f"\nTUD-Stadtmitte in the loop ({source}), {len(images)} frames")
         print(table(results, truth))
         s = summarise(results, truth)
+        if not gt:
+            s["tracks"] = tracks_score(people, truth)
+            print(f"the tracks given to the identifier: {s['tracks']['id_switches']} ID switches, "
+                  f"IDF1 {s['tracks']['idf1']:.3f}, IDP {s['tracks']['idp']:.3f}, IDR {s['tracks']['idr']:.3f}, "
+                  f"MOTA {s['tracks']['mota']:.3f}")
         doc[mode] = {"source": source, "persons": [asdict(r) for r in results], "summary": s}
         doc["figures"].update({f"tud_loop.{mode}.{k}": s[k] for k in
                                ("named_of_ceiling", "wrong_of_visible", "ceiling_of_visible", "named_out_of_view")})

@@ -92,6 +92,16 @@ class FloorPlane:
         """The floor of a level camera mounted ``mount_height_m`` above it: y = H."""
         return cls(0.0, 1.0, 0.0, -mount_height_m)
 
+    @classmethod
+    def tilted(cls, mount_height_m: float, pitch_deg: float, roll_deg: float) -> "FloorPlane":
+        """The floor of a camera ``mount_height_m`` above it, pitched down by ``pitch_deg`` and rolled by
+        ``roll_deg`` about its optical axis: the up direction in camera coordinates is
+        (-cos p sin r, -cos p cos r, -sin p). Level (0, 0) is exactly :meth:`level`."""
+        if pitch_deg == 0.0 and roll_deg == 0.0:
+            return cls.level(mount_height_m)
+        p, r = math.radians(pitch_deg), math.radians(roll_deg)
+        return cls(-math.cos(p) * math.sin(r), -math.cos(p) * math.cos(r), -math.sin(p), mount_height_m)
+
     def height_of(self, points: np.ndarray) -> np.ndarray:
         """Height above the floor (m) of camera-frame points, shape (..., 3)."""
         n = np.array([self.a, self.b, self.c], dtype=np.float64)
@@ -126,7 +136,8 @@ class CameraModel:
 
     @classmethod
     def from_config(cls, cam: CameraSection) -> "CameraModel":
-        return cls(Intrinsics.from_config(cam), mount_height_m=cam.mount_height_m, angle_model=cam.angle_model)
+        return cls(Intrinsics.from_config(cam), mount_height_m=cam.mount_height_m, angle_model=cam.angle_model,
+                   floor=FloorPlane.tilted(cam.mount_height_m, cam.pitch_deg, cam.roll_deg))
 
     # -- angles ---------------------------------------------------------------------------
     def horizontal_angle_deg(self, u: np.ndarray | float) -> np.ndarray:

@@ -77,7 +77,7 @@ def test_tud_through_heeler_track_reports_the_in_loop_benchs_figures(tud: Path, 
     """The acceptance: the whole sequence through the command gives the bench's figures for the person it
     follows, and the annotated video opens in OpenCV with one frame per input frame."""
     images, truth = tud_loop.load(tud)
-    cfg = load_config(None)
+    cfg = tud_loop.sequence_config(load_config(None), tud)  # the camera heeler track reads from calib.xml
     people = tud_loop.detected_people(cfg, images)
     person = 2  # named, someone else and named-out-of-view all happen to them (docs/benches.md's table)
     bench = tud_loop.follow_person(cfg, person, images, people, truth)

@@ -21,6 +21,12 @@ class CameraSection:
     cx: float = setting(-1.0, ge=-1.0, unit="px", doc="Principal point x; -1 = image centre")
     cy: float = setting(-1.0, ge=-1.0, unit="px", doc="Principal point y; -1 = image centre")
     mount_height_m: float = setting(1.47, ge=0.0, le=5.0, unit="m", doc="Camera height above the floor")
+    pitch_deg: float = setting(0.0, ge=-60.0, le=60.0, unit="deg",
+                               doc="Downward tilt of the optical axis from level (a recorded sequence's camera, "
+                                   "e.g. from its calib.xml; the robot's camera is level)")
+    roll_deg: float = setting(0.0, ge=-45.0, le=45.0, unit="deg",
+                              doc="Rotation about the optical axis; positive makes the floor's horizon rise to "
+                                  "the image's right")
     mount_x_m: float = setting(0.0, ge=-5.0, le=5.0, unit="m",
                                doc="Camera position ahead of the base's origin (base_link x; the simulator's camera is at 0)")
     mount_y_m: float = setting(0.0, ge=-5.0, le=5.0, unit="m",

@@ -84,6 +84,10 @@ def _run(args: argparse.Namespace) -> int:
     print(f"heeler track: {source.kind} {source.path}: {total}, {source.width}x{source.height} at "
           f"{source.fps:.2f} fps ({source.fps_source}); detector {cfg.detector.kind}, tracker {cfg.tracker.kind}, "
           f"identifier {getattr(cfg.identifier, 'mode', 'paper')}", flush=True)
+    if source.calibration is not None:
+        c = cfg.camera
+        print(f"camera from {source.calibration}: fx {c.fx:.1f} fy {c.fy:.1f} cx {c.cx:.1f} cy {c.cy:.1f} px, "
+              f"{c.mount_height_m:.2f} m above the floor, pitched down {c.pitch_deg:.2f}°, roll {c.roll_deg:.2f}°")
     loop = TrackLoop(cfg, choice)
     video = VideoOut(args.out, width=source.width, height=source.height, fps=source.fps) if args.out else None
     jsonl = JsonlOut(args.jsonl) if args.jsonl else None

@@ -5,7 +5,9 @@ heeler bag, as camera frames in order with their size, frame rate and stamps.
 * **image folder**: the images sorted by name (``.png .jpg .jpeg .bmp``), or those of its ``frames/``,
   ``img1/`` (MOTChallenge), ``color/`` or ``rgb/`` subfolder; depth from ``depth=`` (16-bit PNGs in mm,
   paired by order). A folder has no frame rate: ``seqinfo.ini``'s ``frameRate`` (MOTChallenge) when there
-  is one, else the caller's (``--fps``, else ``camera.fps``).
+  is one, else the caller's (``--fps``, else ``camera.fps``). A Tsai ``calib.xml`` in the folder (TUD,
+  PETS) is the camera that took it (:mod:`workstation_side.track.calibration`): its focal lengths, principal
+  point, height and tilt replace the configured camera's.
 * **heeler bag** (a rosbag2 folder or one ``.mcap``, :mod:`common.recording`): colour and depth paired by
   stamp as the workstation pairs them (:class:`common.frames.FramePairer`), the recorded stamps, and the
   odometry that came before each frame (the floor tracker puts people in the odometry frame). The camera
@@ -32,6 +34,7 @@ from common.errors import HeelerError, WireError
 from common.frames import CameraFrame, FramePairer
 from common.recording.bag import Bag, header_stamp_ns
 from common.transport import BadInput
+from workstation_side.track.calibration import find_calibration, tsai_camera_settings
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp")
 IMAGE_SUBFOLDERS = ("frames", "img1", "color", "rgb")
@@ -62,6 +65,7 @@ class Input:
     frames: int | None
     fps_source: str      # where the rate came from ("the video", "seqinfo.ini", "--fps", "camera.fps", "stamps")
     camera_info: Any = None  # a bag's colour CameraInfo
+    calibration: Path | None = None  # an image folder's calib.xml (the camera that took the sequence)
     unpaired: int = 0        # a bag's images that never met their partner (counted once the frames are read)
     # Images that do not decode, of the wrong size, messages that do not deserialise: counted, logged, dropped
     # (an image folder keeps its numbering: the frame after a dropped one is still number n + 1).
@@ -73,12 +77,15 @@ class Input:
 
     def camera_config(self, cfg: HeelerConfig) -> HeelerConfig:
         """``cfg`` with the camera this input was taken with: its size (the field of view kept), and a bag's
-        intrinsics from its camera_info; ``camera.fps`` is the input's rate."""
+        intrinsics from its camera_info, an image folder's calibration (intrinsics, height, tilt);
+        ``camera.fps`` is the input's rate."""
         changes: dict[str, Any] = {"width": self.width, "height": self.height, "fps": self.fps}
         if self.camera_info is not None:
             intr = intrinsics_from_camera_info(self.camera_info)
             if intr.fx > 0 and intr.fy > 0:
                 changes.update(fx=intr.fx, fy=intr.fy, cx=intr.cx, cy=intr.cy)
+        if self.calibration is not None:
+            changes.update(tsai_camera_settings(self.calibration))
         return dataclasses.replace(cfg, camera=dataclasses.replace(cfg.camera, **changes))
 
 
@@ -184,7 +191,7 @@ def _open_images(folder: Path, depth_dir: Path | None, *, fps: float | None, def
     rate, source = ((fps, "--fps") if fps is not None else (seq, "seqinfo.ini") if seq is not None
                     else (default_fps, "camera.fps"))
 
-    opened = Input("images", folder, w, h, rate, len(files), source)
+    opened = Input("images", folder, w, h, rate, len(files), source, calibration=find_calibration(folder))
 
     def frames() -> Iterator[InputFrame]:
         for n, path in enumerate(files, start=1):
