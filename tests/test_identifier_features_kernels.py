@@ -238,16 +238,20 @@ def test_overlaps_occlusion_and_features_are_the_numpy_codes(seed):
                 assert np.array_equal(got, want, equal_nan=True)
 
 
+def _same_measurements(got: Measurements, want: Measurements) -> None:
+    for a, b in zip((got.distance_m, got.height_m, got.angle_h_deg),
+                    (want.distance_m, want.height_m, want.angle_h_deg)):
+        assert np.array_equal(a, b, equal_nan=True)
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_measure_is_the_numpy_code(seed):
     rng = np.random.default_rng(300 + seed)
     depth = random_depth(rng)
     for boxes in (random_boxes(rng, 9), bad_boxes(rng)):
         for d, stride in ((depth, 1), (depth, 2), (None, 2)):
-            got, want = measure(CAMERA, boxes, d, depth_stride=stride), reference_measure(CAMERA, boxes, d, stride)
-            for a, b in zip((got.distance_m, got.height_m, got.angle_h_deg),
-                            (want.distance_m, want.height_m, want.angle_h_deg)):
-                assert np.array_equal(a, b, equal_nan=True)
+            _same_measurements(measure(CAMERA, boxes, d, depth_stride=stride),
+                               reference_measure(CAMERA, boxes, d, stride))
 
 
 def test_median16_is_numpys_median():
@@ -269,13 +273,9 @@ def test_occluded_only_above_the_threshold():
 
 
 # -- the frame's look in one compiled call (look_kernel) against the step-by-step code -------------------------
-class _Cfg:
-    depth_stride, overlap_ambiguous = 2, 0.3
-
-
 def _same_look(got, want) -> None:
-    for a, b in zip((got.meas.distance_m, got.meas.height_m, got.meas.angle_h_deg, got.overlap, got.visible),
-                    (want.meas.distance_m, want.meas.height_m, want.meas.angle_h_deg, want.overlap, want.visible)):
+    _same_measurements(got.meas, want.meas)
+    for a, b in ((got.overlap, want.overlap), (got.visible, want.visible)):
         assert a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True)
 
 
@@ -293,10 +293,8 @@ def test_look_at_in_one_call_is_the_step_by_step_code(seed):
                 cfg = SimpleNamespace(depth_stride=stride, overlap_ambiguous=0.3)
                 obs = SimpleNamespace(boxes=boxes, depth=d, visible=None)
                 _same_look(look_at(CAMERA, obs, cfg), look_at_numpy(CAMERA, obs, cfg))
-                got, want = measure(CAMERA, boxes, d, depth_stride=stride), reference_measure(CAMERA, boxes, d, stride)
-                for a, b in zip((got.distance_m, got.height_m, got.angle_h_deg),
-                                (want.distance_m, want.height_m, want.angle_h_deg)):
-                    assert np.array_equal(a, b, equal_nan=True)
+                _same_measurements(measure(CAMERA, boxes, d, depth_stride=stride),
+                                   reference_measure(CAMERA, boxes, d, stride))
 
 
 def test_patch_bounds_in_the_kernel_are_blas_or_ask_for_it():
