@@ -61,6 +61,8 @@ FIGURES = {
     "detector.perception.frame_ms": "{:.1f} ms",
     "detector.perception.detector_ms": "{:.1f} ms",
     "detector.perception.decode_ms": "{:.2f} ms",
+    "detector.perception.track_ms": "{:.2f} ms",
+    "detector.perception.identify_ms": "{:.2f} ms",
     "detector.perception.cpu_over_detector_cpu": "{:.2f}",
     "detector.live.perception_over_detector": "{:.2f}",
     "detector.live.cpu_over_detector_cpu": "{:.2f}",
@@ -154,11 +156,16 @@ def bench_perception(rounds: int) -> dict:
 
     for _ in range(cfg.perception.auto_select_frames + 5):   # tracks confirmed, the target selected
         perception_frame()
-    frame_s, decode_s, alone_s, cpu_s, alone_cpu_s = [], [], [], [], []
+    spent = {"track": 0.0, "identify": 0.0}  # wall s in the tracker's and the identifier's update so far
+    for part, owner in (("track", stage.tracker), ("identify", stage.identifier)):
+        owner.update = _timed_into(spent, part, owner.update)
+    frame_s, decode_s, alone_s, cpu_s, alone_cpu_s, track_s, identify_s = [], [], [], [], [], [], []
     for _ in range(rounds):
-        c0 = time.process_time()
+        c0, before = time.process_time(), dict(spent)
         f, d = perception_frame()
         cpu_s.append(time.process_time() - c0)
+        track_s.append(spent["track"] - before["track"])
+        identify_s.append(spent["identify"] - before["identify"])
         frame_s.append(f)
         decode_s.append(d)
         c0, t0 = time.process_time(), time.perf_counter()
@@ -170,12 +177,26 @@ def bench_perception(rounds: int) -> dict:
     print(f"\nperception on the PCL pair ({len(stage.last.boxes) if stage.last else 0} people, identifier "
           f"{state}, detector threads {cfg.detector.threads}, spinning {'on' if cfg.detector.spinning else 'off'}; "
           f"{rounds} interleaved frames, medians):")
+    track, identify = (float(np.median(v)) * 1e3 for v in (track_s, identify_s))
     print(f"  perception frame {fr:.1f} ms (decode {de:.2f} ms), detector alone {al:.1f} ms: "
           f"perception ÷ detector {fr / al:.2f}; process CPU per frame {cpu:.1f} ms vs {alone_cpu:.1f} ms "
-          f"({cpu / alone_cpu:.2f})")
+          f"({cpu / alone_cpu:.2f}); of a frame, the tracker's update {track:.2f} ms and the identifier's "
+          f"{identify:.2f} ms (wall, medians)")
     return {"detector.perception_over_detector": fr / al, "detector.perception.frame_ms": fr,
             "detector.perception.detector_ms": al, "detector.perception.decode_ms": de,
-            "detector.perception.cpu_over_detector_cpu": cpu / alone_cpu}
+            "detector.perception.cpu_over_detector_cpu": cpu / alone_cpu,
+            "detector.perception.track_ms": track, "detector.perception.identify_ms": identify}
+
+
+def _timed_into(spent: dict[str, float], key: str, fn):
+    """``fn`` adding its wall seconds to ``spent[key]``: where a perception frame's time goes."""
+    def timed(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            spent[key] += time.perf_counter() - t0
+    return timed
 
 
 def _camera(port: int, go, stop) -> None:
