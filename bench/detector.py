@@ -1,6 +1,7 @@
 """Detector and perception benchmark: threads and spinning, perception ÷ detector, int8, TUD accuracy.
 
     python bench/detector.py [--frames 60] [--rounds 5] [--no-eval] [--json OUT]
+    python bench/detector.py --perception-only [--perception-frames 60] [--set tracker.kind="image"]
 
 1. Timing: the packaged SSDLite model on real 640 x 480 street frames (TUD-Stadtmitte when
    ../shared/data is there, else the PCL corridor image or a synthetic frame), preprocessing,
@@ -125,14 +126,15 @@ def bench_timing(frames: list[np.ndarray], rounds: int) -> dict:
     return figures
 
 
-def bench_perception(rounds: int) -> dict:
-    """One perception frame (decode + detect + track + identify) ÷ the detector alone, on the PCL pair."""
+def bench_perception(rounds: int, overrides: tuple[str, ...] = ()) -> dict:
+    """One perception frame (decode + detect + track + identify) ÷ the detector alone, on the PCL pair;
+    ``overrides`` (``KEY=VALUE``) change the configuration (e.g. ``tracker.kind="image"``)."""
     from workstation_side.perception.stage import PerceptionStage
 
     if not (PCL / "rgb.png").is_file():
         print("\n(no perception figures: the PCL pair is not in ../shared/data)")
         return {}
-    cfg = load_config(None, overrides=['perception.auto_select="nearest"'])
+    cfg = load_config(None, overrides=['perception.auto_select="nearest"', *overrides])
     color = cv2.imread(str(PCL / "rgb.png"))
     depth = cv2.imread(str(PCL / "depth_mm.png"), cv2.IMREAD_UNCHANGED)
     codec = ImageCodec.from_config(cfg.codecs)
@@ -374,13 +376,21 @@ def main() -> int:
     parser.add_argument("--live-seconds", type=float, default=5.0, help="seconds per live perception window")
     parser.add_argument("--no-eval", action="store_true", help="timing only")
     parser.add_argument("--json", type=Path, help="also write the figures as JSON here")
+    parser.add_argument("--perception-only", action="store_true", help="only the serial perception frame (2.)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a setting for the serial perception frame (repeatable)")
     args = parser.parse_args()
+    if args.perception_only:
+        figures = bench_perception(args.perception_frames, tuple(args.set))
+        if args.json:
+            write_json(str(args.json), {"figures": figures})
+        return 0
     frames, source = load_frames(args.frames)
     load0 = os.getloadavg()[0]
     print(f"SSDLite person detector, {frames[0].shape[1]}x{frames[0].shape[0]} frames from {source}, "
           f"{os.cpu_count()} CPUs, load average {load0:.1f}")
     figures = bench_timing(frames, args.rounds)
-    figures.update(bench_perception(args.perception_frames))
+    figures.update(bench_perception(args.perception_frames, tuple(args.set)))
     figures.update(bench_perception_live(args.live_seconds, args.rounds))
     if not args.no_eval:
         figures.update(bench_int8(args.rounds))
