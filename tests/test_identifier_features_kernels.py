@@ -342,3 +342,32 @@ def test_learning_bins_in_one_call_is_the_numpy_blend():
         want = h if want is None else (1.0 - model.rate) * want + model.rate * h
         model.learn_bins(bins)
         assert np.array_equal(model.hist, want)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_paper_modes_frame_in_one_call_is_the_three_calls(seed):
+    from types import SimpleNamespace
+
+    from workstation_side.identifier.features import look_at_numpy, paper_look
+    rng = np.random.default_rng(500 + seed)
+    depth = random_depth(rng)
+    image = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    image[100:400, 50:300] = rng.integers(0, 256, 3)
+    learnt = HsvColorModel()
+    learnt.learn(image, np.array([60.0, 90.0, 290.0, 420.0]))
+    cfg = SimpleNamespace(depth_stride=2, overlap_ambiguous=0.3, height_bound_m=0.2, angle_bound_deg=30.0)
+    ref_box = random_boxes(rng, 1)[0]
+    refs = (Reference(ref_box, 3.0, 1.75), Reference(None, -5.0, 1.7, angle_slack_deg=4.0), Reference(None))
+    for boxes in (random_boxes(rng, 7), bad_boxes(rng), np.round(random_boxes(rng, 9)), np.zeros((0, 4))):
+        for d in (depth, None):
+            for color in (learnt, HsvColorModel()):
+                for ref, use_location in zip(refs, (True, True, False)):
+                    obs = SimpleNamespace(boxes=boxes, depth=d, visible=None, color=image)
+                    look, f1, bins, feats = paper_look(CAMERA, obs, cfg, color, ref, use_location=use_location)
+                    want_look = look_at_numpy(CAMERA, obs, cfg)
+                    want_f1, want_bins = color.features(image, boxes)
+                    _same_look(look, want_look)
+                    assert np.array_equal(f1, want_f1, equal_nan=True) and np.array_equal(bins, want_bins)
+                    want = feature_matrix(want_f1, want_look.meas, boxes, ref, height_bound_m=0.2,
+                                          angle_bound_deg=30.0, use_location=use_location)
+                    assert np.array_equal(feats, want, equal_nan=True)

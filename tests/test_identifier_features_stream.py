@@ -1,9 +1,10 @@
 """The identifier's compiled frame path gives what its step-by-step reference path gives, verdict for verdict.
 
 The reference path is the code the compiled calls replaced: the look measured by ``common.camera``'s numpy code
-(:func:`~workstation_side.identifier.features.look_at_numpy`), the colour bins and f1 in two calls, a colour ROI
-learnt by numpy's bincount and blend, a scored frame learnt in separate answers, chains and learning steps,
-and the paper rules' per-track bookkeeping with numpy's NaN tests. A recorded stream (synthetic corridors with
+(:func:`~workstation_side.identifier.features.look_at_numpy`), the colour bins and f1 in two calls and the
+feature matrix in a third (not the one call of ``paper_look``), a colour ROI learnt by numpy's bincount and
+blend, a scored frame learnt in separate answers, chains and learning steps, and the paper rules' per-track
+bookkeeping with numpy's NaN tests. A recorded stream (synthetic corridors with
 depth and without it for some frames, the target hidden, crossed and re-identified) goes through both, and every
 field of every verdict must be the same, bit for bit.
 """
@@ -21,7 +22,7 @@ from common.config import load_config
 from workstation_side.identifier import Observation, TargetIdentifier
 from workstation_side.identifier.boosting.ozaboost import OzaBoost
 from workstation_side.identifier.color import HsvColorModel
-from workstation_side.identifier.features import look_at_numpy
+from workstation_side.identifier.features import feature_matrix, look_at_numpy
 from workstation_side.identifier.paper import model as paper_model
 from workstation_side.identifier.paper.evidence import TrackEvidence, TrackRecord
 
@@ -29,6 +30,13 @@ from workstation_side.identifier.paper.evidence import TrackEvidence, TrackRecor
 def _reference_color_features(self: HsvColorModel, image, boxes):
     bins, ok = self.bins(image, boxes)
     return self.area_ratio(bins, ok), bins
+
+
+def _reference_paper_look(camera, obs, cfg, color, ref, *, use_location):
+    look = look_at_numpy(camera, obs, cfg)
+    f1, bins = _reference_color_features(color, obs.color, obs.boxes)
+    return look, f1, bins, feature_matrix(f1, look.meas, obs.boxes, ref, height_bound_m=cfg.height_bound_m,
+                                          angle_bound_deg=cfg.angle_bound_deg, use_location=use_location)
 
 
 def _reference_learn_bins(self: HsvColorModel, bins) -> None:
@@ -85,8 +93,7 @@ def test_the_compiled_frame_path_gives_the_reference_paths_verdicts(shirt, seed,
     camera = CameraModel.from_config(cfg.camera)
     stream = _stream(camera, shirt, seed)
     fast = _verdicts(cfg, camera, stream)
-    monkeypatch.setattr(paper_model, "look_at", look_at_numpy)
-    monkeypatch.setattr(HsvColorModel, "features", _reference_color_features)
+    monkeypatch.setattr(paper_model, "paper_look", _reference_paper_look)
     monkeypatch.setattr(HsvColorModel, "learn_bins", _reference_learn_bins)
     monkeypatch.setattr(OzaBoost, "learn_many", _reference_learn_many(OzaBoost.learn_many))
     monkeypatch.setattr(TrackEvidence, "update", _reference_evidence_update)

@@ -137,6 +137,16 @@ class HsvColorModel:
         feature_kernels.member_share(bins, self.member_bins(), ok, out)
         return out
 
+    def kernel_inputs(self) -> tuple:
+        """What the compiled colour pass needs of the model: (ROI fractions, hue and value bin tables, OpenCV's
+        division tables, the member bins (a placeholder before anything is learnt), whether it has learnt, ROI
+        width and height, S min, V min, min box px)."""
+        learnt = self.hist is not None
+        hue_bin, value_bin = bin_tables(self.hue_bins, self.value_bins)
+        rw, rh = self.roi_size
+        return (self._roi, hue_bin, value_bin, _SDIV, _HDIV, self.member_bins() if learnt else _NO_MEMBER, learnt,
+                rw, rh, self.s_min, self.v_min, float(self.min_box_px))
+
     def features(self, image_bgr: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(f1 per box, the pixel bins so a confirmed target ROI can be learnt without re-binning): :meth:`bins`
         and :meth:`area_ratio` in one compiled call (:func:`.feature_kernels.roi_features`)."""

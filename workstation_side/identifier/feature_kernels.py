@@ -509,3 +509,28 @@ def look_kernel(depth: np.ndarray, has_depth: bool, boxes: np.ndarray, stride: i
             distance[i] = np.nan
             height[i] = np.nan
     return True
+
+
+@njit(cache=True)
+def paper_kernel(depth: np.ndarray, boxes: np.ndarray, bounds: np.ndarray, patch: np.ndarray, camera: np.ndarray,
+                 floor: np.ndarray, ip: np.ndarray, fp: np.ndarray, z: np.ndarray, distance: np.ndarray,
+                 height: np.ndarray, overlaps: np.ndarray, overlap: np.ndarray, hidden: np.ndarray, image: np.ndarray,
+                 roi: np.ndarray, hue_bin: np.ndarray, value_bin: np.ndarray, sdiv: np.ndarray, hdiv: np.ndarray,
+                 member: np.ndarray, bins: np.ndarray, ok: np.ndarray, share: np.ndarray, angles: np.ndarray,
+                 ref_box: np.ndarray, feats: np.ndarray) -> bool:
+    """The paper mode's frame in one call: :func:`look_kernel` (with occlusion), :func:`roi_features` and
+    :func:`feature_rows` of the look's heights and the given ``angles`` — three calls' work for one call's cost
+    (a call's arguments cost more than their arithmetic at a frame's size). The scalars are packed:
+    ``ip`` = (has depth, stride, bounds given, grid columns, grid rows, min mm, max mm, top mm, ROI width, ROI
+    height, S min, V min, colour learnt, location, IoU), ``fp`` = (cluster radius mm, min valid fraction,
+    partial px·m, occlusion threshold, min box px, reference height, height bound, reference angle, angle
+    slack, angle bound). False, having done nothing else, when the patch bounds need the numpy code."""
+    if not look_kernel(depth, ip[0] != 0, boxes, ip[1], bounds, ip[2] != 0, patch, ip[3], ip[4], ip[5], ip[6],
+                       fp[0], fp[1], ip[7], camera, floor, fp[2], True, fp[3], z, distance, height, overlaps,
+                       overlap, hidden):
+        return False
+    roi_features(image, boxes, roi, fp[4], ip[8], ip[9], ip[10], ip[11], hue_bin, value_bin, sdiv, hdiv, member,
+                 ip[12] != 0, bins, ok, share)
+    feature_rows(share, height, angles, boxes, fp[5], fp[6], ip[13] != 0, fp[7], fp[8], fp[9], ip[14] != 0, ref_box,
+                 feats)
+    return True

@@ -239,6 +239,49 @@ def look_at_numpy(camera: CameraModel, obs, cfg) -> Look:
     return Look(m, pairwise_overlap(obs.boxes, pairs), visible)
 
 
+def paper_look(camera: CameraModel, obs, cfg, color, ref: Reference, *,
+               use_location: bool) -> tuple[Look, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`look_at`, ``color.features`` (an :class:`~.color.HsvColorModel`) and :func:`feature_matrix` of a frame
+    in one compiled call (:func:`.feature_kernels.paper_kernel`): (the look, f1, the ROIs' pixel bins, the
+    features). Another camera model than :func:`_camera_constants` knows takes the three calls."""
+    b = np.ascontiguousarray(obs.boxes, dtype=np.float64).reshape(-1, 4)
+    n = len(b)
+    consts = _camera_constants(camera)
+    if consts is None or not n:
+        look = look_at(camera, obs, cfg)
+        f1, bins = color.features(obs.color, b)
+        return look, f1, bins, feature_matrix(f1, look.meas, b, ref, height_bound_m=cfg.height_bound_m,
+                                              angle_bound_deg=cfg.angle_bound_deg, use_location=use_location)
+    if obs.color.dtype != np.uint8:
+        raise TypeError(f"the color image must be 8-bit BGR, not {obs.color.dtype}")
+    roi, hue_bin, value_bin, sdiv, hdiv, member, learnt, rw, rh, s_min, v_min, min_box_px = color.kernel_inputs()
+    location = use_location and (ref.box is not None or not np.isnan(ref.angle_h_deg))
+    iou = use_location and ref.box is not None
+    s = max(int(cfg.depth_stride), 1)
+    depth = _NO_DEPTH if obs.depth is None else obs.depth[::s, ::s]
+    o = _DEPTH_OPTIONS
+    ip = np.array([obs.depth is not None, s, False, o["grid"][0], o["grid"][1], o["min_mm"], o["max_mm"], TOP_MM, rw,
+                   rh, s_min, v_min, learnt, location, iou], dtype=np.int64)
+    fp = np.array([o["cluster_m"] * 1000.0, o["min_valid_fraction"], PARTIAL_WIDTH * camera.intrinsics.fx * PERSON_WIDTH_M,
+                   cfg.overlap_ambiguous, min_box_px, ref.height_m, cfg.height_bound_m, ref.angle_h_deg,
+                   ref.angle_slack_deg, cfg.angle_bound_deg])
+    bounds = np.empty((n, 4), dtype=np.intp)
+    z, distance, height, overlap, f1 = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    pairs, hidden, ok = np.empty((n, n)), np.empty(n, dtype=np.bool_), np.empty(n, dtype=np.bool_)
+    bins, feats = np.empty((n, rh * rw), dtype=np.int64), np.empty((n, N_FEATURES))
+    angles = camera.horizontal_angle_deg((b[:, 0] + b[:, 2]) / 2.0)  # numpy's arctan2 (it may be SIMD's)
+    ref_box = np.asarray(ref.box if iou else _NO_BOX, dtype=np.float64).reshape(4)
+    args = (consts[0], consts[1], ip, fp, z, distance, height, pairs, overlap, hidden, obs.color, roi, hue_bin,
+            value_bin, sdiv, hdiv, member, bins, ok, f1, angles, ref_box, feats)
+    if not kernels.paper_kernel(depth, b, bounds, _PATCH, *args):
+        h, w = depth.shape[:2]  # an edge too near a whole pixel: the bounds as BLAS gives them
+        bounds = np.ascontiguousarray(patch_bounds(b / s, o["patch"], w, h))
+        ip[2] = True
+        kernels.paper_kernel(depth, b, bounds, _PATCH, *args)
+    visible = np.ones(n, dtype=bool) if obs.visible is None else obs.visible
+    return Look(Measurements(distance, height, angles), overlap, visible), f1, bins, feats
+
+
 EDGE_PX = 8.0  # a box this close to the image's left or right edge is cut there
 
 

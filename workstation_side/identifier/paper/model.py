@@ -13,7 +13,7 @@ from common.errors import SelectionError
 from workstation_side.identifier.boosting.ozaboost import OzaBoost
 from workstation_side.identifier.color import HsvColorModel
 from workstation_side.identifier.paper.evidence import TrackEvidence
-from workstation_side.identifier.features import COLOR, HEIGHT, N_FEATURES, feature_matrix, look_at, measure
+from workstation_side.identifier.features import COLOR, HEIGHT, N_FEATURES, measure, paper_look
 from workstation_side.identifier.frame import Frame, Observation
 from workstation_side.identifier.memory import TargetMemory
 from workstation_side.identifier.paper.rules import PaperRules
@@ -91,14 +91,11 @@ class PaperMode:
                clock: FrameClock) -> Frame:
         """Measurements, the four features against the target's (predicted) state, and scores."""
         cfg = self.cfg
-        look = look_at(self.camera, obs, cfg)
-        f1, bins = self.color.features(obs.color, obs.boxes)
         use_location = memory.lost_span <= cfg.lost_location_frames
         ref = memory.reference(use_location=use_location, slack_per_frame_deg=cfg.lost_angle_rate_deg,
                                max_slack_deg=cfg.angle_bound_deg, iou_frames=cfg.window_frames,
                                frame_scale=clock.scale)
-        feats = feature_matrix(f1, look.meas, obs.boxes, ref, height_bound_m=cfg.height_bound_m,
-                               angle_bound_deg=cfg.angle_bound_deg, use_location=use_location)
+        look, f1, bins, feats = paper_look(self.camera, obs, cfg, self.color, ref, use_location=use_location)
         X = np.ascontiguousarray(feats[:, :self.n_used])
         scores = self.classifier.predict_proba_many(X)[:, 1] if len(X) else np.zeros(0)
         frame = Frame(frame_no, time_s, obs, look.meas, feats, X, scores, look.overlap, look.visible,
