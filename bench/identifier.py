@@ -223,6 +223,58 @@ def serve() -> None:
         print(json.dumps(answer), flush=True)
 
 
+#: The calls ``--split`` times inside ``TargetIdentifier.update`` (module or class, attribute, label).
+SPLIT = (("workstation_side.identifier.identifier:TargetIdentifier", "update", "whole frame"),
+         ("workstation_side.identifier.paper.model", "paper_look", "look + colour + features (one call)"),
+         ("workstation_side.identifier.memory:TargetMemory", "reference", "target reference"),
+         ("workstation_side.identifier.boosting.ozaboost:OzaBoost", "predict_proba_many", "scoring"),
+         ("workstation_side.identifier.paper.evidence:TrackEvidence", "update", "per-track evidence"),
+         ("workstation_side.identifier.paper.states:Tracking", "update", "decision (state) incl. learning"),
+         ("workstation_side.identifier.boosting.ozaboost:OzaBoost", "learn_many", "learning the frame"),
+         ("workstation_side.identifier.color:HsvColorModel", "learn_bins", "learning the colour"),
+         ("workstation_side.identifier.memory:TargetMemory", "observe", "memory: observe"),
+         ("workstation_side.identifier.memory:TargetMemory", "confirm_height", "memory: height"),
+         ("workstation_side.identifier.identifier:TargetIdentifier", "_verdict", "the verdict"))
+
+
+def time_split(people: int, learners: int, cfg, camera: CameraModel, frames_n: int, calls: int = 3000) -> dict:
+    """CPU µs per frame inside ``update`` (:data:`SPLIT`), each call wrapped in a thread-CPU timer (≈ 1 µs of its
+    own, so the parts are inflated a little): where a frame's time goes."""
+    import functools
+    import importlib
+    import time
+
+    frames = frames_of(people, frames_n, camera, seed=people)
+    cases, _ = identifier_cases(learners, frames, cfg, camera)
+    spent = dict.fromkeys((label for *_, label in SPLIT), 0)
+    undo = []
+    for where, name, label in SPLIT:
+        module, _, cls = where.partition(":")
+        owner = importlib.import_module(module)
+        owner = getattr(owner, cls) if cls else owner
+        fn = getattr(owner, name)
+
+        def timed(*args, _fn=fn, _label=label, **kwargs):
+            t0 = time.thread_time_ns()
+            try:
+                return _fn(*args, **kwargs)
+            finally:
+                spent[_label] += time.thread_time_ns() - t0
+        setattr(owner, name, functools.wraps(fn)(timed))
+        undo.append((owner, name, fn))
+    try:
+        update = cases["update"][0]
+        for _ in range(200):
+            update()
+        spent.update(dict.fromkeys(spent, 0))
+        for _ in range(calls):
+            update()
+    finally:
+        for owner, name, fn in reversed(undo):
+            setattr(owner, name, fn)
+    return {k: v / calls / 1e3 for k, v in spent.items()}
+
+
 def corridor_runs(runs: int, cfg, camera: CameraModel) -> dict:
     """Tracking rate (target chosen / target detected) and wrong picks per run, per shirt color."""
     out = {}
@@ -256,6 +308,8 @@ def main(argv: list[str] | None = None) -> dict:
                     help="also follow through the synthetic corridor RUNS times per shirt color")
     ap.add_argument("--ref", type=Path, metavar="DIR",
                     help="also time the identifier of the heeler checkout DIR (e.g. /work/main), turns interleaved")
+    ap.add_argument("--split", action="store_true",
+                    help="also time the parts of a frame (wrapped calls inside update) at each --people")
     ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.serve:
@@ -294,6 +348,11 @@ def main(argv: list[str] | None = None) -> dict:
                 ("heeler_us", "heeler_us_per_frame"), ("features_us", "features_us"), ("river_us", "river_us_per_frame"),
                 ("ratio", "ratio"), ("model_heeler_us", "model_heeler_us"), ("model_river_us", "model_river_us"),
                 ("model_ratio", "model_ratio"))})
+    if args.split:
+        out["split"] = {p: time_split(p, args.learners[0], cfg, camera, args.frames) for p in args.people}
+        print(f"\nwhere a frame's CPU µs go ({args.learners[0]} learners; each call timed inside update)")
+        print(table(["part", *(f"{p} people" for p in args.people)],
+                    [[k, *(out["split"][p][k] for p in args.people)] for k in out["split"][args.people[0]]]))
     if args.corridor:
         out["corridor"] = corridor_runs(args.corridor, cfg, camera)
         print("\nsynthetic corridor: successful runs (rate ≥ 0.99, no wrong pick), mean and lowest tracking rate")
