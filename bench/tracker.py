@@ -330,12 +330,18 @@ def cost_scene(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, list[Dete
     return color, depth, frames
 
 
+def _image_tracker_alone(cfg: HeelerConfig, frames: list[Detections]) -> None:
+    tracker = Tracker(cfg.tracker)
+    for d in frames:
+        tracker.update(d)
+
+
 def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
     from workstation_side.identifier.color import HsvColorModel
 
     print(f"\nper-frame CPU time, medians of {rounds} interleaved rounds of 30 frames (thread_time):")
-    print(f"{'people':>6} {'old depth+colour+tracker':>26} {'new depth+descriptor+floor tracker':>36} {'ratio':>6}"
-          f" | {'depth old/new':>14} {'colour/descriptor':>18} {'colour per box/gathered':>24}")
+    print(f"{'people':>6} {'image pipeline':>26} {'floor pipeline':>36} {'ratio':>6}"
+          f" | {'depth old/new':>14} {'id. colour/descriptor':>22} {'id. colour per box/gathered':>28}")
     stride = cfg.identifier.depth_stride
     parts_line: list[str] = []
     for n in (5, 10):
@@ -363,7 +369,7 @@ def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
         parts = {
             "depth_old": lambda: [old_box_depth_m(depth[::stride, ::stride], d.boxes / stride) for d in frames],
             "depth_new": lambda: [box_depth_m(depth[::stride, ::stride], d.boxes / stride) for d in frames],
-            "colour_old": lambda: [model.bins(color, d.boxes) for d in frames],
+            "identifier_colour": lambda: [model.bins(color, d.boxes) for d in frames],
             "descriptor_new": lambda: [extractor.describe(color, d.boxes) for d in frames],
             "colour_gathered": lambda: [binning.of_bgr(resized_pixels(color, model.roi_boxes(d.boxes), model.roi_size)[0])
                                         for d in frames],
@@ -372,6 +378,7 @@ def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
             "part_cues": lambda: [geometry.measure(d.boxes, z.patch, own_depth_m=z.own) for d, z in zip(frames, own)],
             "part_descriptors": lambda: [extractor.describe(color, d.boxes, hidden_by=m.hides, heights_m=m.height_m)
                                          for d, m in zip(frames, cues)],
+            "image_tracker": lambda: _image_tracker_alone(cfg, frames),
         }
         times: dict[str, list[float]] = {k: [] for k in ("old", "new", *parts)}
         for _ in range(rounds):
@@ -381,14 +388,17 @@ def bench_cost(cfg: HeelerConfig, rounds: int) -> None:
                 times[name].append((time.thread_time() - t0) / len(frames) * 1e3)
         med = {k: float(np.median(v)) for k, v in times.items()}
         print(f"{n:>6} {med['old']:23.2f} ms {med['new']:33.2f} ms {med['old'] / med['new']:6.2f}"
-              f" | {med['depth_old'] / med['depth_new']:14.2f} {med['colour_old'] / med['descriptor_new']:18.2f}"
-              f" {med['colour_old'] / med['colour_gathered']:24.2f}")
+              f" | {med['depth_old'] / med['depth_new']:14.2f} {med['identifier_colour'] / med['descriptor_new']:22.2f}"
+              f" {med['identifier_colour'] / med['colour_gathered']:28.2f}")
         rest = med["new"] - med["part_depths"] - med["part_cues"] - med["part_descriptors"]
         parts_line.append(f"{n:>6}   depths (patch + own) {med['part_depths']:.2f} ms, floor cues {med['part_cues']:.2f} ms, "
-                          f"descriptors {med['part_descriptors']:.2f} ms, association, filters and snapshots {rest:.2f} ms")
-    print("(new = the floor tracker's whole update: depth, floor positions, descriptors and association; "
-          "old = per-box depth medians, the identifier's per-box colour resizing and the image tracker; "
-          "colour gathered = the identifier's colour bins, exactly, from one gather and one LUT pass)")
+                          f"descriptors {med['part_descriptors']:.2f} ms, association, filters and snapshots {rest:.2f} ms "
+                          f"(the image tracker alone: {med['image_tracker']:.2f} ms)")
+    print("(floor pipeline = the floor tracker's whole update: depths, floor positions, descriptors and association; "
+          "image pipeline = the per-box depth medians of before issue 18 (np.partition per box, the baseline), "
+          "the identifier's per-box colour bins (HsvColorModel.bins, current code) and the image tracker; "
+          "depth old/new = those medians against the one-pass patch depths; id. colour = HsvColorModel.bins against "
+          "the floor tracker's descriptor, and against the same bins computed exactly from one gather and one LUT pass)")
     print("the new update's parts (the same calls on the same frames, timed apart; the rest by difference):")
     print("\n".join(parts_line))
 

@@ -281,9 +281,11 @@ class FloorGeometry:
         xy, cov = np.full((n, 2), np.nan), np.full((n, 2, 2), np.nan)
         source = np.full(n, NONE)
         if n:
-            zero = np.zeros(n)
-            foot, foot_cov = self._ray_cue(uc, b[:, 3], zero, sigma_u, sigma_v, zero)
-            head, head_cov = self._ray_cue(uc, b[:, 1], hgt, sigma_u, sigma_v, h_sigma)
+            # The foot point (the floor, height 0 known exactly) and the head top, in one pass.
+            both, both_cov = self._ray_cue(np.concatenate([uc, uc]), np.concatenate([b[:, 3], b[:, 1]]),
+                                           np.concatenate([np.zeros(n), hgt]), np.concatenate([sigma_u, sigma_u]),
+                                           np.concatenate([sigma_v, sigma_v]), np.concatenate([np.zeros(n), h_sigma]))
+            foot, foot_cov, head, head_cov = both[:n], both_cov[:n], both[n:], both_cov[n:]
             foot_ok = bottom_ok & np.isfinite(foot).all(axis=1) & np.isfinite(foot_cov).all(axis=(1, 2))
             head_ok = top_ok & np.isfinite(head).all(axis=1) & np.isfinite(head_cov).all(axis=(1, 2))
             xy, cov = _fuse(foot, foot_cov, foot_ok, head, head_cov, head_ok)
@@ -475,9 +477,10 @@ def _inv2(m: np.ndarray) -> np.ndarray:
     """Inverses of (N, 2, 2) matrices in closed form (NaN where singular)."""
     a, b, c, d = m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1]
     det = a * d - b * c
+    adj = np.empty_like(m, dtype=np.float64)
+    adj[:, 0, 0], adj[:, 0, 1], adj[:, 1, 0], adj[:, 1, 1] = d, -b, -c, a
     with np.errstate(divide="ignore", invalid="ignore"):
-        inv = np.stack([np.stack([d, -b], axis=1), np.stack([-c, a], axis=1)], axis=1) / det[:, None, None]
-    return inv
+        return adj / det[:, None, None]
 
 
 def _fuse(xa: np.ndarray, pa: np.ndarray, oka: np.ndarray, xb: np.ndarray, pb: np.ndarray,

@@ -64,6 +64,23 @@ class _FrameDetections:
         self.xy, self.cov = pose.to_world(floor.xy, floor.cov)      # odometry frame
         self.alt_xy, self.alt_cov = pose.to_world(floor.alt_xy, floor.alt_cov)   # the second readings
         self.descriptors = descriptors
+        self.pairs: _PairCues | None = None   # every track × every detection, once the tracks have predicted
+
+
+class _PairCues:
+    """What association needs of every (track, detection) pair of a frame, computed once, after the tracks
+    have predicted and before any takes a detection (a track takes at most one per frame, so its row holds
+    for every stage): overlap with the predicted box, the floor distance of the better-fitting reading and
+    whether that is the second one, the bearing distance, and the appearance distance. (T, D) each."""
+
+    def __init__(self, iou: np.ndarray, d2: np.ndarray, second: np.ndarray, bearing: np.ndarray,
+                 app: np.ndarray) -> None:
+        self.iou, self.d2, self.second, self.bearing, self.app = iou, d2, second, bearing, app
+
+    def of(self, track_rows: list[int], det_rows: np.ndarray) -> "_PairCues":
+        """The sub-matrices of these tracks and detections."""
+        ix = np.ix_(np.asarray(track_rows, dtype=np.intp), np.asarray(det_rows, dtype=np.intp))
+        return _PairCues(self.iou[ix], self.d2[ix], self.second[ix], self.bearing[ix], self.app[ix])
 
 
 class _FloorTrack:
@@ -88,20 +105,37 @@ class _FloorTrack:
         self.height_m = float("nan")          # the median of ``heights``, kept as they come
         self._observe(frame, row)
 
-    def predict(self, dt: float) -> None:
-        self.age += 1
-        self.box_kalman.predict()
-        self.box = self.box_kalman.box
-        if self.kalman is not None:
-            self.kalman.predict(dt)
+    @staticmethod
+    def predict_all(tracks: "list[_FloorTrack]", dt: float) -> None:
+        """Every track one frame on (its box) and ``dt`` seconds on (its floor state), in one pass each."""
+        boxes = BoxKalman.predict_all([t.box_kalman for t in tracks])
+        FloorKalman.predict_all([t.kalman for t in tracks if t.kalman is not None], dt)
+        for t, box in zip(tracks, boxes):
+            t.age += 1
+            t.box = box
 
-    def take(self, frame: _FrameDetections, row: int, stamp_ns: int, xy: np.ndarray, cov: np.ndarray) -> None:
+    @staticmethod
+    def take_all(tracks: "list[_FloorTrack]", frame: _FrameDetections, rows: list[int], stamp_ns: int,
+                 positions: list[tuple[np.ndarray, np.ndarray]]) -> None:
+        """Track ``tracks[k]`` takes detection ``rows[k]`` at floor reading ``positions[k]`` (xy, cov): the box
+        and floor filters of all of them in one batched update each, then each one's own bookkeeping."""
+        boxes = frame.detections.boxes
+        fresh = [k for k, t in enumerate(tracks) if t.misses <= t.cfg.max_misses]   # the others start afresh
+        BoxKalman.update_all([tracks[k].box_kalman for k in fresh], boxes[[rows[k] for k in fresh]])
+        on_floor = [k for k, t in enumerate(tracks) if t.kalman is not None and np.isfinite(positions[k][0]).all()]
+        if on_floor:
+            FloorKalman.update_all([tracks[k].kalman for k in on_floor],  # type: ignore[misc]
+                                   np.stack([positions[k][0] for k in on_floor]),
+                                   np.stack([positions[k][1] for k in on_floor]))
+        for t, row, (xy, cov) in zip(tracks, rows, positions):
+            t._took(frame, row, stamp_ns, xy, cov)
+
+    def _took(self, frame: _FrameDetections, row: int, stamp_ns: int, xy: np.ndarray, cov: np.ndarray) -> None:
+        """The bookkeeping of a take whose filters :meth:`take_all` has updated."""
         d = frame.detections
         self.box = d.boxes[row].copy()
         if self.misses > self.cfg.max_misses:        # its box velocity is stale: start the box afresh
             self.box_kalman = BoxKalman(self.box, self.box_noise)
-        else:
-            self.box_kalman.update(self.box)
         self.score = float(d.scores[row])
         truth_id = _truth(d.truth_ids, row)
         if truth_id is not None:
@@ -119,13 +153,10 @@ class _FloorTrack:
             doubtful = bool(frame.floor.doubtful[row])
             xy = frame.alt_xy[row] if doubtful else frame.xy[row]
             cov = frame.alt_cov[row] if doubtful else frame.cov[row]
-        if np.isfinite(xy).all():
-            if self.kalman is None:
-                c = self.cfg
-                self.kalman = FloorKalman(xy, cov, accel_sigma=c.accel_sigma, speed_sigma=c.initial_speed_sigma,
-                                          max_speed=c.max_speed)
-            else:
-                self.kalman.update(xy, cov)
+        if self.kalman is None and np.isfinite(xy).all():   # a filter that exists took xy in take_all
+            c = self.cfg
+            self.kalman = FloorKalman(xy, cov, accel_sigma=c.accel_sigma, speed_sigma=c.initial_speed_sigma,
+                                      max_speed=c.max_speed)
         new = frame.descriptors[row] if frame.descriptors is not None else None
         head_clear = new is None or bool(new.valid[0])     # the head region not hidden by a nearer person
         h = float(frame.floor.height_m[row])
@@ -183,9 +214,9 @@ class FloorTracker:
         stamp = self._stamp(context)
         dt = 0.0 if self._last_ns is None else max(stamp - self._last_ns, 0) / 1e9
         self._last_ns = stamp
-        for t in self._tracks:
-            t.predict(dt)
+        _FloorTrack.predict_all(self._tracks, dt)
         frame = self._measure(detections, context)
+        frame.pairs = self._pair_cues(frame)
         confident = detections.scores >= self.cfg.new_track_score
         recent = [i for i, t in enumerate(self._tracks) if t.misses <= self.cfg.max_misses]
         coasting = [i for i, t in enumerate(self._tracks) if t.misses > self.cfg.max_misses]
@@ -237,10 +268,8 @@ class FloorTracker:
         appearance distance where both are described; inf outside the image gate (``min_iou``) or the
         floor gate."""
         c = self.cfg
-        tracks = [self._tracks[i] for i in track_rows]
-        iou = iou_matrix(np.stack([t.box for t in tracks]), frame.detections.boxes[det_rows])
-        d2 = self._floor_d2(tracks, det_rows, frame)[0]
-        app = self._appearance(tracks, det_rows, frame)
+        pairs = self._pairs(frame).of(track_rows, det_rows)
+        iou, d2, app = pairs.iou, pairs.d2, pairs.app
         looks = np.isfinite(app)
         total = c.overlap_weight * (1.0 - iou) + np.where(looks, c.appearance_weight * np.nan_to_num(app), 0.0)
         cost = total / (c.overlap_weight + np.where(looks, c.appearance_weight, 0.0))
@@ -256,12 +285,13 @@ class FloorTracker:
         unseen for ``max_misses`` frames) for someone who does not look like it (``reid_distance``)."""
         c = self.cfg
         tracks = [self._tracks[i] for i in track_rows]
-        d2 = self._floor_d2(tracks, det_rows, frame)[0]
+        pairs = self._pairs(frame).of(track_rows, det_rows)
+        d2 = pairs.d2
         # A detection with no floor position still has a bearing: its box's column.
-        bearing = self._bearing_d2(tracks, det_rows, frame)
+        bearing = pairs.bearing
         no_floor = ~np.isfinite(frame.xy[det_rows]).all(axis=1)[None, :] | (np.isnan(d2) & frame.floor.doubtful[det_rows][None, :])
         gated = np.where(no_floor, bearing / self._bearing_gate, np.nan_to_num(d2, nan=np.inf) / c.gate_chi2)
-        app = self._appearance(tracks, det_rows, frame)
+        app = pairs.app
         looks = np.isfinite(app)
         stale = np.array([t.misses > c.max_misses for t in tracks])[:, None]
         total = c.floor_weight * np.minimum(np.nan_to_num(gated, nan=np.inf), 1.0) \
@@ -269,6 +299,22 @@ class FloorTracker:
         cost = total / (c.floor_weight + np.where(looks, c.appearance_weight, 0.0))
         allowed = (gated <= 1.0) & (~stale | ~looks | (app < c.reid_distance)) & ~(stale & no_floor)
         return np.where(allowed, cost, np.inf)
+
+    def _pairs(self, frame: _FrameDetections) -> _PairCues:
+        if frame.pairs is None:                # a cost asked for outside update(): as of the tracks' state now
+            frame.pairs = self._pair_cues(frame)
+        return frame.pairs
+
+    def _pair_cues(self, frame: _FrameDetections) -> _PairCues:
+        """Every track × every detection of the frame, in one pass each."""
+        tracks, n = self._tracks, len(frame.detections.boxes)
+        rows = np.arange(n, dtype=np.intp)
+        if not tracks or not n:
+            empty = np.zeros((len(tracks), n))
+            return _PairCues(empty, empty, empty.astype(bool), empty, empty)
+        iou = iou_matrix(np.stack([t.box for t in tracks]), frame.detections.boxes)
+        d2, second = self._floor_d2(tracks, rows, frame)
+        return _PairCues(iou, d2, second, self._bearing_d2(tracks, rows, frame), self._appearance(tracks, rows, frame))
 
     def _bearing_d2(self, tracks: list[_FloorTrack], det_rows: np.ndarray, frame: _FrameDetections) -> np.ndarray:
         """(T, D) squared Mahalanobis distances in the image column between each track's predicted position
@@ -352,10 +398,13 @@ class FloorTracker:
         if len(pairs):
             matched = [self._tracks[track_rows[r]] for r, _ in pairs]
             rows = np.array([det_rows[col] for _, col in pairs], dtype=np.intp)
-            d2, second = self._floor_d2(matched, rows, frame)       # each pair: the diagonal (before any take)
-            for k, (t, row) in enumerate(zip(matched, rows.tolist())):
-                xy, cov = self._position_for(t, frame, row, float(d2[k, k]), bool(second[k, k]))
-                t.take(frame, row, stamp, xy, cov)
+            cues = self._pairs(frame)                               # as before any take
+            t_rows = np.array([track_rows[r] for r, _ in pairs], dtype=np.intp)
+            d2, second = cues.d2[t_rows, rows], cues.second[t_rows, rows]
+            taken = rows.tolist()
+            positions = [self._position_for(t, frame, row, float(d2[k]), bool(second[k]))
+                         for k, (t, row) in enumerate(zip(matched, taken))]
+            _FloorTrack.take_all(matched, frame, taken, stamp, positions)
         return [track_rows[r] for r in lone_tracks], det_rows[lone_dets]
 
     def _position_for(self, t: _FloorTrack, frame: _FrameDetections, row: int, d2: float,

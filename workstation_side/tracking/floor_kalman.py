@@ -12,8 +12,6 @@ import functools
 
 import numpy as np
 
-_H = np.eye(2, 4)
-
 
 @functools.lru_cache(maxsize=64)
 def _transition(dt: float, accel_sigma: float) -> tuple[np.ndarray, np.ndarray]:
@@ -47,15 +45,42 @@ class FloorKalman:
         self.x = f @ self.x
         self.P = f @ self.P @ f.T + q
 
+    @staticmethod
+    def predict_all(filters: "list[FloorKalman]", dt: float) -> None:
+        """:meth:`predict` for every filter in one pass (all share ``accel_sigma``: one tracker's)."""
+        if dt <= 0.0 or not filters:
+            return
+        f, q = _transition(dt, filters[0].accel_sigma)
+        x = np.stack([k.x for k in filters]) @ f.T
+        p = f @ np.stack([k.P for k in filters]) @ f.T + q
+        for k, kf in enumerate(filters):
+            kf.x, kf.P = x[k], p[k]
+
     def update(self, xy: np.ndarray, cov: np.ndarray) -> None:
-        s = self.P[:2, :2] + cov
-        gain = np.linalg.solve(s, self.P[:2, :]).T          # P Hᵀ S⁻¹
-        self.x = self.x + gain @ (np.asarray(xy, dtype=np.float64) - self.x[:2])
-        self.P = (np.eye(4) - gain @ _H) @ self.P
-        self.P = (self.P + self.P.T) / 2.0
-        speed = float(np.hypot(self.x[2], self.x[3]))
-        if speed > self.max_speed:
-            self.x[2:] *= self.max_speed / speed
+        FloorKalman.update_all([self], np.asarray(xy, dtype=np.float64).reshape(1, 2),
+                               np.asarray(cov, dtype=np.float64).reshape(1, 2, 2))
+
+    @staticmethod
+    def update_all(filters: "list[FloorKalman]", xy: np.ndarray, cov: np.ndarray) -> None:
+        """Fold position ``xy[k]`` (covariance ``cov[k]``) into ``filters[k]``, all in one pass (the filters
+        are independent: the result is each one's own update)."""
+        if not filters:
+            return
+        x = np.stack([f.x for f in filters])                        # (K, 4)
+        p = np.stack([f.P for f in filters])                        # (K, 4, 4)
+        s = p[:, :2, :2] + cov
+        a, b, c, d = s[:, 0, 0], s[:, 0, 1], s[:, 1, 0], s[:, 1, 1]
+        s_inv = np.stack([np.stack([d, -b], 1), np.stack([-c, a], 1)], 1) / (a * d - b * c)[:, None, None]
+        hp = p[:, :2, :]                                            # H P
+        gain = (s_inv @ hp).transpose(0, 2, 1)                      # P Hᵀ S⁻¹, (K, 4, 2)
+        x = x + np.einsum("kij,kj->ki", gain, xy - x[:, :2])
+        p = p - gain @ hp                                           # (I − K H) P
+        p = (p + p.transpose(0, 2, 1)) / 2.0
+        speed = np.hypot(x[:, 2], x[:, 3])
+        for k, f in enumerate(filters):
+            f.x, f.P = x[k], p[k]
+            if speed[k] > f.max_speed:
+                f.x[2:] *= f.max_speed / speed[k]
 
     @property
     def xy(self) -> np.ndarray:
