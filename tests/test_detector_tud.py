@@ -2,7 +2,7 @@
 
 Floors are set from measurement at the defaults (docs/detection.md, docs/tracking.md): precision 0.875,
 recall 0.766 at IoU 0.5; tracking the detector's boxes, the image tracker 15 ID switches and IDF1 0.677;
-the floor tracker (no depth: foot points and head tops through calib.xml's camera) 13 and 0.709.
+the floor tracker (no depth: foot points and head tops through calib.xml's camera) 12 and 0.748.
 """
 
 from __future__ import annotations
@@ -52,6 +52,6 @@ def test_tracking_the_detector_boxes_on_the_floor(sequence):
     context = lambda f: FrameContext(f * TUD_PERIOD_NS, color=cv2.imread(str(folder / f"{f:06d}.jpg")))  # noqa: E731
     floor = tracking_score(truth, track_sequence(tud_floor_tracker(load_config(None)), found, FRAMES, context=context))
     image = tracking_score(truth, track_sequence(Tracker(TrackerSection()), found, FRAMES))
-    assert floor.id_switches <= 15
-    assert floor.idf1 >= 0.69
+    assert floor.id_switches <= 14
+    assert floor.idf1 >= 0.73
     assert floor.idf1 > image.idf1 and floor.id_switches <= image.id_switches

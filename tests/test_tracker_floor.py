@@ -137,3 +137,27 @@ def test_perception_feeds_the_floor_tracker_the_odometry_at_each_frame():
     (t,) = stage.tracker.tracks
     # Seen 4 m ahead of the camera with the base at (1, 0) facing +y: at (1, 4) in odometry.
     assert t.floor_xy == pytest.approx([1.0, 4.0], abs=0.1)
+
+
+def test_a_box_across_two_people_does_not_keep_the_track_when_the_persons_own_box_comes():
+    """As on TUD-Stadtmitte (f86-93): the detector's only box on A spans A and half of B beside them; then A's
+    own box comes, and the wide one stays, less confident. The wide box puts a person 0.12 m across the view
+    from A's: two people cannot stand there, so it is weak evidence, and A's own box continues A's track
+    instead of starting a new one (fails without the crowding rule: the track follows the wide box)."""
+    tracker = floor_tracker()
+    a, b = Person(1, 6.0, 0.0, RED), Person(2, 6.0, -0.7, BLUE)     # B 0.7 m to A's right
+    tracked = []
+    for k in range(30):
+        a.x = b.x = 6.0 + 0.02 * k
+        dets, color, _, ids = view([a, b])
+        box_a, box_b = dets.boxes[ids.index(1)], dets.boxes[ids.index(2)]
+        wide = np.array([box_a[0], box_a[1], (box_a[2] + (box_b[0] + box_b[2]) / 2) / 2, box_a[3]])
+        boxes, scores, who = [wide, box_b], [0.9, 0.8], [1, 2]
+        if k >= 15:                                 # A's own box; the wide one stays, less confident
+            boxes, scores, who = [box_a, wide, box_b], [0.9, 0.7, 0.8], [1, 1, 2]
+        d = Detections(np.array(boxes), np.array(scores), truth_ids=np.array(who))
+        tracks = tracker.update(d, FrameContext(k * PERIOD_NS, color, None))
+        tracked.append({t.detection_index: t.track_id for t in tracks if t.visible and t.confirmed})
+    first = tracked[14][0]                          # A's track, on the wide box
+    assert all(frame.get(0) == first for frame in tracked[15:]), tracked[15:]
+    assert {tid for frame in tracked for tid in frame.values()} == {first, tracked[14][1]}   # no new track

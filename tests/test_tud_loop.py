@@ -4,8 +4,8 @@ the 179 real street frames; each ground-truth id is selected as its best-overlap
 What is checked is what the bench reports, not the issue's goals (named ≥ 0.8 of the ceiling frames,
 someone else ≤ 0.05 of the visible frames), which the identifier does not reach yet: the counts are
 consistent, each person is the target at their selection, and floors below the baseline measured at the
-defaults with the sequence's own camera (calib.xml; docs/tracking.md: named 0.609 of the ceiling frames,
-someone else 0.399 of the visible frames; with the robot's camera it was 0.610 and 0.360) catch a regression. The ground-truth-box figure (1.000) is tests/test_identifier_tud.py's.
+defaults with the sequence's own camera (calib.xml) and the floor tracker's crowding rule (docs/tracking.md:
+named 0.696 of the ceiling frames, someone else 0.331 of the visible frames) catch a regression. The ground-truth-box figure (1.000) is tests/test_identifier_tud.py's.
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ from bench import tud_loop
 from common.config import load_config
 from conftest import data_path
 
-FLOOR_NAMED = 0.55   # of the ceiling frames, pooled (0.609 measured)
-CEIL_WRONG = 0.45    # of the visible frames, pooled (0.399 measured)
+FLOOR_NAMED = 0.62   # of the ceiling frames, pooled (0.696 measured)
+CEIL_WRONG = 0.40    # of the visible frames, pooled (0.331 measured)
 
 
 @pytest.fixture(scope="module")

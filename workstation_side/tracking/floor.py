@@ -13,7 +13,10 @@ Per frame (one entry point, :meth:`FloorTracker.update`, with the frame's :class
    outside the floor gate never matches; without floor positions a recent track needs the image tracker's
    overlap; a track unseen for longer is given only to someone who looks like it (``reid_distance``);
 4. confident detections are assigned first, weaker ones to the tracks left (ByteTrack's two passes),
-   optimally (:func:`~workstation_side.tracking.association.assign`); confident leftovers start tracks.
+   optimally (:func:`~workstation_side.tracking.association.assign`); confident leftovers start tracks. A
+   detection that puts a person where a more confident one already does (closer across the view than two
+   people can stand, at the same distance within the noise) counts as weak: it is a box across two people
+   or a duplicate, not someone new.
 
 A confirmed track that is hidden or leaves the view coasts on the floor for ``coast_s``: its gate grows
 with the time unseen (the filter's white-acceleration noise), so when the person reappears where they
@@ -217,7 +220,9 @@ class FloorTracker:
         _FloorTrack.predict_all(self._tracks, dt)
         frame = self._measure(detections, context)
         frame.pairs = self._pair_cues(frame)
-        confident = detections.scores >= self.cfg.new_track_score
+        # A box that puts a person where a more confident one already does is weak evidence (ByteTrack's
+        # second pass only, and no new track): a box across two people, a duplicate.
+        confident = (detections.scores >= self.cfg.new_track_score) & ~self._crowded(frame)
         recent = [i for i, t in enumerate(self._tracks) if t.misses <= self.cfg.max_misses]
         coasting = [i for i, t in enumerate(self._tracks) if t.misses > self.cfg.max_misses]
         near_limit = self.cfg.continue_limit
@@ -235,6 +240,33 @@ class FloorTracker:
             self._next_id += 1
         self._tracks = [t for t in self._tracks if self._alive(t, stamp)]
         return [t.snapshot() for t in self._tracks]
+
+    def _crowded(self, frame: _FrameDetections) -> np.ndarray:
+        """(D,): detections that put a person where a more confident detection already puts someone: closer
+        across the view than two people can stand side by side (``separation_m``) and at the same distance
+        within the noise of both (the floor gate). Two people cannot be there; the less confident box shows
+        someone else's second reading (a box across two people, a duplicate), and is only weak evidence.
+        Greedy by score, as non-maximum suppression on the floor: a box already found crowded crowds no one."""
+        fl, n = frame.floor, len(frame.detections.boxes)
+        out = np.zeros(n, dtype=bool)
+        placed = np.flatnonzero(np.isfinite(fl.xy).all(axis=1))
+        if len(placed) < 2:
+            return out
+        xy, cov = fl.xy[placed] - self.geometry.mount, fl.cov[placed]
+        gap = xy[:, None, :] - xy[None, :, :]                                  # (P, P, 2)
+        s = cov[:, None] + cov[None, :]
+        a, b, d = s[..., 0, 0], s[..., 0, 1], s[..., 1, 1]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d2 = (d * gap[..., 0] ** 2 - 2 * b * gap[..., 0] * gap[..., 1] + a * gap[..., 1] ** 2) / (a * d - b * b)
+            mid = (xy[:, None, :] + xy[None, :, :]) / 2.0
+            ray = mid / np.linalg.norm(mid, axis=2, keepdims=True)
+            across = np.abs(ray[..., 0] * gap[..., 1] - ray[..., 1] * gap[..., 0])
+        scores = frame.detections.scores[placed]
+        close = (d2 <= self.cfg.gate_chi2) & (across < self.cfg.separation_m) & (scores[None, :] < scores[:, None])
+        for k in np.argsort(-scores, kind="stable"):     # most confident first; most frames have no pair at all
+            if close[k].any() and not out[placed[k]]:
+                out[placed[close[k] & ~out[placed]]] = True
+        return out
 
     @property
     def tracks(self) -> list[Track]:
