@@ -86,6 +86,18 @@ class _PairCues:
         return _PairCues(self.iou[ix], self.d2[ix], self.second[ix], self.bearing[ix], self.app[ix])
 
 
+class _FloorStates:
+    """The tracks' floor positions and covariances of one frame, stacked once for all the pair cues: ``rows``
+    (the tracks that have a floor state), ``xy`` (R, 2), ``cov`` (R, 2, 2); ``count`` tracks in all."""
+
+    def __init__(self, tracks: "list[_FloorTrack]") -> None:
+        self.count = len(tracks)
+        kalmans = [(i, t.kalman) for i, t in enumerate(tracks) if t.kalman is not None]
+        self.rows = np.array([i for i, _ in kalmans], dtype=np.intp)
+        self.xy = np.array([k.x[:2] for _, k in kalmans]).reshape(-1, 2)
+        self.cov = np.array([k.P[:2, :2] for _, k in kalmans]).reshape(-1, 2, 2)
+
+
 class _FloorTrack:
     """The tracker's mutable state of one person."""
 
@@ -345,19 +357,18 @@ class FloorTracker:
             empty = np.zeros((len(tracks), n))
             return _PairCues(empty, empty, empty.astype(bool), empty, empty)
         iou = iou_matrix(np.stack([t.box for t in tracks]), frame.detections.boxes)
-        d2, second = self._floor_d2(tracks, rows, frame)
-        return _PairCues(iou, d2, second, self._bearing_d2(tracks, rows, frame), self._appearance(tracks, rows, frame))
+        states = _FloorStates(tracks)
+        d2, second = self._floor_d2(states, rows, frame)
+        return _PairCues(iou, d2, second, self._bearing_d2(states, rows, frame), self._appearance(tracks, rows, frame))
 
-    def _bearing_d2(self, tracks: list[_FloorTrack], det_rows: np.ndarray, frame: _FrameDetections) -> np.ndarray:
+    def _bearing_d2(self, states: _FloorStates, det_rows: np.ndarray, frame: _FrameDetections) -> np.ndarray:
         """(T, D) squared Mahalanobis distances in the image column between each track's predicted position
         and each detection's box centre (1 dof); NaN without a floor state or behind the camera."""
-        out = np.full((len(tracks), len(det_rows)), np.nan)
-        rows = [i for i, t in enumerate(tracks) if t.kalman is not None]
-        if not rows or not len(det_rows):
+        out = np.full((states.count, len(det_rows)), np.nan)
+        rows, xy, cov = states.rows, states.xy, states.cov
+        if not len(rows) or not len(det_rows):
             return out
         k = self.camera.intrinsics
-        xy = np.stack([tracks[i].kalman.x[:2] for i in rows])              # type: ignore[union-attr]
-        cov = np.stack([tracks[i].kalman.P[:2, :2] for i in rows])         # type: ignore[union-attr]
         rot = frame.pose.rotation()
         local = frame.pose.to_local(xy) - self.geometry.mount
         ahead, left = local[:, 0], local[:, 1]
@@ -375,31 +386,30 @@ class FloorTracker:
         return out
 
 
-    def _floor_d2(self, tracks: list[_FloorTrack], det_rows: np.ndarray,
+    def _floor_d2(self, states: _FloorStates, det_rows: np.ndarray,
                   frame: _FrameDetections) -> tuple[np.ndarray, np.ndarray]:
         """(T, D) squared Mahalanobis distances of each detection's better-fitting reading (its floor position
         or, where that may be someone else's, its second reading), and whether the second one is taken. NaN
         where a pair has no floor distance, and where a doubtful depth (perhaps an occluder's) fits neither
         way: the floor then does not decide."""
-        d2 = self._mahalanobis(tracks, frame.xy[det_rows], frame.cov[det_rows])
+        d2 = self._mahalanobis(states, frame.xy[det_rows], frame.cov[det_rows])
         second = np.zeros(d2.shape, dtype=bool)
         alt = frame.alt_xy[det_rows]
         if np.isfinite(alt).any():
-            d2_alt = self._mahalanobis(tracks, alt, frame.alt_cov[det_rows])
+            d2_alt = self._mahalanobis(states, alt, frame.alt_cov[det_rows])
             second = np.isfinite(d2_alt) & ~(d2 <= d2_alt)
             d2 = np.where(second, d2_alt, d2)
         doubtful = frame.floor.doubtful[det_rows][None, :]
         nowhere = doubtful & ~(d2 <= self.cfg.gate_chi2)
         return np.where(nowhere, np.nan, d2), second & ~nowhere
 
-    def _mahalanobis(self, tracks: list[_FloorTrack], xy: np.ndarray, cov: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def _mahalanobis(states: _FloorStates, xy: np.ndarray, cov: np.ndarray) -> np.ndarray:
         """(T, D) squared Mahalanobis distances; NaN where the track or the detection has no floor position."""
-        out = np.full((len(tracks), len(xy)), np.nan)
-        rows = [i for i, t in enumerate(tracks) if t.kalman is not None]
-        if not rows or not len(xy):
+        out = np.full((states.count, len(xy)), np.nan)
+        rows, txy, tcov = states.rows, states.xy, states.cov
+        if not len(rows) or not len(xy):
             return out
-        txy = np.stack([tracks[i].kalman.x[:2] for i in rows])        # type: ignore[union-attr]
-        tcov = np.stack([tracks[i].kalman.P[:2, :2] for i in rows])   # type: ignore[union-attr]
         gap = xy[None, :, :] - txy[:, None, :]                        # (T', D, 2)
         s = tcov[:, None] + cov[None, :]                              # (T', D, 2, 2)
         a, b, d = s[..., 0, 0], s[..., 0, 1], s[..., 1, 1]
