@@ -107,3 +107,18 @@ def test_a_running_descriptor_blends_only_the_regions_it_saw():
     assert not legs_hidden.valid[2]
     other = seen.blend(legs_hidden, 0.5)
     assert np.allclose(other.hist[2], seen.hist[2]) and other.valid.all()
+
+
+def test_running_descriptors_blend_in_one_pass_as_each_alone():
+    rng = np.random.default_rng(3)
+    parts, bins, n = 3, 8, 6
+    hist = rng.random((2, n, parts, bins))
+    valid = rng.random((2, n, parts)) < 0.6
+    valid[0, 0] = False                                  # a running one that has seen nothing yet
+    olds = Descriptors(hist[0], valid[0], rng.random(n) + 1.0, valid[0].astype(float))
+    news = Descriptors(hist[1], valid[1], rng.random(n) + 1.0, valid[1].astype(float))
+    batched = olds.blend(news, 0.3)
+    for k in range(n):
+        alone = olds[k].blend(news[k], 0.3)
+        assert np.array_equal(batched[k].hist, alone.hist) and np.array_equal(batched[k].valid, alone.valid)
+        assert batched[k].height_m == alone.height_m == olds.height_m[k]

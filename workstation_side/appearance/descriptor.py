@@ -62,6 +62,16 @@ class Descriptors:
     def empty(cls, parts: int, bins: int) -> "Descriptors":
         return cls(np.zeros((0, parts, bins)), np.zeros((0, parts), dtype=bool), np.zeros(0), np.zeros((0, parts)))
 
+    def blend(self, new: "Descriptors", rate: float) -> list[Descriptor]:
+        """Each running descriptor ``self[k]`` blended with ``new[k]`` (:meth:`Descriptor.blend`, the same numbers to
+        the bit), for all of them in one pass."""
+        take = new.valid & ~self.valid
+        mix = new.valid & self.valid
+        hist = np.where(take[..., None], new.hist,
+                        np.where(mix[..., None], (1.0 - rate) * self.hist + rate * new.hist, self.hist))
+        valid = self.valid | new.valid
+        return [Descriptor(hist[k], valid[k], float(self.height_m[k])) for k in range(len(valid))]
+
     @classmethod
     def stack(cls, items: list[Descriptor]) -> "Descriptors":
         """Single descriptors (e.g. the tracks' running ones) as one array set."""

@@ -142,11 +142,22 @@ class _FloorTrack:
             FloorKalman.update_all([tracks[k].kalman for k in on_floor],  # type: ignore[misc]
                                    np.stack([positions[k][0] for k in on_floor]),
                                    np.stack([positions[k][1] for k in on_floor]))
-        for t, row, (xy, cov) in zip(tracks, rows, positions):
-            t._took(frame, row, stamp_ns, xy, cov)
+        blended: list[Descriptor | None] = [None] * len(tracks)
+        known = [k for k, t in enumerate(tracks) if t.descriptor is not None]
+        if frame.descriptors is not None and known:          # the running descriptors, in one pass
+            d = frame.descriptors
+            mine = np.array([rows[k] for k in known], dtype=np.intp)
+            news = Descriptors(d.hist[mine], d.valid[mine], d.height_m[mine], d.coverage[mine])
+            olds = Descriptors.stack([tracks[k].descriptor for k in known])  # type: ignore[misc]
+            for k, b in zip(known, olds.blend(news, tracks[0].rate)):
+                blended[k] = b
+        for t, row, (xy, cov), b in zip(tracks, rows, positions, blended):
+            t._took(frame, row, stamp_ns, xy, cov, b)
 
-    def _took(self, frame: _FrameDetections, row: int, stamp_ns: int, xy: np.ndarray, cov: np.ndarray) -> None:
-        """The bookkeeping of a take whose filters :meth:`take_all` has updated."""
+    def _took(self, frame: _FrameDetections, row: int, stamp_ns: int, xy: np.ndarray, cov: np.ndarray,
+              blended: Descriptor | None) -> None:
+        """The bookkeeping of a take whose filters (and running descriptor: ``blended``) :meth:`take_all` has
+        updated."""
         d = frame.detections
         self.box = d.boxes[row].copy()
         if self.misses > self.cfg.max_misses:        # its box velocity is stale: start the box afresh
@@ -160,10 +171,10 @@ class _FloorTrack:
         self.detection_index = row
         self.last_seen_ns = stamp_ns
         self.confirmed = self.confirmed or self.hits >= self.cfg.min_hits
-        self._observe(frame, row, xy, cov)
+        self._observe(frame, row, xy, cov, blended)
 
     def _observe(self, frame: _FrameDetections, row: int, xy: np.ndarray | None = None,
-                 cov: np.ndarray | None = None) -> None:
+                 cov: np.ndarray | None = None, blended: Descriptor | None = None) -> None:
         if xy is None or cov is None:          # a new track: a doubtful depth (perhaps an occluder's) is not used
             doubtful = bool(frame.floor.doubtful[row])
             xy = frame.alt_xy[row] if doubtful else frame.xy[row]
@@ -179,7 +190,8 @@ class _FloorTrack:
             self.heights.append(h)
             self.height_m = statistics.median(self.heights)
         if new is not None:
-            self.descriptor = new if self.descriptor is None else self.descriptor.blend(new, self.rate)
+            self.descriptor = new if self.descriptor is None else (
+                blended if blended is not None else self.descriptor.blend(new, self.rate))
             self.descriptor = self.descriptor.with_height(self.height_m)
 
     def miss(self) -> None:
