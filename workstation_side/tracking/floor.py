@@ -13,7 +13,10 @@ Per frame (one entry point, :meth:`FloorTracker.update`, with the frame's :class
    outside the floor gate never matches; without floor positions a recent track needs the image tracker's
    overlap; a track unseen for longer is given only to someone who looks like it (``reid_distance``);
 4. confident detections are assigned first, weaker ones to the tracks left (ByteTrack's two passes),
-   optimally (:func:`~workstation_side.tracking.association.assign`); confident leftovers start tracks.
+   optimally (:func:`~workstation_side.tracking.association.assign`); confident leftovers start tracks. A
+   detection that puts a person where a more confident one already does (closer across the view than two
+   people can stand, at the same distance within the noise) counts as weak: it is a box across two people
+   or a duplicate, not someone new.
 
 A confirmed track that is hidden or leaves the view coasts on the floor for ``coast_s``: its gate grows
 with the time unseen (the filter's white-acceleration noise), so when the person reappears where they
@@ -64,6 +67,35 @@ class _FrameDetections:
         self.xy, self.cov = pose.to_world(floor.xy, floor.cov)      # odometry frame
         self.alt_xy, self.alt_cov = pose.to_world(floor.alt_xy, floor.alt_cov)   # the second readings
         self.descriptors = descriptors
+        self.pairs: _PairCues | None = None   # every track × every detection, once the tracks have predicted
+
+
+class _PairCues:
+    """What association needs of every (track, detection) pair of a frame, computed once, after the tracks
+    have predicted and before any takes a detection (a track takes at most one per frame, so its row holds
+    for every stage): overlap with the predicted box, the floor distance of the better-fitting reading and
+    whether that is the second one, the bearing distance, and the appearance distance. (T, D) each."""
+
+    def __init__(self, iou: np.ndarray, d2: np.ndarray, second: np.ndarray, bearing: np.ndarray,
+                 app: np.ndarray) -> None:
+        self.iou, self.d2, self.second, self.bearing, self.app = iou, d2, second, bearing, app
+
+    def of(self, track_rows: list[int], det_rows: np.ndarray) -> "_PairCues":
+        """The sub-matrices of these tracks and detections."""
+        ix = np.ix_(np.asarray(track_rows, dtype=np.intp), np.asarray(det_rows, dtype=np.intp))
+        return _PairCues(self.iou[ix], self.d2[ix], self.second[ix], self.bearing[ix], self.app[ix])
+
+
+class _FloorStates:
+    """The tracks' floor positions and covariances of one frame, stacked once for all the pair cues: ``rows``
+    (the tracks that have a floor state), ``xy`` (R, 2), ``cov`` (R, 2, 2); ``count`` tracks in all."""
+
+    def __init__(self, tracks: "list[_FloorTrack]") -> None:
+        self.count = len(tracks)
+        kalmans = [(i, t.kalman) for i, t in enumerate(tracks) if t.kalman is not None]
+        self.rows = np.array([i for i, _ in kalmans], dtype=np.intp)
+        self.xy = np.array([k.x[:2] for _, k in kalmans]).reshape(-1, 2)
+        self.cov = np.array([k.P[:2, :2] for _, k in kalmans]).reshape(-1, 2, 2)
 
 
 class _FloorTrack:
@@ -88,20 +120,48 @@ class _FloorTrack:
         self.height_m = float("nan")          # the median of ``heights``, kept as they come
         self._observe(frame, row)
 
-    def predict(self, dt: float) -> None:
-        self.age += 1
-        self.box_kalman.predict()
-        self.box = self.box_kalman.box
-        if self.kalman is not None:
-            self.kalman.predict(dt)
+    @staticmethod
+    def predict_all(tracks: "list[_FloorTrack]", dt: float) -> None:
+        """Every track one frame on (its box) and ``dt`` seconds on (its floor state), in one pass each."""
+        boxes = BoxKalman.predict_all([t.box_kalman for t in tracks])
+        FloorKalman.predict_all([t.kalman for t in tracks if t.kalman is not None], dt)
+        for t, box in zip(tracks, boxes):
+            t.age += 1
+            t.box = box
 
-    def take(self, frame: _FrameDetections, row: int, stamp_ns: int, xy: np.ndarray, cov: np.ndarray) -> None:
+    @staticmethod
+    def take_all(tracks: "list[_FloorTrack]", frame: _FrameDetections, rows: list[int], stamp_ns: int,
+                 positions: list[tuple[np.ndarray, np.ndarray]]) -> None:
+        """Track ``tracks[k]`` takes detection ``rows[k]`` at floor reading ``positions[k]`` (xy, cov): the box
+        and floor filters of all of them in one batched update each, then each one's own bookkeeping."""
+        boxes = frame.detections.boxes
+        fresh = [k for k, t in enumerate(tracks) if t.misses <= t.cfg.max_misses]   # the others start afresh
+        BoxKalman.update_all([tracks[k].box_kalman for k in fresh], boxes[[rows[k] for k in fresh]])
+        on_floor = [k for k, t in enumerate(tracks) if t.kalman is not None and np.isfinite(positions[k][0]).all()]
+        if on_floor:
+            FloorKalman.update_all([tracks[k].kalman for k in on_floor],  # type: ignore[misc]
+                                   np.stack([positions[k][0] for k in on_floor]),
+                                   np.stack([positions[k][1] for k in on_floor]))
+        blended: list[Descriptor | None] = [None] * len(tracks)
+        known = [k for k, t in enumerate(tracks) if t.descriptor is not None]
+        if frame.descriptors is not None and known:          # the running descriptors, in one pass
+            d = frame.descriptors
+            mine = np.array([rows[k] for k in known], dtype=np.intp)
+            news = Descriptors(d.hist[mine], d.valid[mine], d.height_m[mine], d.coverage[mine])
+            olds = Descriptors.stack([tracks[k].descriptor for k in known])  # type: ignore[misc]
+            for k, b in zip(known, olds.blend(news, tracks[0].rate)):
+                blended[k] = b
+        for t, row, (xy, cov), b in zip(tracks, rows, positions, blended):
+            t._took(frame, row, stamp_ns, xy, cov, b)
+
+    def _took(self, frame: _FrameDetections, row: int, stamp_ns: int, xy: np.ndarray, cov: np.ndarray,
+              blended: Descriptor | None) -> None:
+        """The bookkeeping of a take whose filters (and running descriptor: ``blended``) :meth:`take_all` has
+        updated."""
         d = frame.detections
         self.box = d.boxes[row].copy()
         if self.misses > self.cfg.max_misses:        # its box velocity is stale: start the box afresh
             self.box_kalman = BoxKalman(self.box, self.box_noise)
-        else:
-            self.box_kalman.update(self.box)
         self.score = float(d.scores[row])
         truth_id = _truth(d.truth_ids, row)
         if truth_id is not None:
@@ -111,21 +171,18 @@ class _FloorTrack:
         self.detection_index = row
         self.last_seen_ns = stamp_ns
         self.confirmed = self.confirmed or self.hits >= self.cfg.min_hits
-        self._observe(frame, row, xy, cov)
+        self._observe(frame, row, xy, cov, blended)
 
     def _observe(self, frame: _FrameDetections, row: int, xy: np.ndarray | None = None,
-                 cov: np.ndarray | None = None) -> None:
+                 cov: np.ndarray | None = None, blended: Descriptor | None = None) -> None:
         if xy is None or cov is None:          # a new track: a doubtful depth (perhaps an occluder's) is not used
             doubtful = bool(frame.floor.doubtful[row])
             xy = frame.alt_xy[row] if doubtful else frame.xy[row]
             cov = frame.alt_cov[row] if doubtful else frame.cov[row]
-        if np.isfinite(xy).all():
-            if self.kalman is None:
-                c = self.cfg
-                self.kalman = FloorKalman(xy, cov, accel_sigma=c.accel_sigma, speed_sigma=c.initial_speed_sigma,
-                                          max_speed=c.max_speed)
-            else:
-                self.kalman.update(xy, cov)
+        if self.kalman is None and np.isfinite(xy).all():   # a filter that exists took xy in take_all
+            c = self.cfg
+            self.kalman = FloorKalman(xy, cov, accel_sigma=c.accel_sigma, speed_sigma=c.initial_speed_sigma,
+                                      max_speed=c.max_speed)
         new = frame.descriptors[row] if frame.descriptors is not None else None
         head_clear = new is None or bool(new.valid[0])     # the head region not hidden by a nearer person
         h = float(frame.floor.height_m[row])
@@ -133,7 +190,8 @@ class _FloorTrack:
             self.heights.append(h)
             self.height_m = statistics.median(self.heights)
         if new is not None:
-            self.descriptor = new if self.descriptor is None else self.descriptor.blend(new, self.rate)
+            self.descriptor = new if self.descriptor is None else (
+                blended if blended is not None else self.descriptor.blend(new, self.rate))
             self.descriptor = self.descriptor.with_height(self.height_m)
 
     def miss(self) -> None:
@@ -183,10 +241,12 @@ class FloorTracker:
         stamp = self._stamp(context)
         dt = 0.0 if self._last_ns is None else max(stamp - self._last_ns, 0) / 1e9
         self._last_ns = stamp
-        for t in self._tracks:
-            t.predict(dt)
+        _FloorTrack.predict_all(self._tracks, dt)
         frame = self._measure(detections, context)
-        confident = detections.scores >= self.cfg.new_track_score
+        frame.pairs = self._pair_cues(frame)
+        # A box that puts a person where a more confident one already does is weak evidence (ByteTrack's
+        # second pass only, and no new track): a box across two people, a duplicate.
+        confident = (detections.scores >= self.cfg.new_track_score) & ~self._crowded(frame)
         recent = [i for i, t in enumerate(self._tracks) if t.misses <= self.cfg.max_misses]
         coasting = [i for i, t in enumerate(self._tracks) if t.misses > self.cfg.max_misses]
         near_limit = self.cfg.continue_limit
@@ -204,6 +264,33 @@ class FloorTracker:
             self._next_id += 1
         self._tracks = [t for t in self._tracks if self._alive(t, stamp)]
         return [t.snapshot() for t in self._tracks]
+
+    def _crowded(self, frame: _FrameDetections) -> np.ndarray:
+        """(D,): detections that put a person where a more confident detection already puts someone: closer
+        across the view than two people can stand side by side (``separation_m``) and at the same distance
+        within the noise of both (the floor gate). Two people cannot be there; the less confident box shows
+        someone else's second reading (a box across two people, a duplicate), and is only weak evidence.
+        Greedy by score, as non-maximum suppression on the floor: a box already found crowded crowds no one."""
+        fl, n = frame.floor, len(frame.detections.boxes)
+        out = np.zeros(n, dtype=bool)
+        placed = np.flatnonzero(np.isfinite(fl.xy).all(axis=1))
+        if len(placed) < 2:
+            return out
+        xy, cov = fl.xy[placed] - self.geometry.mount, fl.cov[placed]
+        gap = xy[:, None, :] - xy[None, :, :]                                  # (P, P, 2)
+        s = cov[:, None] + cov[None, :]
+        a, b, d = s[..., 0, 0], s[..., 0, 1], s[..., 1, 1]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d2 = (d * gap[..., 0] ** 2 - 2 * b * gap[..., 0] * gap[..., 1] + a * gap[..., 1] ** 2) / (a * d - b * b)
+            mid = (xy[:, None, :] + xy[None, :, :]) / 2.0
+            ray = mid / np.linalg.norm(mid, axis=2, keepdims=True)
+            across = np.abs(ray[..., 0] * gap[..., 1] - ray[..., 1] * gap[..., 0])
+        scores = frame.detections.scores[placed]
+        close = (d2 <= self.cfg.gate_chi2) & (across < self.cfg.separation_m) & (scores[None, :] < scores[:, None])
+        for k in np.argsort(-scores, kind="stable"):     # most confident first; most frames have no pair at all
+            if close[k].any() and not out[placed[k]]:
+                out[placed[close[k] & ~out[placed]]] = True
+        return out
 
     @property
     def tracks(self) -> list[Track]:
@@ -237,10 +324,8 @@ class FloorTracker:
         appearance distance where both are described; inf outside the image gate (``min_iou``) or the
         floor gate."""
         c = self.cfg
-        tracks = [self._tracks[i] for i in track_rows]
-        iou = iou_matrix(np.stack([t.box for t in tracks]), frame.detections.boxes[det_rows])
-        d2 = self._floor_d2(tracks, det_rows, frame)[0]
-        app = self._appearance(tracks, det_rows, frame)
+        pairs = self._pairs(frame).of(track_rows, det_rows)
+        iou, d2, app = pairs.iou, pairs.d2, pairs.app
         looks = np.isfinite(app)
         total = c.overlap_weight * (1.0 - iou) + np.where(looks, c.appearance_weight * np.nan_to_num(app), 0.0)
         cost = total / (c.overlap_weight + np.where(looks, c.appearance_weight, 0.0))
@@ -256,12 +341,13 @@ class FloorTracker:
         unseen for ``max_misses`` frames) for someone who does not look like it (``reid_distance``)."""
         c = self.cfg
         tracks = [self._tracks[i] for i in track_rows]
-        d2 = self._floor_d2(tracks, det_rows, frame)[0]
+        pairs = self._pairs(frame).of(track_rows, det_rows)
+        d2 = pairs.d2
         # A detection with no floor position still has a bearing: its box's column.
-        bearing = self._bearing_d2(tracks, det_rows, frame)
+        bearing = pairs.bearing
         no_floor = ~np.isfinite(frame.xy[det_rows]).all(axis=1)[None, :] | (np.isnan(d2) & frame.floor.doubtful[det_rows][None, :])
         gated = np.where(no_floor, bearing / self._bearing_gate, np.nan_to_num(d2, nan=np.inf) / c.gate_chi2)
-        app = self._appearance(tracks, det_rows, frame)
+        app = pairs.app
         looks = np.isfinite(app)
         stale = np.array([t.misses > c.max_misses for t in tracks])[:, None]
         total = c.floor_weight * np.minimum(np.nan_to_num(gated, nan=np.inf), 1.0) \
@@ -270,16 +356,31 @@ class FloorTracker:
         allowed = (gated <= 1.0) & (~stale | ~looks | (app < c.reid_distance)) & ~(stale & no_floor)
         return np.where(allowed, cost, np.inf)
 
-    def _bearing_d2(self, tracks: list[_FloorTrack], det_rows: np.ndarray, frame: _FrameDetections) -> np.ndarray:
+    def _pairs(self, frame: _FrameDetections) -> _PairCues:
+        if frame.pairs is None:                # a cost asked for outside update(): as of the tracks' state now
+            frame.pairs = self._pair_cues(frame)
+        return frame.pairs
+
+    def _pair_cues(self, frame: _FrameDetections) -> _PairCues:
+        """Every track × every detection of the frame, in one pass each."""
+        tracks, n = self._tracks, len(frame.detections.boxes)
+        rows = np.arange(n, dtype=np.intp)
+        if not tracks or not n:
+            empty = np.zeros((len(tracks), n))
+            return _PairCues(empty, empty, empty.astype(bool), empty, empty)
+        iou = iou_matrix(np.stack([t.box for t in tracks]), frame.detections.boxes)
+        states = _FloorStates(tracks)
+        d2, second = self._floor_d2(states, rows, frame)
+        return _PairCues(iou, d2, second, self._bearing_d2(states, rows, frame), self._appearance(tracks, rows, frame))
+
+    def _bearing_d2(self, states: _FloorStates, det_rows: np.ndarray, frame: _FrameDetections) -> np.ndarray:
         """(T, D) squared Mahalanobis distances in the image column between each track's predicted position
         and each detection's box centre (1 dof); NaN without a floor state or behind the camera."""
-        out = np.full((len(tracks), len(det_rows)), np.nan)
-        rows = [i for i, t in enumerate(tracks) if t.kalman is not None]
-        if not rows or not len(det_rows):
+        out = np.full((states.count, len(det_rows)), np.nan)
+        rows, xy, cov = states.rows, states.xy, states.cov
+        if not len(rows) or not len(det_rows):
             return out
         k = self.camera.intrinsics
-        xy = np.stack([tracks[i].kalman.x[:2] for i in rows])              # type: ignore[union-attr]
-        cov = np.stack([tracks[i].kalman.P[:2, :2] for i in rows])         # type: ignore[union-attr]
         rot = frame.pose.rotation()
         local = frame.pose.to_local(xy) - self.geometry.mount
         ahead, left = local[:, 0], local[:, 1]
@@ -297,31 +398,30 @@ class FloorTracker:
         return out
 
 
-    def _floor_d2(self, tracks: list[_FloorTrack], det_rows: np.ndarray,
+    def _floor_d2(self, states: _FloorStates, det_rows: np.ndarray,
                   frame: _FrameDetections) -> tuple[np.ndarray, np.ndarray]:
         """(T, D) squared Mahalanobis distances of each detection's better-fitting reading (its floor position
         or, where that may be someone else's, its second reading), and whether the second one is taken. NaN
         where a pair has no floor distance, and where a doubtful depth (perhaps an occluder's) fits neither
         way: the floor then does not decide."""
-        d2 = self._mahalanobis(tracks, frame.xy[det_rows], frame.cov[det_rows])
+        d2 = self._mahalanobis(states, frame.xy[det_rows], frame.cov[det_rows])
         second = np.zeros(d2.shape, dtype=bool)
         alt = frame.alt_xy[det_rows]
         if np.isfinite(alt).any():
-            d2_alt = self._mahalanobis(tracks, alt, frame.alt_cov[det_rows])
+            d2_alt = self._mahalanobis(states, alt, frame.alt_cov[det_rows])
             second = np.isfinite(d2_alt) & ~(d2 <= d2_alt)
             d2 = np.where(second, d2_alt, d2)
         doubtful = frame.floor.doubtful[det_rows][None, :]
         nowhere = doubtful & ~(d2 <= self.cfg.gate_chi2)
         return np.where(nowhere, np.nan, d2), second & ~nowhere
 
-    def _mahalanobis(self, tracks: list[_FloorTrack], xy: np.ndarray, cov: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def _mahalanobis(states: _FloorStates, xy: np.ndarray, cov: np.ndarray) -> np.ndarray:
         """(T, D) squared Mahalanobis distances; NaN where the track or the detection has no floor position."""
-        out = np.full((len(tracks), len(xy)), np.nan)
-        rows = [i for i, t in enumerate(tracks) if t.kalman is not None]
-        if not rows or not len(xy):
+        out = np.full((states.count, len(xy)), np.nan)
+        rows, txy, tcov = states.rows, states.xy, states.cov
+        if not len(rows) or not len(xy):
             return out
-        txy = np.stack([tracks[i].kalman.x[:2] for i in rows])        # type: ignore[union-attr]
-        tcov = np.stack([tracks[i].kalman.P[:2, :2] for i in rows])   # type: ignore[union-attr]
         gap = xy[None, :, :] - txy[:, None, :]                        # (T', D, 2)
         s = tcov[:, None] + cov[None, :]                              # (T', D, 2, 2)
         a, b, d = s[..., 0, 0], s[..., 0, 1], s[..., 1, 1]
@@ -352,10 +452,13 @@ class FloorTracker:
         if len(pairs):
             matched = [self._tracks[track_rows[r]] for r, _ in pairs]
             rows = np.array([det_rows[col] for _, col in pairs], dtype=np.intp)
-            d2, second = self._floor_d2(matched, rows, frame)       # each pair: the diagonal (before any take)
-            for k, (t, row) in enumerate(zip(matched, rows.tolist())):
-                xy, cov = self._position_for(t, frame, row, float(d2[k, k]), bool(second[k, k]))
-                t.take(frame, row, stamp, xy, cov)
+            cues = self._pairs(frame)                               # as before any take
+            t_rows = np.array([track_rows[r] for r, _ in pairs], dtype=np.intp)
+            d2, second = cues.d2[t_rows, rows], cues.second[t_rows, rows]
+            taken = rows.tolist()
+            positions = [self._position_for(t, frame, row, float(d2[k]), bool(second[k]))
+                         for k, (t, row) in enumerate(zip(matched, taken))]
+            _FloorTrack.take_all(matched, frame, taken, stamp, positions)
         return [track_rows[r] for r in lone_tracks], det_rows[lone_dets]
 
     def _position_for(self, t: _FloorTrack, frame: _FrameDetections, row: int, d2: float,
