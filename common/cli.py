@@ -116,7 +116,21 @@ def run_command(cmd: Command, argv: Sequence[str] | None = None, *, prog: str | 
     return _invoke(cmd, args)
 
 
+def take_ctrl_c() -> None:
+    """Make SIGINT raise KeyboardInterrupt in this process, whatever it inherited.
+
+    Python installs that handler at start-up only if SIGINT is at its default; a process started from a
+    script's background job (``cmd &`` without job control: POSIX starts it with SIGINT ignored), or by a
+    parent that ignores SIGINT, inherits SIG_IGN, and a command that has not yet installed its own handler
+    (``heeler drive`` waiting for the robot) would then ignore Ctrl-C for good. Every heeler command promises to
+    stop on SIGINT (its loops install handlers of their own, :func:`wait_for_shutdown`), so the promise holds
+    from the first line on."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def _invoke(cmd: Command, args: argparse.Namespace) -> int:
+    take_ctrl_c()
     setup_logging(args.verbose, args.quiet)
     try:
         return int(cmd.run(args) or 0)

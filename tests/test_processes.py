@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from common import keys
 from common import messages as m
 from common.codecs import ImageCodec
 from common.config import load_config
-from tests.conftest import DATA, endpoint_overrides, free_port, heeler, wait_until
+from tests.conftest import DATA, REPO, endpoint_overrides, free_port, heeler, wait_until
 from tests.network_util import Probe
 
 N_FRAMES = 12
@@ -162,10 +163,21 @@ def _no_robot() -> list[str]:
     return ["--set", f'zenoh.workstation.connect=["tcp/127.0.0.1:{free_port()}"]']
 
 
+def _heeler_with_sigint_ignored(*args: str) -> subprocess.Popen:
+    """``heeler ARGS`` started as a script's background job is (``cmd &`` without job control): with SIGINT
+    ignored, which the exec keeps (and a test run started that way passes on to every process it starts)."""
+    shim = ("import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+            "os.execv(sys.executable, [sys.executable, '-m', 'common.cli', *sys.argv[1:]])")
+    return subprocess.Popen([sys.executable, "-c", shim, *args], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
 def test_drive_with_no_robot_says_it_is_waiting_every_5_s_and_stops_on_ctrl_c() -> None:
+    """Even started with SIGINT ignored (common.cli.take_ctrl_c): Python would then never raise
+    KeyboardInterrupt, and the wait for the robot, before any handler of the command's own, would ignore it."""
     from tests.network_util import OutputDrain
 
-    proc = heeler("drive", "0.1", "0", "--for", "1", *_no_robot())
+    proc = _heeler_with_sigint_ignored("drive", "0.1", "0", "--for", "1", *_no_robot())
     out = OutputDrain(proc)
     try:
         assert wait_until(lambda: out.matching("connecting to the robot at tcp/127.0.0.1:", "(Ctrl-C stops)"), 30), \
