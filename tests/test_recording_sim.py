@@ -33,7 +33,15 @@ from tests.conftest import REPO, endpoint_overrides, free_port, heeler, wait_unt
 from tests.recording_util import to_plain
 
 ROBOT_KEYS = ("camera/**", "scan", "odom", "sim/truth")  # what the robot publishes; the rest is the workstation's
-RECORD_S = 4.0  # at 5 fps (a loaded machine must not make the live workstation skip a frame)
+# The live run lasts until its workstation has judged LIVE_FRAMES frames (about 4 s at 5 fps on an idle
+# machine; a loaded machine must not make the live workstation skip a frame) and tracked its target on
+# TRACKED_FRAMES of them: progress by work done. The world's clock starts once the workstation is alive and
+# the world runs slower while it judges late (sim.wait_for_workstation_s, sim.pace_lag_s: docs/sim.md, paced),
+# so a loaded machine sees the same scene as an idle one, not a target that walked off while it warmed up.
+LIVE_FRAMES = 20
+TRACKED_FRAMES = 8
+LIVE_TIMEOUT_S = 120.0  # wall seconds for those frames: only a broken pipeline takes this long
+PACE_LAG_S = 0.25  # a frame (at 5 fps) and 50 ms
 MIN_COMPARED_ROWS = 8  # the live TargetStates a replay is compared with, at least (else the test skips)
 # The workstation follows (the simulator's truth as detector, auto-selection), so the TargetStates it
 # publishes live and in lockstep replay carry real decisions: selection, tracks, boxes, distances.
@@ -69,6 +77,11 @@ class _Probe:
                 self.raw.setdefault(info.key, []).append(payload)
         self.wire.subscribe_raw("robot1/**", on)
 
+    def received(self, key: str) -> list[bytes]:
+        """The payloads received on ``key`` so far (a copy)."""
+        with self._lock:
+            return list(self.raw.get(key, ()))
+
     def watch(self, *roles: str) -> None:
         for role in roles:
             self.wire.watch_alive(role, lambda _k, up, role=role: self.alive.add(role) if up else None)
@@ -81,6 +94,21 @@ class _Probe:
         self.wire.close()
 
 
+class _LiveVerdicts:
+    """The live workstation's progress: the TargetStates (one per judged frame) the probe received."""
+
+    def __init__(self, probe: _Probe, namespace: str) -> None:
+        self._probe = probe
+        self._key = namespace + "/" + keys.TARGET.name
+        self.frames = self.tracked = 0
+
+    def enough(self) -> bool:
+        states = [m.decode(p, m.TARGET_STATE) for p in self._probe.received(self._key)]
+        self.frames = len(states)
+        self.tracked = sum(s.state == s.TRACKING for s in states)
+        return self.frames >= LIVE_FRAMES and self.tracked >= TRACKED_FRAMES
+
+
 @pytest.fixture(scope="module")
 def sim_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("recording_sim")
@@ -88,22 +116,24 @@ def sim_run(tmp_path_factory):
     ep = endpoint_overrides(port)
     cfg = load_config(None, overrides=[s for s in ep if s != "--set"])
     bag = tmp / "run"
-    sim = heeler("sim", "--scenario", "corridor_blue", "--seed", "3", "--set", "camera.fps=5", *ep)
+    sim = heeler("sim", "--scenario", "corridor_blue", "--seed", "3", "--set", "camera.fps=5",
+                 "--set", f"sim.wait_for_workstation_s={LIVE_TIMEOUT_S:g}", "--set", f"sim.pace_lag_s={PACE_LAG_S}", *ep)
     procs = [sim]
     probe = None
     try:
         probe = _Probe(cfg)
         probe.record_raw()
-        probe.watch("recorder", "workstation")
-        color_key = cfg.robot.namespace + "/" + keys.COLOR.name
-        assert wait_until(lambda: probe.raw.get(color_key), timeout_s=30.0), "the simulator did not come up"
+        probe.watch("robot", "recorder", "workstation")
+        assert wait_until(lambda: "robot" in probe.alive, timeout_s=60.0), "the simulator did not come up"
         recorder = heeler("record", "-o", str(bag), *ep)
         procs.append(recorder)
-        assert wait_until(lambda: "recorder" in probe.alive, timeout_s=30.0), "the recorder did not come up"
+        assert wait_until(lambda: "recorder" in probe.alive, timeout_s=60.0), "the recorder did not come up"
         live = heeler("workstation", *FOLLOW, *ep)  # after the recorder: the bag holds every frame the live run saw
         procs.append(live)
-        assert wait_until(lambda: "workstation" in probe.alive, timeout_s=30.0)
-        time.sleep(RECORD_S)
+        assert wait_until(lambda: "workstation" in probe.alive, timeout_s=60.0), "the workstation did not come up"
+        judged = _LiveVerdicts(probe, cfg.robot.namespace)
+        assert wait_until(judged.enough, timeout_s=LIVE_TIMEOUT_S, interval_s=0.1), \
+            f"the live workstation judged {judged.frames} frames, tracked on {judged.tracked}"
         _stop(live)
         time.sleep(0.3)  # the recorder takes the live run's last outputs
         rec_rc, rec_out, rec_err = _stop(recorder)
@@ -308,19 +338,21 @@ def test_lockstep_replay_gives_the_live_target_state_sequence_every_time(sim_run
     first_stamp, last_stamp = live_rows[0][0], live_rows[-1][0]
     colors = [header_stamp_ns(x.data) for x in bag.messages() if x.topic == keys.COLOR.ros_name("robot1")]
     in_range = [s for s in colors if first_stamp <= s <= last_stamp]
+    # The recorder is a best-effort subscriber like the workstation: an image it lost (or one lost on the way
+    # to both) is a frame the replay cannot pair, after which the replay's tracker has seen other frames.
+    # Compare up to the first such frame.
+    depths = {header_stamp_ns(x.data) for x in bag.messages() if x.topic == keys.DEPTH.ros_name("robot1")}
+    truths = {header_stamp_ns(x.data) for x in bag.messages() if x.topic == keys.SIM_TRUTH.ros_name("robot1")}
+    unpaired = [s for s in in_range if s not in depths or s not in truths]
+    if unpaired:
+        in_range = [s for s in in_range if s < unpaired[0]]
+        live_rows = [r for r in live_rows if r[0] < unpaired[0]]
+        last_stamp = live_rows[-1][0] if live_rows else last_stamp
     missed = sorted(set(in_range) - {r[0] for r in live_rows})
     if missed:  # the comparison needs a live run that decided on every frame (seen on CI once in a while)
         pytest.skip(f"the live workstation decided on no TargetState for {len(missed)} of {len(in_range)} frames "
                     "(latest-only images on a busy host): nothing to compare the replay with")
     assert [r[0] for r in live_rows] == in_range
-    # The recorder is a best-effort subscriber like the workstation: an image it lost is a frame the replay
-    # cannot pair, after which the replay's tracker has seen other frames. Compare up to the first such frame.
-    depths = {header_stamp_ns(x.data) for x in bag.messages() if x.topic == keys.DEPTH.ros_name("robot1")}
-    truths = {header_stamp_ns(x.data) for x in bag.messages() if x.topic == keys.SIM_TRUTH.ros_name("robot1")}
-    unpaired = [r[0] for r in live_rows if r[0] not in depths or r[0] not in truths]
-    if unpaired:
-        live_rows = [r for r in live_rows if r[0] < unpaired[0]]
-        last_stamp = live_rows[-1][0] if live_rows else last_stamp
     if unpaired and (len(live_rows) < MIN_COMPARED_ROWS or not any(r[2] == live[0].TRACKING for r in live_rows)):
         pytest.skip(f"the recording lost the depth image or the truth of frame {len(live_rows) + 1} of the live "
                     "run: too few frames before it to compare the replay with")
