@@ -193,10 +193,10 @@ def test_at_the_last_sighting_it_goes_on_where_the_target_walked_then_turns_the_
     c.hold(target(math.nan, state="lost"), C.coast_walking_s + C.search_delay_s + 0.1)  # past following its walk
     assert c.ctl.state.name == "searching"
     # The robot has reached where the target was last seen, facing the way it walked; nobody there: on the way
-    # it was walking (out of a door, round a corner, the wall hides it), 2 m on.
+    # it was walking (out of a door, round a corner, the wall hides it), 2 m on, at the pace it walked (1 m/s).
     c.feed(odom(2.0, -0.5, -math.pi / 2), topic=keys.ODOM, dt=0.1)
     _, v, w = c.hold(target(math.nan, state="lost"), 0.5)
-    assert v == pytest.approx(C.search_speed, rel=0.05) and abs(w) < 0.05
+    assert v == pytest.approx(1.0, rel=0.05) and abs(w) < 0.05
     c.feed(odom(2.0, -2.6, -math.pi / 2), topic=keys.ODOM, dt=0.1)  # there, and nobody either
     _, v, w = c.hold(target(math.nan, state="lost"), 0.5)
     assert v == 0.0 and w == pytest.approx(-C.search_rate)  # it left the view on the right: turn right
@@ -256,9 +256,10 @@ def test_a_target_hidden_while_walking_is_followed_on_where_its_walk_leads_for_a
     coasting = hidden[:int(C.coast_walking_s * 30) - 3]
     assert all(state == "following" and v > 0.8 and abs(w) < 0.05 for state, v, w in coasting)
     assert hidden[-1][0] == "searching"
-    # Without it the robot searches at once: at the search speed along the trail, half the target's pace.
+    # Without it the robot searches at once: along the trail to the last sighting (at the target's pace), there to
+    # stop and look, not keeping its distance on the walk.
     stops = walk(Clock(FollowController(load_config(None, overrides=["control.coast_walking_s=0"]))), 1.0)
-    assert stops[-1][0] == "searching" and stops[-1][1] <= C.search_speed + 1e-6
+    assert stops[-1][0] == "searching"
 
 
 def test_blocked_on_its_way_to_the_last_sighting_it_turns_to_look_instead() -> None:
@@ -279,3 +280,18 @@ def test_a_target_that_stood_still_when_lost_gives_no_walking_direction() -> Non
     c.feed(odom(), topic=keys.ODOM)
     c.hold(target(2.0, 12.0), 1.0)
     assert math.isnan(c.ctl.sight(c.t).walking_to_rad)
+
+
+@pytest.mark.parametrize("walking", [1.0, 0.0])
+def test_the_trail_is_searched_at_the_pace_the_target_walked_it(walking: float) -> None:
+    """A target that walked on out of sight (through a door, round the corner) walks on: the robot goes along its
+    trail at the target's pace (here 1 m/s, twice the search speed), not creeping, or it reaches the corner
+    with the target far down the corridor; one that stood when it was lost, at the search speed."""
+    c = Clock()
+    c.feed(odom(), topic=keys.ODOM)
+    for k in range(30):  # 4 m ahead, walking away at ``walking`` m/s
+        c.feed(target(4.0 + walking * k / 30.0, 0.0))
+    while c.ctl.state.name != "searching":  # lost (the walker followed on its walk for a while first)
+        c.feed(target(math.nan, state="lost"))
+    _, v, _w = c.hold(target(math.nan, state="lost"), 0.5)  # the last sighting is ahead, along the trail
+    assert v == pytest.approx(max(C.search_speed, walking), rel=0.05)

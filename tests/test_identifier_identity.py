@@ -262,3 +262,40 @@ def test_the_target_back_in_other_light_is_named_when_nothing_refutes_it(monkeyp
     monkeypatch.setattr(IdentityRules, "acceptable", lambda self, memory, now_s: self.icfg.accept_score)
     _ident, records = run(Scene(CAMERA, [Person(TARGET, 0.0, 3.0, 1.75)]), BACK + 40, step)
     assert named(records, BACK) == set()
+
+
+def test_a_candidate_less_like_the_target_than_someone_known_to_be_someone_else_is_not_named():
+    """A twin walks beside the target (a companion: someone else, however alike). The target is hidden; a look-alike
+    4 cm shorter steps out where it could be, the twin still in view. The model rates the newcomer below the twin,
+    whom it knows is not the target: its looks do not single the newcomer out, and nobody is named (the robot
+    searches). Without that comparison the newcomer, the only candidate and above the refuting bar, is taken
+    (TUD-Stadtmitte: people seen beside the target in the same dark jackets, one of them taken the moment the
+    target's track ended)."""
+    HIDES, STEPS, END = 4 * int(FPS), 4 * int(FPS) + 5, 4 * int(FPS) + 60
+
+    def people() -> list[Person]:
+        return [Person(TARGET, -0.4, 3.0, 1.75), Person(TWIN, 0.4, 3.0, 1.75),
+                Person(OTHER, -0.3, 3.1, 1.71, visible=False)]
+
+    def step(t: int, people: list[Person]) -> None:
+        people[0].visible = t < HIDES
+        people[2].visible = t >= STEPS
+
+    ident, records = run(Scene(CAMERA, people()), END, step)
+    assert TWIN in ident.memory.companions and OTHER not in ident.memory.companions
+    assert named(records, HIDES) == set()
+    # Compared only with the other candidates (there are none), the newcomer is named.
+    original = IdentityRules.find
+
+    def without_known_others(self, frame, memory):
+        visible = frame.visible.copy()
+        frame.visible[np.isin(frame.obs.track_ids, list(memory.companions))] = False
+        try:
+            return original(self, frame, memory)
+        finally:
+            frame.visible[:] = visible
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(IdentityRules, "find", without_known_others)
+        _ident, records = run(Scene(CAMERA, people()), END, step)
+    assert OTHER in named(records, HIDES)

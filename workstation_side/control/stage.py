@@ -157,8 +157,11 @@ class FollowController:
             distance = last_seen_m + math.dist((px, py), trail.last)  # along the trail, then on
             if last_seen_m <= self.cfg.lookahead_m:
                 aim = pose.bearing(px, py)
+        walked = self.motion.walked()
+        walked_speed = math.hypot(*walked[1]) if walked is not None else 0.0
         return Sight(now, fresh, self._selected, seen, now - self._seen_s, distance, aim,
-                     last_seen, last_seen_m, speed, self._angle, to_rad, to_m, coasting)
+                     last_seen, last_seen_m, speed, self._angle, to_rad, to_m, coasting,
+                     walked_speed if walked_speed >= WALKING_MIN_SPEED else 0.0)
 
     def _walking_on(self, now: float) -> tuple[tuple[float, float], float] | None:
         """Where the target's walk has led it by ``now`` and its speed, while it has been out of sight for at most

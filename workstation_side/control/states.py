@@ -37,6 +37,7 @@ class Sight:
     walking_to_rad: float = math.nan  # bearing of where it was walking to when last seen (NaN: standing, unknown)
     walking_to_m: float = math.nan    # distance to that point (NaN: standing, unknown)
     coasting: bool = False            # not seen, but followed on where its walk leads (distance and aim are there)
+    walked_speed: float = 0.0         # how fast it was walking when last seen (m/s; 0: standing, unknown)
 
 
 def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float, speed: float = 0.0) -> tuple[float, float]:
@@ -129,7 +130,7 @@ class Searching(State):
         if s.now_s - self.lost_at_s < cfg.search_delay_s and not walked_on:
             return 0.0, 0.0  # close by, most likely hidden behind someone passing: wait a moment
         if trail and not self.reached and s.last_seen_m > SEARCH_REACH_M and not self._blocked(cfg, s):
-            return _creep(cfg, s.aim_rad)  # along the trail to where it was last seen, slowly
+            return _creep(cfg, s.aim_rad, _pace(cfg, s))  # along the trail to where it was last seen
         if trail:
             # There and nothing in view: go on a little toward where it was walking (out of a door and round a
             # corner the wall hides it: from the door the robot sees only the wall), then turn the way it was
@@ -144,7 +145,7 @@ class Searching(State):
                 a = walking if math.isfinite(walking) else s.left_view_rad if math.isfinite(s.left_view_rad) else a
                 self.turn = -1.0 if math.isfinite(a) and a < 0 else 1.0
             if self._walking_on(cfg, s):
-                return _creep(cfg, s.walking_to_rad)
+                return _creep(cfg, s.walking_to_rad, _pace(cfg, s))
             return 0.0, self.turn * cfg.search_rate
         if math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
             return 0.0, 0.0  # no trail, facing where it was: nothing to turn to
@@ -167,12 +168,22 @@ class Searching(State):
         if not (math.isfinite(s.walking_to_m) and s.walking_to_m > SEARCH_REACH_M):
             return False
         if math.isnan(self.walked_on_until):
-            self.walked_on_until = s.now_s + s.walking_to_m / max(cfg.search_speed, 1e-3) + 1.0
+            self.walked_on_until = s.now_s + s.walking_to_m / max(_pace(cfg, s), 1e-3) + 1.0
         return s.now_s < self.walked_on_until
 
 
-def _creep(cfg: "ControlSection", aim_rad: float) -> tuple[float, float]:
-    """Toward ``aim_rad`` at the search speed, slower the more it is to the side."""
+def _pace(cfg: "ControlSection", s: Sight) -> float:
+    """How fast to search along the trail: the search speed, or the target's own walking pace when it was faster
+    (within ``max_linear``; 0 when ``search_speed`` is 0: only turn). The trail is where a person just walked, and
+    a walker hidden by a wall walks on: at half its pace the robot fell 5–9 m behind by the time it reached the
+    door the target had turned out of, and saw it again, if at all, at the edge of the detector's range."""
+    if cfg.search_speed <= 0:
+        return 0.0
+    return max(cfg.search_speed, min(s.walked_speed, cfg.max_linear))
+
+
+def _creep(cfg: "ControlSection", aim_rad: float, speed: float) -> tuple[float, float]:
+    """Toward ``aim_rad`` at ``speed``, slower the more it is to the side."""
     _v, w = pursue(cfg, math.inf, aim_rad)
-    v = cfg.search_speed * max(0.0, 1.0 - abs(aim_rad) / math.radians(cfg.slow_turn_deg))
+    v = speed * max(0.0, 1.0 - abs(aim_rad) / math.radians(cfg.slow_turn_deg))
     return v, max(-cfg.search_rate, min(cfg.search_rate, w))

@@ -118,6 +118,7 @@ class IdentityRules:
         k = int(np.argmax(ranked))
         rivals = np.delete(ranked, k)
         margin = ranked[k] - (rivals.max() if len(rivals) and np.isfinite(rivals.max()) else -np.inf)
-        if not (frame.clear[k] and enough[k] and margin >= self.icfg.margin):
+        others = np.where(frame.visible & ~candidate & np.isfinite(score), score, -np.inf)
+        if not (frame.clear[k] and enough[k] and margin >= self.icfg.margin and ranked[k] >= others.max()):
             return None
         return k if ranked[k] >= self.acceptable(memory, frame.time_s) else None
