@@ -84,8 +84,9 @@ class ControlSection:
     search_rate: float = setting(0.35, gt=0.0, le=3.0, unit="rad/s", doc="Turn rate while searching")
     search_speed: float = setting(0.5, ge=0.0, le=2.0, unit="m/s",
                                   doc="While searching, also drive along the trail to where the target was last seen "
-                                      "at this speed, then look the way it was going (0: only turn); a target that "
-                                      "turned a corner is found again only from the corner")
+                                      "at this speed, or at the target's own walking pace when that was faster "
+                                      "(within max_linear), then look the way it was going (0: only turn); a target "
+                                      "that turned a corner is found again only from the corner")
     search_blocked_s: float = setting(2.0, gt=0.0, le=60.0, unit="s",
                                       doc="Searching along the trail, a robot that came no nearer where the target was "
                                           "last seen (by 0.1 m) for this long is blocked (a wall, someone standing "
