@@ -96,3 +96,44 @@ def test_png_compresses_simulated_depth_about_as_much_as_a_real_kinect_frame():
     ratio = float(np.mean(ratios))
     assert abs(ratio / real_ratio - 1.0) < 0.3, (ratio, real_ratio)
     assert 0.05 < np.mean(holes) < 0.4  # the real frame: 22 % invalid
+
+
+def _numpy_depth(z, col0, fb, holes, chance, noise, sigma_k, step, inv_min, inv_max):
+    """The sensor model as whole-image numpy/OpenCV passes (what robot_side.sim.depth_kernels fuses)."""
+    returned = z < 1000.0
+    inv = np.divide(1.0, z, out=np.zeros_like(z), where=returned)
+    proj = np.where(returned, np.arange(col0, col0 + z.shape[1], dtype=np.float32)[None, :] + fb * inv,
+                    -np.inf).astype(np.float32)
+    reach = np.maximum.accumulate(np.concatenate([np.full((z.shape[0], 1), -np.inf, np.float32), proj[:, :-1]],
+                                                 axis=1), axis=1)
+    kernel = np.ones((3, 3), np.uint8)
+    invalid = ~returned | (reach > proj + 0.5) | ((cv2.dilate(inv, kernel) - cv2.erode(inv, kernel)) > 0.05)
+    invalid |= holes < chance
+    measured = noise * np.float32(sigma_k) + inv
+    measured = np.rint(measured * np.float32(1.0 / step)) * np.float32(step)
+    invalid |= (measured > np.float32(inv_min)) | (measured < np.float32(inv_max))
+    with np.errstate(divide="ignore"):
+        mm = (np.float32(1000.0) / np.where(invalid, np.float32(np.inf), measured) + np.float32(0.5))
+    return mm.astype(np.uint16)
+
+
+def test_the_compiled_sensor_pass_gives_what_the_whole_image_formulas_give():
+    from robot_side.sim import depth_kernels
+
+    rng = np.random.default_rng(5)
+    z = np.repeat(np.repeat(rng.uniform(0.4, 6.0, (12, 16)), 8, axis=0), 8, axis=1).astype(np.float32)
+    z[20:40, 50:70] = 1000.0  # glass: no return
+    ids = np.full(z.shape, -1, np.int16)
+    ids[60:90, 30:60] = 1
+    holes = rng.integers(0, 256, z.shape).astype(np.uint8)
+    columns = rng.integers(0, 40, 37 + z.shape[1]).astype(np.uint8)  # per image column; the window starts at 37
+    by_id = np.array([-1, 200], np.int32)
+    chance = np.where(ids == 1, 200, columns[None, 37:])
+    noise = rng.normal(size=z.shape).astype(np.float32)
+    args = (37, 43.5, holes, noise, 0.0015, 0.00285, 1 / 0.4, 1 / 8.0)
+    out = np.empty(z.shape, np.uint16)
+    depth_kernels.measure_window(z, 37, 43.5, True, holes, columns, ids, by_id, noise, 0.0015, 0.00285, 1 / 0.4,
+                                 1 / 8.0, np.zeros(4, np.int64), out)
+    want = _numpy_depth(z, args[0], args[1], holes, chance, noise, *args[4:])
+    assert (out > 0).mean() > 0.15 and (out == 0).mean() > 0.05  # both kinds of pixel are there
+    assert np.array_equal(out, want)

@@ -32,14 +32,12 @@ import cv2
 import numpy as np
 
 from common.camera import Intrinsics
-from robot_side.sim.masks import masked_copy
+from robot_side.sim import depth_kernels
 from robot_side.sim.scenario import SensorSpec
 
 BASELINE_M = 0.075   # IR projector to IR camera (Astra, Kinect)
-NO_DEPTH_M = 1000.0  # z-buffer value of surfaces that return nothing (glass): beyond any range
+NO_DEPTH_M = float(depth_kernels.NO_DEPTH_M)  # z-buffer value of surfaces that return nothing (glass): beyond any range
 PAD = 48             # margin of the random tiles, so each frame reads a window at a random offset
-EDGE_JUMP = 0.05     # a change of inverse depth (1/m) between neighbours above this is an edge
-SHADOW_TOLERANCE_PX = 0.5
 
 
 class StructuredLight:
@@ -53,8 +51,6 @@ class StructuredLight:
         shape = (self.H + PAD, self.W + PAD)
         self._noise = _correlated(rng, shape, sensors.depth_noise_px)
         self._holes = _uniform_ranks(_correlated(rng, shape, sensors.depth_noise_px))
-        self._columns = np.arange(self.W, dtype=np.float32)[None, :]
-        self._infinite = np.full((self.H, self.W), np.inf, dtype=np.float32)
 
     def measure(self, z: np.ndarray, hole_p: "HoleChances", rng: np.random.Generator,
                 regions: Sequence[tuple[int, int, int, int]] | None = None) -> np.ndarray:
@@ -77,7 +73,7 @@ class StructuredLight:
         reach_px = int(np.ceil(self.fb * float(np.float32(1.0) / np.float32(nearest)))) + 2 if nearest < NO_DEPTH_M \
             else 2
         if regions is None:
-            return self._window(z, (0, self.H, 0, self.W), hole_at, noise_at, dropout, hole_p, reach_px)
+            return self._window(z, (0, self.H, 0, self.W), hole_at, noise_at, dropout, hole_p)
         out = np.zeros((self.H, self.W), dtype=np.uint16)
         for u0, v0, u1, v1 in regions:
             c0, r0, c1, r1 = max(int(u0), 0), max(int(v0), 0), min(int(u1), self.W), min(int(v1), self.H)
@@ -85,72 +81,39 @@ class StructuredLight:
                 continue
             # What these pixels read: a pixel around them (edges), and the shadow's reach to their left.
             w0, w1, x0, x1 = max(r0 - 1, 0), min(r1 + 1, self.H), max(c0 - reach_px - 1, 0), min(c1 + 1, self.W)
-            crop = self._window(z[w0:w1, x0:x1], (w0, w1, x0, x1), hole_at, noise_at, dropout, hole_p, reach_px)
+            crop = self._window(z[w0:w1, x0:x1], (w0, w1, x0, x1), hole_at, noise_at, dropout, hole_p)
             out[r0:r1, c0:c1] = crop[r0 - w0:r1 - w0, c0 - x0:c1 - x0]
         return out
 
     def _window(self, z: np.ndarray, window: tuple[int, int, int, int], hole_at: np.ndarray, noise_at: np.ndarray,
-                dropout: tuple[int, int, int, int] | None, hole_p: "HoleChances", reach_px: int) -> np.ndarray:
-        """The depth of the pixels of ``window`` (v0, v1, u0, u1) of the image, whose z-buffer is ``z``."""
+                dropout: tuple[int, int, int, int] | None, hole_p: "HoleChances") -> np.ndarray:
+        """The depth of the pixels of ``window`` (v0, v1, u0, u1) of the image, whose z-buffer is ``z``: one
+        compiled pass (robot_side.sim.depth_kernels)."""
         s = self.sensors
         w0, w1, x0, x1 = window
-        returned = z < NO_DEPTH_M
-        inv = np.divide(1.0, z, out=np.zeros_like(z), where=returned)
-        invalid = ~returned
-        invalid |= self._shadow(inv, returned, x0, reach_px)
-        invalid |= _edges(inv)
-        dy, dx = hole_at
-        invalid |= hole_p.holes(self._holes[dy + w0:dy + w1, dx + x0:dx + x1], window)
-        dy, dx = noise_at
-        measured = np.multiply(self._noise[dy + w0:dy + w1, dx + x0:dx + x1], np.float32(s.depth_sigma_k))
-        measured += inv
-        if s.depth_disparity_step > 0:
-            measured *= np.float32(1.0 / s.depth_disparity_step)
-            np.rint(measured, out=measured)
-            measured *= np.float32(s.depth_disparity_step)
-        # In range: depth_min ≤ 1/measured ≤ depth_max.
-        invalid |= measured > np.float32(1.0 / max(s.depth_min_m, 1e-6))
-        invalid |= measured < np.float32(1.0 / s.depth_max_m)
+        drop = np.zeros(4, dtype=np.int64)
         if dropout is not None:
-            y0, y1, c0, c1 = max(dropout[0], w0), min(dropout[1], w1), max(dropout[2], x0), min(dropout[3], x1)
-            if y1 > y0 and c1 > c0:
-                invalid[y0 - w0:y1 - w0, c0 - x0:c1 - x0] = True
-        masked_copy(self._infinite[w0:w1, x0:x1], invalid, measured)   # 1000 / inf + 0.5 → 0 mm
-        np.divide(np.float32(1000.0), measured, out=measured)
-        measured += np.float32(0.5)
-        return measured.astype(np.uint16)
-
-    def _shadow(self, inv: np.ndarray, returned: np.ndarray, u0: int, reach_px: int) -> np.ndarray:
-        """Pixels the projector (to the camera's left) cannot light: a pixel to the left reaches a projector
-        column at or beyond this one's. ``u0`` is the image column of the array's first."""
-        if not self.sensors.depth_shadow:
-            return np.zeros(inv.shape, dtype=bool)
-        proj = np.where(returned, self._columns[:, u0:u0 + inv.shape[1]] + self.fb * inv, -np.inf).astype(np.float32)
-        # The running maximum from the left, over as many pixels as the nearest surface's shadow can reach:
-        # a one-sided dilation (constant time per pixel).
-        reach = cv2.dilate(proj, np.ones((1, reach_px), np.uint8), anchor=(reach_px - 1, 0),
-                           borderType=cv2.BORDER_CONSTANT, borderValue=-np.inf)
-        return reach > proj + SHADOW_TOLERANCE_PX
+            drop[:] = (dropout[0] - w0, dropout[1] - w0, dropout[2] - x0, dropout[3] - x0)
+        hy, hx = hole_at
+        ny, nx = noise_at
+        out = np.empty((w1 - w0, x1 - x0), dtype=np.uint16)
+        depth_kernels.measure_window(
+            np.ascontiguousarray(z, dtype=np.float32), x0, self.fb, bool(s.depth_shadow),
+            self._holes[hy + w0:hy + w1, hx + x0:hx + x1], hole_p.columns, hole_p.ids[w0:w1, x0:x1],
+            hole_p.by_id, self._noise[ny + w0:ny + w1, nx + x0:nx + x1], float(s.depth_sigma_k),
+            float(s.depth_disparity_step), 1.0 / max(s.depth_min_m, 1e-6), 1.0 / s.depth_max_m, drop, out)
+        return out
 
 
 class HoleChances:
-    """Each pixel's chance (×255) of returning too little IR: one per background column, one per person."""
+    """Each pixel's chance (×255) of returning too little IR: one per background column, one per person (on the
+    pixels the id buffer gives them)."""
 
-    def __init__(self, columns: np.ndarray, ids: np.ndarray, people: list[tuple[tuple[slice, slice], int, int]]):
-        self.columns, self.ids, self.people = columns, ids, people  # people: (window, id, chance x 255)
-
-    def holes(self, field: np.ndarray, window: tuple[int, int, int, int]) -> np.ndarray:
-        """Where a uniform uint8 field over ``window`` (v0, v1, u0, u1) of the image falls below the chance."""
-        w0, w1, x0, x1 = window
-        out = field < self.columns[None, x0:x1]
-        for (rows, cols), index, chance in self.people:
-            r0, r1, c0, c1 = max(rows.start, w0), min(rows.stop, w1), max(cols.start, x0), min(cols.stop, x1)
-            if r1 <= r0 or c1 <= c0:
-                continue
-            inside = (slice(r0 - w0, r1 - w0), slice(c0 - x0, c1 - x0))
-            mine = self.ids[r0:r1, c0:c1] == index
-            masked_copy(field[inside] < chance, mine, out[inside])
-        return out
+    def __init__(self, columns: np.ndarray, ids: np.ndarray, people: list[tuple[int, int]], n_people: int):
+        self.columns, self.ids = np.ascontiguousarray(columns, dtype=np.uint8), ids  # people: (id, chance x 255)
+        self.by_id = np.full(max(n_people, 1), -1, dtype=np.int32)
+        for index, chance in people:
+            self.by_id[index] = chance
 
 
 def _correlated(rng: np.random.Generator, shape: tuple[int, int], scale_px: float) -> np.ndarray:
@@ -168,10 +131,3 @@ def _uniform_ranks(field: np.ndarray) -> np.ndarray:
     ranks = np.empty(field.size, dtype=np.int64)
     ranks[np.argsort(field, axis=None)] = np.arange(field.size)
     return (ranks * 256 // field.size).astype(np.uint8).reshape(field.shape)
-
-
-def _edges(inv: np.ndarray) -> np.ndarray:
-    """Pixels within one pixel of a jump in inverse depth: the correlation window straddles two surfaces."""
-    kernel = np.ones((3, 3), dtype=np.uint8)
-    spread = cv2.dilate(inv, kernel) - cv2.erode(inv, kernel)
-    return spread > EDGE_JUMP

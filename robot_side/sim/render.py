@@ -220,9 +220,8 @@ class Renderer:
             if v.visible_px:
                 p = sens.depth_holes + sens.depth_sun_holes * min(float(crowd.sun[v.index]), 1.0) \
                     + sens.depth_dark_holes * looks[v.index].darkness
-                u0, v0, u1, v1 = (int(c + 0.5) for c in v.box)
-                people.append(((slice(v0, v1), slice(u0, u1)), v.index, int(np.clip(255.0 * p, 0, 255))))
-        return HoleChances(np.repeat(bg.hole, self.bs)[: self.W], ids, people)
+                people.append((v.index, int(np.clip(255.0 * p, 0, 255))))
+        return HoleChances(np.repeat(bg.hole, self.bs)[: self.W], ids, people, len(views))
 
     def _expose(self, mean: float) -> float:
         """The camera's gain for a view of this mean radiance: auto exposure, smoothed over frames."""
