@@ -2,10 +2,8 @@
 
 An ellipsoid x = c + M·s (|s| = 1) seen by a camera K[I|0] has as outline the conic whose dual is
 C* = K (M·Mᵀ − c·cᵀ) Kᵀ, so each part's outline is an ellipse computed in closed form, for all
-parts of a frame at once; OpenCV fills it. Where a part is the one drawn at a pixel, the ray
-d = K⁻¹(u, v, 1) meets it at the depth t of  |t·M⁻¹d − M⁻¹c|² = 1  (d has z = 1, so t is the
-pixel's z-depth), and the point's coordinates s on the unit sphere give its normal (M⁻ᵀ·s) and
-its place for textures.
+parts of a frame at once; OpenCV fills it. Where a part is the one drawn at a pixel,
+robot_side.sim.shade_kernels ray-casts it.
 
 Camera coordinates: x right, y down, z forward (the optical frame of common.camera).
 """
@@ -90,35 +88,3 @@ def fill_polygon(buffer: np.ndarray, polygon: np.ndarray, value: int, offset: tu
     """Fill a polygon (N, 2) in image pixels into ``buffer`` (same offset convention as :func:`fill_one`)."""
     pts = np.round((polygon - np.asarray(offset, dtype=np.float64)) * _ONE).astype(np.int32)
     cv2.fillPoly(buffer, [pts], int(value), cv2.LINE_8, SUBPIXEL_BITS)
-
-
-@dataclass(frozen=True)
-class Hits:
-    """Where the rays of a set of pixels meet the surface drawn there (components in rows, for speed)."""
-
-    depth: np.ndarray   # (N,) z-depth (m)
-    local: np.ndarray   # (3, N) the point in the part's own coordinates (an ellipsoid's: on its unit sphere)
-    normal: np.ndarray  # (3, N) unit surface normal, camera coordinates
-
-
-def ray_cast(us: np.ndarray, vs: np.ndarray, which: np.ndarray, centres: np.ndarray, inverse: np.ndarray,
-             intr: Intrinsics) -> Hits:
-    """Hit of each pixel (us, vs) with ellipsoid ``which``; ``inverse`` are the (K, 3, 3) inverses of the axes.
-
-    Pixels outside their ellipsoid's exact outline (the rasteriser's rim) take the tangent point."""
-    e = (inverse @ centres[:, :, None])[:, :, 0]  # M⁻¹c
-    table = np.concatenate([inverse.reshape(-1, 9), e, (e * e).sum(axis=1, keepdims=True) - 1.0], axis=1)
-    g = np.take(table.T.astype(np.float32), which, axis=1)  # (13, N): M⁻¹ row-major, M⁻¹c, |M⁻¹c|² - 1
-    a = ((us - intr.cx) * (1.0 / intr.fx)).astype(np.float32)
-    b = ((vs - intr.cy) * (1.0 / intr.fy)).astype(np.float32)
-    d = [g[3 * i] * a + g[3 * i + 1] * b + g[3 * i + 2] for i in range(3)]  # M⁻¹(a, b, 1)
-    dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-    de = d[0] * g[9] + d[1] * g[10] + d[2] * g[11]
-    root = de * de - dd * g[12]
-    np.maximum(root, 0.0, out=root)
-    np.sqrt(root, out=root)
-    t = (de - root) / dd
-    s = np.stack([d[i] * t - g[9 + i] for i in range(3)])
-    n = np.stack([g[i] * s[0] + g[3 + i] * s[1] + g[6 + i] * s[2] for i in range(3)])  # M⁻ᵀ s
-    n *= 1.0 / np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
-    return Hits(t, s, n)

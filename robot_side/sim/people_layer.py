@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from common.camera import Intrinsics
-from robot_side.sim import body, ellipsoids, sections, surfaces
+from robot_side.sim import body, ellipsoids, sections, shade_kernels
 from robot_side.sim.lighting import LightField
 from robot_side.sim.masks import masked_copy
 from robot_side.sim.viewpoint import CameraPose
@@ -60,7 +60,7 @@ class Crowd:
     """The people of one frame: bodies, clothes and the light where each one stands."""
 
     bodies: body.Bodies
-    palettes: np.ndarray     # (P, 5, 3) BGR albedos (robot_side.sim.surfaces slots)
+    palettes: np.ndarray     # (P, 5, 3) BGR albedos (robot_side.sim.shade_kernels slots)
     ambient: np.ndarray      # (P,)
     sun: np.ndarray          # (P,)
     positions: np.ndarray    # (P, 2) floor positions (x, y)
@@ -194,23 +194,17 @@ class PeopleLayer:
         sy = np.concatenate([p[5] + p[1][0].start for p in plans])
         sx = np.concatenate([p[6] + p[1][1].start for p in plans])
         sw = part_index[sy, sx].astype(np.intp)
-        hits = self._ray_cast(cam, crowd.bodies, proj, sx, sy, sw)
-        rgb = None
-        if color is not None:
-            lit = slice(None) if color_mask is None else color_mask[sy, sx]  # only the samples color is asked for
-            rad = self._radiance(cam, crowd, sw[lit], _subset(hits, lit))
-            rad *= np.float32(gain * 255.0)
-            rad += veil[sx[lit], None]
-            rgb = np.zeros((len(sw), 3), dtype=np.uint8)
-            if len(rad):
-                rgb[lit] = cv2.convertScaleAbs(rad).reshape(-1, 3)
+        depths = np.empty(len(sw), dtype=np.float32)
+        rgb = None if color is None else np.zeros((len(sw), 3), dtype=np.uint8)
+        lit = np.full(len(sw), color is not None) if color is None or color_mask is None else color_mask[sy, sx]
+        self._shade_samples(cam, crowd, proj, sx, sy, sw, lit, gain, veil, depths, rgb)
         start = 0
         for index, win, mine, copies, r, py, px in plans:
             n = len(py)
             part = slice(start, start + n)
             start += n
             z = np.full(mine.shape, np.inf, dtype=np.float32)
-            z[py, px] = hits.depth[part]
+            z[py, px] = depths[part]
             if copies is not None:
                 masked_copy(_upsample(z[::r, ::r], r, z.shape), copies, z)
             front = z < zbuf[win]
@@ -224,41 +218,39 @@ class PeopleLayer:
                     masked_copy(_upsample(c[::r, ::r], r, z.shape), copies, c)
                 masked_copy(c, front, color[win])
 
-    def _ray_cast(self, cam: CameraPose, bodies: body.Bodies, proj: _Projected, xs: np.ndarray, ys: np.ndarray,
-                  which: np.ndarray) -> ellipsoids.Hits:
-        """Depth, local point and normal of each pixel on the part drawn there."""
-        K = body.N_PARTS
-        is_torso = which % K == body.TORSO_PART
-        ell = np.flatnonzero(~is_torso)
-        depth = np.empty(len(which), dtype=np.float32)
-        local = np.empty((3, len(which)), dtype=np.float32)
-        normal = np.empty((3, len(which)), dtype=np.float32)
-        h = ellipsoids.ray_cast(xs[ell], ys[ell], which[ell], proj.centres, np.linalg.inv(proj.axes), self.intr)
-        depth[ell], local[:, ell], normal[:, ell] = h.depth, h.local, h.normal
-        tor = np.flatnonzero(is_torso)
-        person = which[tor] // K
-        for p in np.unique(person):
-            idx = tor[person == p]
-            h = sections.ray_cast(xs[idx], ys[idx], bodies.torsos[int(p)], cam, self.intr)
-            depth[idx], local[:, idx], normal[:, idx] = h.depth, h.local, h.normal
-        return ellipsoids.Hits(depth, local, normal)
-
-    def _radiance(self, cam: CameraPose, crowd: Crowd, which: np.ndarray, hits: ellipsoids.Hits) -> np.ndarray:
-        person = which // body.N_PARTS
-        material = body.PART_MATERIAL[which % body.N_PARTS]
-        alb, sheen = surfaces.albedo(material, hits.local, person, crowd.palettes)
+    def _shade_samples(self, cam: CameraPose, crowd: Crowd, proj: _Projected, xs: np.ndarray, ys: np.ndarray,
+                       which: np.ndarray, lit: np.ndarray, gain: float, veil: np.ndarray, depths: np.ndarray,
+                       rgb: np.ndarray | None) -> None:
+        """Depth of each sample on the part drawn there and, where ``lit``, its color (one compiled pass)."""
+        inverse = np.linalg.inv(proj.axes)
+        e = (inverse @ proj.centres[:, :, None])[:, :, 0]  # M⁻¹c
+        ell = np.concatenate([inverse.reshape(-1, 9), e, (e * e).sum(axis=1, keepdims=True) - 1.0], axis=1)
+        frames = np.array([_torso_frame(t, cam) for t in crowd.bodies.torsos], dtype=np.float32).reshape(-1, 12)
+        tables = np.stack([t.shape.table for t in crowd.bodies.torsos])
         to_sun = self.light.to_sun
         sun_c = np.array([to_sun @ cam.right, -SUN_RISE, to_sun @ cam.fwd])
         sun_c /= np.linalg.norm(sun_c)
-        return surfaces.radiance(alb, sheen, hits.normal, crowd.ambient[person], crowd.sun[person],
-                                 sun_c.astype(np.float32), self.light.artificial_bgr,
-                                 self.light.sun_bgr).astype(np.float32)
+        k = self.intr
+        out = rgb if rgb is not None else np.zeros((0, 3), dtype=np.uint8)
+        shade_kernels.shade(xs, ys, which, body.PART_MATERIAL, body.N_PARTS, body.TORSO_PART,
+                            np.ascontiguousarray(ell.T.astype(np.float32)), frames, tables,
+                            np.array([k.fx, k.fy, k.cx, k.cy], dtype=np.float64), lit, crowd.palettes,
+                            crowd.ambient, crowd.sun, sun_c.astype(np.float32), self.light.artificial_bgr,
+                            self.light.sun_bgr, float(np.float32(gain * 255.0)), veil, shade_kernels.FOLDS,
+                            shade_kernels.GRAIN, depths, out)
 
 
-def _subset(hits: ellipsoids.Hits, keep: slice | np.ndarray) -> ellipsoids.Hits:
-    if isinstance(keep, slice):
-        return hits
-    return ellipsoids.Hits(hits.depth[keep], hits.local[:, keep], hits.normal[:, keep])
+def _torso_frame(torso: body.Torso, cam: CameraPose) -> tuple[float, ...]:
+    """What :func:`robot_side.sim.shade_kernels.shade` needs of a torso: its right and forward axes in the
+    camera's horizontal plane, its centre's components along them, the first guess of a ray's depth there, the
+    camera height, the section table's base and rows per metre, the bob and 1 / stature."""
+    c = cam.horizontal(torso.x, torso.y)
+    ef = cam.direction(torso.heading)
+    er = (float(ef[1]), float(-ef[0]))  # to the person's right: the heading turned clockwise
+    shape = torso.shape
+    return (er[0], er[1], float(ef[0]), float(ef[1]), er[0] * c[0] + er[1] * c[1], float(ef[0]) * c[0] + float(ef[1]) * c[1],
+            float(c[1]) - shade_kernels.FRONT_M, cam.height, shape.bottom_m + torso.bob_m,
+            (len(shape.half_width) - 1) / (shape.top_m - shape.bottom_m), torso.bob_m, 1.0 / shape.stature_m)
 
 
 def _clip_box(box: tuple[float, float, float, float], width: int, height: int) -> tuple[int, int, int, int]:

@@ -43,7 +43,6 @@ _EXPOSURE_SMOOTH = 0.25
 _PAD = 48  # margin of the noise tiles, so each frame takes a random window
 _RAD_SCALE = 100.0  # background radiance is kept as uint8/16 in hundredths
 _PLANE_CELL_M = 0.025
-_FOLDS = np.array([0.93, 0.98, 1.02, 1.07], dtype=np.float32)  # brightness of cloth folds
 _INV_CELL = 1.0 / _PLANE_CELL_M
 
 
