@@ -3,7 +3,7 @@
 Every body part of every person is projected at once (ellipsoids exactly, the torso row by row).
 Each person is filled into a buffer of its own unclipped box (its silhouette if nothing hid it:
 ``full_px``), parts far to near, and composited far person to near person into one part-index
-image: that image *is* the id buffer's geometry. Then one vectorised pass ray-casts the pixels
+image: that image *is* the id buffer's geometry. Then one compiled pass (shade_kernels) ray-casts the pixels
 against the part drawn there, which gives their z-depth (tested against the walls), normal,
 texture and light — so colour, depth and ids come from the same surface.
 
@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from common.camera import Intrinsics
@@ -32,6 +31,9 @@ FULL_RATE_PX = 140  # people taller than n times this many pixels are shaded on 
 MAX_STEP = 2
 MIN_DEPTH_M = 0.25  # a person's centre must be this far in front of the camera to be drawn
 SUN_RISE = 0.35  # the sunlight comes in slightly from above: this much up per unit horizontal
+# What the compiled pass is given for an image not asked for.
+_NO_DEPTH, _NO_COLOR, _NO_MASK = (np.zeros((0, 0), np.float32), np.zeros((0, 0, 3), np.uint8),
+                                  np.zeros((0, 0), np.bool_))
 
 
 @dataclass
@@ -172,56 +174,14 @@ class PeopleLayer:
     def _shade(self, cam: CameraPose, crowd: Crowd, proj: _Projected, part_index: np.ndarray,
                views: list[PersonView], zbuf: np.ndarray, color: np.ndarray | None, depth: np.ndarray | None,
                ids: np.ndarray, gain: float, veil: np.ndarray, color_mask: np.ndarray | None) -> None:
-        """Ray-cast and shade each person's pixels within its own box; all people's samples in one pass."""
-        K = body.N_PARTS
-        plans = []
+        """Ray-cast and shade each person's pixels within its own box, all people in one compiled pass."""
+        windows = []
         for v in views:
-            if not v.in_image_px:
-                continue
-            u0, v0, u1, v1 = _clip_box(v.full_box, self.W, self.H)
-            win = (slice(v0, v1), slice(u0, u1))
-            pidx = part_index[win]
-            mine = (pidx >= v.index * K) & (pidx < (v.index + 1) * K)
-            copies = None
-            r = shading_step(v.full_box[3] - v.full_box[1])
-            if r > 1:  # a pixel on the same part as its r x r cell's first pixel copies that pixel
-                copies = (_upsample(pidx[::r, ::r], r, pidx.shape) == pidx) & mine
-                copies[::r, ::r] = False
-            sy, sx = np.nonzero(mine if copies is None else mine & ~copies)
-            plans.append((v.index, win, mine, copies, r, sy, sx))
-        if not plans:
+            if v.in_image_px:
+                u0, v0, u1, v1 = _clip_box(v.full_box, self.W, self.H)
+                windows.append((v.index, v0, v1, u0, u1, shading_step(v.full_box[3] - v.full_box[1])))
+        if not windows:
             return
-        sy = np.concatenate([p[5] + p[1][0].start for p in plans])
-        sx = np.concatenate([p[6] + p[1][1].start for p in plans])
-        sw = part_index[sy, sx].astype(np.intp)
-        depths = np.empty(len(sw), dtype=np.float32)
-        rgb = None if color is None else np.zeros((len(sw), 3), dtype=np.uint8)
-        lit = np.full(len(sw), color is not None) if color is None or color_mask is None else color_mask[sy, sx]
-        self._shade_samples(cam, crowd, proj, sx, sy, sw, lit, gain, veil, depths, rgb)
-        start = 0
-        for index, win, mine, copies, r, py, px in plans:
-            n = len(py)
-            part = slice(start, start + n)
-            start += n
-            z = np.full(mine.shape, np.inf, dtype=np.float32)
-            z[py, px] = depths[part]
-            if copies is not None:
-                masked_copy(_upsample(z[::r, ::r], r, z.shape), copies, z)
-            front = z < zbuf[win]
-            masked_copy(np.full(front.shape, index, dtype=np.int16), front, ids[win])
-            if depth is not None:
-                masked_copy(z, front, depth[win])
-            if rgb is not None:
-                c = np.zeros((*mine.shape, 3), dtype=np.uint8)
-                c[py, px] = rgb[part]
-                if copies is not None:
-                    masked_copy(_upsample(c[::r, ::r], r, z.shape), copies, c)
-                masked_copy(c, front, color[win])
-
-    def _shade_samples(self, cam: CameraPose, crowd: Crowd, proj: _Projected, xs: np.ndarray, ys: np.ndarray,
-                       which: np.ndarray, lit: np.ndarray, gain: float, veil: np.ndarray, depths: np.ndarray,
-                       rgb: np.ndarray | None) -> None:
-        """Depth of each sample on the part drawn there and, where ``lit``, its color (one compiled pass)."""
         inverse = np.linalg.inv(proj.axes)
         e = (inverse @ proj.centres[:, :, None])[:, :, 0]  # M⁻¹c
         ell = np.concatenate([inverse.reshape(-1, 9), e, (e * e).sum(axis=1, keepdims=True) - 1.0], axis=1)
@@ -231,13 +191,13 @@ class PeopleLayer:
         sun_c = np.array([to_sun @ cam.right, -SUN_RISE, to_sun @ cam.fwd])
         sun_c /= np.linalg.norm(sun_c)
         k = self.intr
-        out = rgb if rgb is not None else np.zeros((0, 3), dtype=np.uint8)
-        shade_kernels.shade(xs, ys, which, body.PART_MATERIAL, body.N_PARTS, body.TORSO_PART,
-                            np.ascontiguousarray(ell.T.astype(np.float32)), frames, tables,
-                            np.array([k.fx, k.fy, k.cx, k.cy], dtype=np.float64), lit, crowd.palettes,
-                            crowd.ambient, crowd.sun, sun_c.astype(np.float32), self.light.artificial_bgr,
-                            self.light.sun_bgr, float(np.float32(gain * 255.0)), veil, shade_kernels.FOLDS,
-                            shade_kernels.GRAIN, depths, out)
+        scene = (body.PART_MATERIAL, body.N_PARTS, body.TORSO_PART, np.ascontiguousarray(ell.T.astype(np.float32)),
+                 frames, tables, np.array([k.fx, k.fy, k.cx, k.cy], dtype=np.float64), crowd.palettes, crowd.ambient,
+                 crowd.sun, sun_c.astype(np.float32), self.light.artificial_bgr, self.light.sun_bgr,
+                 float(np.float32(gain * 255.0)), veil, shade_kernels.FOLDS, shade_kernels.GRAIN)
+        shade_kernels.draw(part_index, np.array(windows, dtype=np.int64), zbuf, ids,
+                           _NO_DEPTH if depth is None else depth, _NO_COLOR if color is None else color,
+                           _NO_MASK if color_mask is None else color_mask, scene)
 
 
 def _torso_frame(torso: body.Torso, cam: CameraPose) -> tuple[float, ...]:
@@ -262,11 +222,6 @@ def _clip_box(box: tuple[float, float, float, float], width: int, height: int) -
 def shading_step(height_px: float) -> int:
     """Shade every n-th pixel in each direction of a person this tall (the others copy their cell's first)."""
     return int(min(MAX_STEP, max(1, height_px // FULL_RATE_PX)))
-
-
-def _upsample(a: np.ndarray, r: int, shape: tuple[int, ...]) -> np.ndarray:
-    """Each element of ``a`` repeated over an r x r cell, cropped to ``shape``."""
-    return cv2.resize(a, (r * a.shape[1], r * a.shape[0]), interpolation=cv2.INTER_NEAREST)[:shape[0], :shape[1]]
 
 
 def _measure(view: PersonView, ids: np.ndarray) -> None:

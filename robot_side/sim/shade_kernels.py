@@ -59,7 +59,7 @@ def _tiles() -> tuple[np.ndarray, np.ndarray]:
 FOLDS, GRAIN = _tiles()
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _ellipsoid(a: float, b: float, g: np.ndarray, k: int) -> tuple:
     """Depth, point on the unit sphere and unit normal where ray (a, b, 1) meets ellipsoid k of table ``g``."""
     d0 = g[0, k] * a + g[1, k] * b + g[2, k]
@@ -78,14 +78,14 @@ def _ellipsoid(a: float, b: float, g: np.ndarray, k: int) -> tuple:
     return t, s0, s1, s2, n0 * inv_len, n1 * inv_len, n2 * inv_len
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _row(z: float, base: float, k: float, n: int) -> int:
     """The section table's row of height z (TorsoShape.rows, clipped as np.take(mode="clip") clips)."""
     i = int((z - base) * k + _F(0.5))
     return min(max(i, 0), n - 1)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _torso(m: float, bv: float, p: np.ndarray, table: np.ndarray) -> tuple:
     """Depth, (r/A, f/B, height share) and unit normal where ray (m, bv, 1) meets a torso; ``p`` its frame:
     er, ef, h_r, h_f, first depth guess, camera height, table base, rows per m, bob, 1/stature (float32)."""
@@ -116,12 +116,12 @@ def _torso(m: float, bv: float, p: np.ndarray, table: np.ndarray) -> tuple:
     return t, lr, lf, (z - bob) * inv_stature, nx * inv_len, ny * inv_len, nzc * inv_len
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _grain_index(v: float) -> int:
     return int(v) % TILE
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _albedo_scale(material: int, person: int, r: float, f: float, z: float, folds: np.ndarray,
                   grain: np.ndarray) -> tuple:
     """The palette slot of a point on a part, and its texture's brightness factor."""
@@ -160,48 +160,101 @@ def _albedo_scale(material: int, person: int, r: float, f: float, z: float, fold
     return slot, scale
 
 
-@njit(cache=True, error_model="numpy")
-def shade(xs: np.ndarray, ys: np.ndarray, which: np.ndarray, materials: np.ndarray, n_parts: int, torso_part: int,
-          ell: np.ndarray, torso: np.ndarray, tables: np.ndarray, intr: np.ndarray, lit: np.ndarray,
-          palettes: np.ndarray, ambient: np.ndarray, sun: np.ndarray, to_sun: np.ndarray, artificial: np.ndarray,
-          sunlight: np.ndarray, gain255: float, veil: np.ndarray, folds: np.ndarray, grain: np.ndarray,
-          depth: np.ndarray, rgb: np.ndarray) -> None:
-    """Depth (m) of every sample (xs, ys) on part ``which`` (person · n_parts + part), and where ``lit`` its
-    color (BGR uint8, as the camera's gain and the glare veil make it) into ``rgb``.
-
-    ``ell``: the ellipsoids' (13, P·K) table (M⁻¹ row-major, M⁻¹c, |M⁻¹c|² − 1); ``torso`` (P, 12) and
-    ``tables`` (P, 6, T) each torso's frame and section table (see :func:`_torso`); ``intr``: fx, fy, cx, cy."""
-    fx, fy, cx, cy = intr[0], intr[1], intr[2], intr[3]
-    ifx, ify = 1.0 / fx, 1.0 / fy
+@njit(cache=True, error_model="numpy", inline="always")
+def _sample(x: int, y: int, person: int, part: int, lit: bool, materials: np.ndarray, n_parts: int, torso_part: int,
+            ell: np.ndarray, torso: np.ndarray, tables: np.ndarray, intr: np.ndarray, palettes: np.ndarray,
+            ambient: np.ndarray, sun: np.ndarray, to_sun: np.ndarray, artificial: np.ndarray, sunlight: np.ndarray,
+            gain255: float, veil: np.ndarray, folds: np.ndarray, grain: np.ndarray, out: np.ndarray) -> float:
+    """The depth (m) of pixel (x, y) on a person's part and, when ``lit``, its BGR color (as the camera's gain
+    and the glare veil make it) into ``out`` (3,) uint8; the rest: :func:`draw`'s scene."""
+    a = _F((x - intr[2]) * (1.0 / intr[0]))
+    b = _F((y - intr[3]) * (1.0 / intr[1]))
+    if part == torso_part:
+        t, r, f, z, nx, ny, nz = _torso(a, b, torso[person], tables[person])
+    else:
+        t, r, f, z, nx, ny, nz = _ellipsoid(a, b, ell, person * n_parts + part)
+    if not lit:
+        return t
     zero = _F(0.0)
+    material = materials[part]
+    slot, scale = _albedo_scale(material, person, r, f, z, folds, grain)
+    sheen = _F(0.22) if slot == HAIR else (_F(0.06) if slot == SKIN else zero)
+    amb, sn = ambient[person], sun[person]
+    key = np.maximum(zero, ny * KEY[1] + nz * KEY[2])
+    sky = (_F(0.52) - _F(0.26) * ny + _F(0.32) * key) * amb
+    direct = np.maximum(zero, nx * to_sun[0] + ny * to_sun[1] + nz * to_sun[2]) * sn
+    half = np.maximum(0.0, np.float64(ny) * KEY_HALF[1] + np.float64(nz) * KEY_HALF[2])
+    half *= half
+    gloss = np.float64(sheen) * half * half * half * np.float64(amb)
     g = _F(gain255)
-    k1, k2 = KEY[1], KEY[2]
-    h1, h2 = KEY_HALF[1], KEY_HALF[2]
-    for s in range(len(xs)):
-        w = which[s]
-        person, part = w // n_parts, w % n_parts
-        a = _F((xs[s] - cx) * ifx)
-        b = _F((ys[s] - cy) * ify)
-        if part == torso_part:
-            t, r, f, z, nx, ny, nz = _torso(a, b, torso[person], tables[person])
-        else:
-            t, r, f, z, nx, ny, nz = _ellipsoid(a, b, ell, w)
-        depth[s] = t
-        if not lit[s]:
-            continue
-        material = materials[part]
-        slot, scale = _albedo_scale(material, person, r, f, z, folds, grain)
-        sheen = _F(0.22) if slot == HAIR else (_F(0.06) if slot == SKIN else zero)
-        amb, sn = ambient[person], sun[person]
-        key = np.maximum(zero, ny * k1 + nz * k2)
-        sky = (_F(0.52) - _F(0.26) * ny + _F(0.32) * key) * amb
-        direct = np.maximum(zero, nx * to_sun[0] + ny * to_sun[1] + nz * to_sun[2]) * sn
-        half = np.maximum(0.0, np.float64(ny) * h1 + np.float64(nz) * h2)
-        half *= half
-        gloss = np.float64(sheen) * half * half * half * np.float64(amb)
-        for c in range(3):
-            light = sky * artificial[c] + direct * sunlight[c]
-            light *= palettes[person, slot, c] * scale
-            light = _F(np.float64(light) + gloss * np.float64(artificial[c]))
-            v = np.abs(light * g + veil[xs[s]])
-            rgb[s, c] = np.uint8(min(np.rint(v), _F(255.0)))
+    for c in range(3):
+        light = sky * artificial[c] + direct * sunlight[c]
+        light *= palettes[person, slot, c] * scale
+        light = _F(np.float64(light) + gloss * np.float64(artificial[c]))
+        v = np.abs(light * g + veil[x])
+        out[c] = np.uint8(min(np.rint(v), _F(255.0)))
+    return t
+
+
+@njit(cache=True, error_model="numpy")
+def draw(part_index: np.ndarray, windows: np.ndarray, zbuf: np.ndarray, ids: np.ndarray, depth: np.ndarray,
+         color: np.ndarray, color_mask: np.ndarray, scene: tuple) -> None:
+    """Everyone's pixels: where ``part_index`` holds one of a person's parts and the surface there is nearer
+    than the background's ``zbuf``, write the person's index into ``ids``, its depth (m) into ``depth`` and its
+    color into ``color`` (only where ``color_mask`` is set, black elsewhere); each of the three may be empty
+    (not asked for; an empty mask: everywhere).
+
+    ``windows`` (n, 6) rows: person index, rows v0..v1, columns u0..u1 (exclusive) of the image, and the
+    shading step r: a pixel on the same part as its r × r cell's first pixel copies that pixel (the cells
+    counted from the window's corner); the others are ray-cast and shaded. ``scene``: materials, parts per
+    person, the torso's part, the ellipsoids' (13, P·K) table (M⁻¹ row-major, M⁻¹c, |M⁻¹c|² − 1), the
+    torsos' frames (P, 12) and section tables (P, 6, T) (see :func:`_torso`), fx, fy, cx, cy, palettes,
+    ambient and sun per person, the sun's direction, the artificial and sun colors, gain × 255, the veil per
+    column, the fold and grain tiles."""
+    (materials, n_parts, torso_part, ell, torso, tables, intr, palettes, ambient, sun, to_sun, artificial,
+     sunlight, gain255, veil, folds, grain) = scene
+    want_depth, want_color, masked = depth.size > 0, color.size > 0, color_mask.size > 0
+    rgb = np.zeros(3, dtype=np.uint8)
+    for k in range(windows.shape[0]):
+        index, v0, v1, u0, u1, r = windows[k]
+        lo, hi = index * n_parts, (index + 1) * n_parts
+        h, w = v1 - v0, u1 - u0
+        zt = np.empty((h, w), dtype=np.float32) if r > 1 else np.empty((0, 0), dtype=np.float32)
+        ct = np.empty((h, w, 3), dtype=np.uint8) if r > 1 and want_color else np.empty((0, 0, 3), dtype=np.uint8)
+        oy = 0
+        for yy in range(h):  # (oy, ox): the first pixel of this pixel's r x r cell (no integer division)
+            y = v0 + yy
+            if yy - oy == r:
+                oy = yy
+            ox = 0
+            for xx in range(w):
+                x = u0 + xx
+                if xx - ox == r:
+                    ox = xx
+                part = part_index[y, x]
+                if part < lo or part >= hi:
+                    continue
+                copy = r > 1 and (oy != yy or ox != xx) and part_index[v0 + oy, u0 + ox] == part
+                lit = want_color and (not masked or color_mask[y, x])
+                if copy:
+                    t = zt[oy, ox]
+                    if want_color:
+                        for c in range(3):
+                            rgb[c] = ct[oy, ox, c]
+                else:
+                    for c in range(3):
+                        rgb[c] = 0
+                    t = _sample(x, y, index, part - lo, lit, materials, n_parts, torso_part, ell, torso, tables, intr, palettes,
+                                ambient, sun, to_sun, artificial, sunlight, gain255, veil, folds, grain, rgb)
+                    if r > 1:
+                        zt[yy, xx] = t
+                        if want_color:
+                            for c in range(3):
+                                ct[yy, xx, c] = rgb[c]
+                if t < zbuf[y, x]:
+                    ids[y, x] = index
+                    if want_depth:
+                        depth[y, x] = t
+                    if want_color:
+                        for c in range(3):
+                            color[y, x, c] = rgb[c]
