@@ -26,6 +26,7 @@ import numpy as np
 
 from common.camera import Intrinsics
 from common.config.camera import CameraSection
+from robot_side.sim import background_kernels
 from robot_side.sim.floorplan import FloorPlan, Material, ray_segments
 from robot_side.sim.lighting import LightField
 from robot_side.sim.people import PersonLook, PersonState, bodies_of
@@ -118,7 +119,6 @@ class Renderer:
         self._floor_albedo = np.array(_FLOOR_ALBEDO[::-1], dtype=np.float32)
         self._ceiling_albedo = np.array(_CEILING_ALBEDO[::-1], dtype=np.float32)
         self._horizon = int(np.argmax(self._row_floor)) if self._row_floor.any() else self.bh  # first floor row
-        self._col_index = np.broadcast_to(np.arange(self.bw, dtype=np.float32)[None, :], (self.bh, self.bw))
         self._gain = 1.0
         self._exposure_primed = False
         self.people = PeopleLayer(self.intr, light)
@@ -306,22 +306,17 @@ class Renderer:
         wall_u8 = np.clip(wall_rad * _RAD_SCALE, 0, 255).astype(np.uint8)
         self._atlas[2 * ny, :self.bw] = wall_u8
         self._atlas[2 * ny + 1, :self.bw] = wall_u8 // 3  # skirting board, transom across the glass
-        # Floor and ceiling: the world point of every pixel, as coordinates in the atlas.
-        zr = self._row_z[:, None]
-        mx = (float(cam[0]) - self._px0) * _INV_CELL + zr * (dirs[None, :, 0] * _INV_CELL).astype(np.float32)
-        my = (float(cam[1]) - self._py0) * _INV_CELL + zr * (dirs[None, :, 1] * _INV_CELL).astype(np.float32)
-        np.clip(mx, 0, nx - 1, out=mx)
-        np.clip(my, 0, ny - 1, out=my)
-        my[:self._horizon] += ny  # ceiling rows read the ceiling raster
-        wall_h = self.cam_h - self._btan_v[:, None] * t32[None, :]
-        trim = np.where(glass[None, :], np.abs(wall_h - 2.1) < 0.05, wall_h < 0.1)
-        np.copyto(mx, self._col_index, where=is_wall)
-        np.copyto(my, np.float32(2 * ny) + trim, where=is_wall)
+        # Floor and ceiling: the world point of every pixel, as coordinates in the atlas; walls: their row.
+        mx = np.empty((self.bh, self.bw), dtype=np.float32)
+        my = np.empty((self.bh, self.bw), dtype=np.float32)
+        zb = np.empty((self.bh, self.bw), dtype=np.float32)
+        background_kernels.maps(t32, glass, (dirs[:, 0] * _INV_CELL).astype(np.float32),
+                                (dirs[:, 1] * _INV_CELL).astype(np.float32), self._row_z, self._btan_v, self._horizon,
+                                (float(cam[0]) - self._px0) * _INV_CELL, (float(cam[1]) - self._py0) * _INV_CELL,
+                                self.cam_h, nx, ny, NO_DEPTH_M, mx, my, zb)
         rad = cv2.remap(self._atlas, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         if veil.any():  # glare over the floor and ceiling too
-            v8 = np.clip(veil * _RAD_SCALE, 0, 255).astype(np.uint8)
-            cv2.add(rad, np.ascontiguousarray(np.broadcast_to(v8[None, :, None], rad.shape)), dst=rad)
-        zb = np.where(is_wall, np.where(glass, NO_DEPTH_M, t32)[None, :], self._row_z[:, None]).astype(np.float32)
+            background_kernels.add_veil(rad, np.clip(veil * _RAD_SCALE, 0, 255).astype(np.uint8))
         # Depth holes per column: base rate plus IR washed out where the sun is strong.
         sens = self.sensors
         hole_col = np.clip(sens.depth_holes + sens.depth_sun_holes * np.minimum(sun_w, 1.0), 0, 1)
