@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from common.camera import Intrinsics
 from robot_side.sim.body import Torso
@@ -34,17 +35,38 @@ def outline(torso: Torso, cam: CameraPose, intr: Intrinsics) -> np.ndarray | Non
         return None
     v_top = intr.cy + intr.fy * (cam.height - torso.top_m) / depth
     v_bot = intr.cy + intr.fy * (cam.height - torso.bottom_m) / depth
-    rows = np.concatenate([[v_top], np.arange(math.ceil(v_top), math.floor(v_bot) + 1, dtype=np.float64), [v_bot]])
-    z = cam.height - (rows - intr.cy) * depth / intr.fy
-    a, b, _, _ = torso.sample(z)
-    s11 = a * a * er[0] ** 2 + b * b * ef[0] ** 2
-    s12 = a * a * er[0] * er[1] + b * b * ef[0] * ef[1]
-    s22 = a * a * er[1] ** 2 + b * b * ef[1] ** 2
-    qa = c[1] ** 2 - s22
-    qb = c[0] * c[1] - s12
-    qc = c[0] ** 2 - s11
-    root = np.sqrt(np.maximum(qb * qb - qa * qc, 0.0))
-    m_lo, m_hi = (qb - root) / qa, (qb + root) / qa
-    left = np.stack([intr.cx + intr.fx * m_lo, rows], axis=1)
-    right = np.stack([intr.cx + intr.fx * m_hi, rows], axis=1)
-    return np.concatenate([left, right[::-1]])
+    shape = torso.shape
+    k = (len(shape.half_width) - 1) / (shape.top_m - shape.bottom_m)
+    return _outline(c[0], c[1], er[0], er[1], ef[0], ef[1], cam.height, intr.fx, intr.fy, intr.cx, intr.cy, v_top,
+                    v_bot, shape.bottom_m + torso.bob_m, k, shape.table)
+
+
+@njit(cache=True, error_model="numpy")
+def _outline(c0: float, c1: float, er0: float, er1: float, ef0: float, ef1: float, cam_h: float, fx: float,
+             fy: float, cx: float, cy: float, v_top: float, v_bot: float, base: float, k: float,
+             table: np.ndarray) -> np.ndarray:
+    """The polygon: per row (the top, every whole row, the bottom) the two tangent rays to the section of the
+    height the row sees at the axis depth c1; float32 where the section table is (as numpy computed it)."""
+    first, last = math.ceil(v_top), math.floor(v_bot)
+    n = max(last - first + 1, 0) + 2
+    out = np.empty((2 * n, 2), dtype=np.float64)
+    f = np.float32
+    rr, rx = f(er0 ** 2), f(er1 ** 2)
+    fr, fx2 = f(ef0 ** 2), f(ef1 ** 2)
+    cc1, c01, cc0 = f(c1 ** 2), f(c0 * c1), f(c0 ** 2)
+    rows = table.shape[1]
+    for j in range(n):
+        v = v_top if j == 0 else (v_bot if j == n - 1 else float(first + j - 1))
+        z = cam_h - (v - cy) * c1 / fy
+        i = min(max(int((z - base) * k + 0.5), 0), rows - 1)
+        a, b = table[2, i], table[3, i]
+        s11 = a * a * rr + b * b * fr
+        s12 = a * a * f(er0) * f(er1) + b * b * f(ef0) * f(ef1)
+        s22 = a * a * rx + b * b * fx2
+        qa = cc1 - s22
+        qb = c01 - s12
+        qc = cc0 - s11
+        root = np.sqrt(np.maximum(qb * qb - qa * qc, f(0.0)))
+        out[j, 0], out[j, 1] = f(cx) + f(fx) * ((qb - root) / qa), v
+        out[2 * n - 1 - j, 0], out[2 * n - 1 - j, 1] = f(cx) + f(fx) * ((qb + root) / qa), v
+    return out
