@@ -194,7 +194,7 @@ class PeopleLayer:
         scene = (body.PART_MATERIAL, body.N_PARTS, body.TORSO_PART, np.ascontiguousarray(ell.T.astype(np.float32)),
                  frames, tables, np.array([k.fx, k.fy, k.cx, k.cy], dtype=np.float64), crowd.palettes, crowd.ambient,
                  crowd.sun, sun_c.astype(np.float32), self.light.artificial_bgr, self.light.sun_bgr,
-                 float(np.float32(gain * 255.0)), veil, shade_kernels.FOLDS, shade_kernels.GRAIN)
+                 float(np.float32(gain * 255.0)), veil)
         shade_kernels.draw(part_index, np.array(windows, dtype=np.int64), zbuf, ids,
                            _NO_DEPTH if depth is None else depth, _NO_COLOR if color is None else color,
                            _NO_MASK if color_mask is None else color_mask, scene)

@@ -122,9 +122,10 @@ def _grain_index(v: float) -> int:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _albedo_scale(material: int, person: int, r: float, f: float, z: float, folds: np.ndarray,
-                  grain: np.ndarray) -> tuple:
-    """The palette slot of a point on a part, and its texture's brightness factor."""
+def _albedo_scale(material: int, person: int, r: float, f: float, z: float) -> tuple:
+    """The palette slot of a point on a part, and its texture's brightness factor (the fold and grain tiles are
+    the module's constants)."""
+    folds, grain = FOLDS, GRAIN
     slot = SLOT_OF[material]
     scale = _F(1.0)
     if material == HEAD:
@@ -161,39 +162,15 @@ def _albedo_scale(material: int, person: int, r: float, f: float, z: float, fold
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _sample(x: int, y: int, person: int, part: int, lit: bool, materials: np.ndarray, n_parts: int, torso_part: int,
-            ell: np.ndarray, torso: np.ndarray, tables: np.ndarray, intr: np.ndarray, palettes: np.ndarray,
-            ambient: np.ndarray, sun: np.ndarray, to_sun: np.ndarray, artificial: np.ndarray, sunlight: np.ndarray,
-            gain255: float, veil: np.ndarray, folds: np.ndarray, grain: np.ndarray, out: np.ndarray) -> float:
-    """The depth (m) of pixel (x, y) on a person's part and, when ``lit``, its BGR color (as the camera's gain
-    and the glare veil make it) into ``out`` (3,) uint8; the rest: :func:`draw`'s scene."""
-    a = _F((x - intr[2]) * (1.0 / intr[0]))
-    b = _F((y - intr[3]) * (1.0 / intr[1]))
-    if part == torso_part:
-        t, r, f, z, nx, ny, nz = _torso(a, b, torso[person], tables[person])
-    else:
-        t, r, f, z, nx, ny, nz = _ellipsoid(a, b, ell, person * n_parts + part)
-    if not lit:
-        return t
-    zero = _F(0.0)
-    material = materials[part]
-    slot, scale = _albedo_scale(material, person, r, f, z, folds, grain)
-    sheen = _F(0.22) if slot == HAIR else (_F(0.06) if slot == SKIN else zero)
-    amb, sn = ambient[person], sun[person]
-    key = np.maximum(zero, ny * KEY[1] + nz * KEY[2])
-    sky = (_F(0.52) - _F(0.26) * ny + _F(0.32) * key) * amb
-    direct = np.maximum(zero, nx * to_sun[0] + ny * to_sun[1] + nz * to_sun[2]) * sn
-    half = np.maximum(0.0, np.float64(ny) * KEY_HALF[1] + np.float64(nz) * KEY_HALF[2])
-    half *= half
-    gloss = np.float64(sheen) * half * half * half * np.float64(amb)
-    g = _F(gain255)
-    for c in range(3):
-        light = sky * artificial[c] + direct * sunlight[c]
-        light *= palettes[person, slot, c] * scale
-        light = _F(np.float64(light) + gloss * np.float64(artificial[c]))
-        v = np.abs(light * g + veil[x])
-        out[c] = np.uint8(min(np.rint(v), _F(255.0)))
-    return t
+def _channel(sky: float, direct: float, gloss: float, albedo: float, artificial: float, sunlight: float,
+             gain255: float, veil: float) -> np.uint8:
+    """One color channel of a pixel: the light its albedo sends to the camera, times the gain, plus the glare
+    veil, as ``cv2.convertScaleAbs`` turns it into 8 bits."""
+    light = sky * artificial + direct * sunlight
+    light *= albedo
+    light = _F(np.float64(light) + gloss * np.float64(artificial))
+    v = np.abs(light * gain255 + veil)
+    return np.uint8(min(np.rint(v), _F(255.0)))
 
 
 @njit(cache=True, error_model="numpy")
@@ -210,11 +187,17 @@ def draw(part_index: np.ndarray, windows: np.ndarray, zbuf: np.ndarray, ids: np.
     person, the torso's part, the ellipsoids' (13, P·K) table (M⁻¹ row-major, M⁻¹c, |M⁻¹c|² − 1), the
     torsos' frames (P, 12) and section tables (P, 6, T) (see :func:`_torso`), fx, fy, cx, cy, palettes,
     ambient and sun per person, the sun's direction, the artificial and sun colors, gain × 255, the veil per
-    column, the fold and grain tiles."""
+    column."""
     (materials, n_parts, torso_part, ell, torso, tables, intr, palettes, ambient, sun, to_sun, artificial,
-     sunlight, gain255, veil, folds, grain) = scene
+     sunlight, gain255, veil) = scene
     want_depth, want_color, masked = depth.size > 0, color.size > 0, color_mask.size > 0
     rgb = np.zeros(3, dtype=np.uint8)
+    cx, cy, ifx, ify = intr[2], intr[3], 1.0 / intr[0], 1.0 / intr[1]
+    zero, g = _F(0.0), _F(gain255)
+    k1, k2, h1, h2 = KEY[1], KEY[2], KEY_HALF[1], KEY_HALF[2]
+    ts0, ts1, ts2 = to_sun[0], to_sun[1], to_sun[2]
+    art0, art1, art2 = artificial[0], artificial[1], artificial[2]
+    sun0, sun1, sun2 = sunlight[0], sunlight[1], sunlight[2]
     for k in range(windows.shape[0]):
         index, v0, v1, u0, u1, r = windows[k]
         lo, hi = index * n_parts, (index + 1) * n_parts
@@ -242,10 +225,27 @@ def draw(part_index: np.ndarray, windows: np.ndarray, zbuf: np.ndarray, ids: np.
                         for c in range(3):
                             rgb[c] = ct[oy, ox, c]
                 else:
-                    for c in range(3):
-                        rgb[c] = 0
-                    t = _sample(x, y, index, part - lo, lit, materials, n_parts, torso_part, ell, torso, tables, intr, palettes,
-                                ambient, sun, to_sun, artificial, sunlight, gain255, veil, folds, grain, rgb)
+                    a = _F((x - cx) * ifx)
+                    b = _F((y - cy) * ify)
+                    if part - lo == torso_part:
+                        t, rr, ff, zz, nx, ny, nz = _torso(a, b, torso[index], tables[index])
+                    else:
+                        t, rr, ff, zz, nx, ny, nz = _ellipsoid(a, b, ell, part)
+                    rgb[0] = rgb[1] = rgb[2] = 0
+                    if lit:
+                        slot, scale = _albedo_scale(materials[part - lo], index, rr, ff, zz)
+                        sheen = _F(0.22) if slot == HAIR else (_F(0.06) if slot == SKIN else zero)
+                        amb, sn = ambient[index], sun[index]
+                        key = np.maximum(zero, ny * k1 + nz * k2)
+                        sky = (_F(0.52) - _F(0.26) * ny + _F(0.32) * key) * amb
+                        direct = np.maximum(zero, nx * ts0 + ny * ts1 + nz * ts2) * sn
+                        half = np.maximum(0.0, np.float64(ny) * h1 + np.float64(nz) * h2)
+                        half *= half
+                        gloss = np.float64(sheen) * half * half * half * np.float64(amb)
+                        ve = veil[x]
+                        rgb[0] = _channel(sky, direct, gloss, palettes[index, slot, 0] * scale, art0, sun0, g, ve)
+                        rgb[1] = _channel(sky, direct, gloss, palettes[index, slot, 1] * scale, art1, sun1, g, ve)
+                        rgb[2] = _channel(sky, direct, gloss, palettes[index, slot, 2] * scale, art2, sun2, g, ve)
                     if r > 1:
                         zt[yy, xx] = t
                         if want_color:
