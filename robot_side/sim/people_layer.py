@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from common.camera import Intrinsics
 from robot_side.sim import body, ellipsoids, sections, shade_kernels
@@ -150,17 +151,16 @@ class PeopleLayer:
                     ellipsoids.fill(target, args)
                 elif torso is not None:
                     ellipsoids.fill_polygon(target, torso, i * K + k, (u0, v0))
-            drawn = (target >= i * K) & (target < (i + 1) * K)
-            rows_any, cols_any = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
-            if not len(rows_any):
+            n, r0, r1, c0, c1 = _silhouette(target, i * K, (i + 1) * K)
+            if not n:
                 continue
             view = views[i]
-            view.full_px = int(np.count_nonzero(drawn))
-            view.full_box = (u0 + cols_any[0] - 0.5, v0 + rows_any[0] - 0.5, u0 + cols_any[-1] + 0.5,
-                             v0 + rows_any[-1] + 0.5)
+            view.full_px = n
+            view.full_box = (u0 + c0 - 0.5, v0 + r0 - 0.5, u0 + c1 + 0.5, v0 + r1 + 0.5)
             if inside_image:
                 view.in_image_px = view.full_px
                 continue
+            drawn = (target >= i * K) & (target < (i + 1) * K)
             cu0, cv0, cu1, cv1 = max(u0, 0), max(v0, 0), min(u1, self.W - 1), min(v1, self.H - 1)
             if cu1 < cu0 or cv1 < cv0:
                 continue
@@ -224,16 +224,30 @@ def shading_step(height_px: float) -> int:
     return int(min(MAX_STEP, max(1, height_px // FULL_RATE_PX)))
 
 
+@njit(cache=True)
+def _silhouette(buffer: np.ndarray, lo: int, hi: int) -> tuple[int, int, int, int, int]:
+    """How many pixels of ``buffer`` hold a value in [lo, hi), and the first and last row and column of them."""
+    n, r0, r1, c0, c1 = 0, buffer.shape[0], -1, buffer.shape[1], -1
+    for r in range(buffer.shape[0]):
+        row_n = 0
+        for c in range(buffer.shape[1]):
+            if lo <= buffer[r, c] < hi:
+                row_n += 1
+                c0 = min(c0, c)
+                c1 = max(c1, c)
+        if row_n:
+            n += row_n
+            r0 = min(r0, r)
+            r1 = r
+    return n, r0, r1, c0, c1
+
+
 def _measure(view: PersonView, ids: np.ndarray) -> None:
     """Visible box and pixel count of a person from the final id buffer (within its full box)."""
     c0, r0, c1, r1 = _clip_box(view.full_box, ids.shape[1], ids.shape[0])
     if r1 <= r0 or c1 <= c0:
         return
-    mask = ids[r0:r1, c0:c1] == view.index
-    n = int(np.count_nonzero(mask))
+    n, top, bottom, left, right = _silhouette(ids[r0:r1, c0:c1], view.index, view.index + 1)
     view.visible_px = n
-    if n == 0:
-        return
-    ry = np.flatnonzero(mask.any(axis=1))
-    cx = np.flatnonzero(mask.any(axis=0))
-    view.box = (c0 + cx[0] - 0.5, r0 + ry[0] - 0.5, c0 + cx[-1] + 0.5, r0 + ry[-1] + 0.5)
+    if n:
+        view.box = (c0 + left - 0.5, r0 + top - 0.5, c0 + right + 0.5, r0 + bottom + 0.5)
