@@ -1,13 +1,15 @@
 """Simulator speed: ms per rendered 640x480 frame (color + depth + ids, and each alone), ms per LiDAR scan, lockstep.
 
-    python bench/sim.py [--frames 200] [--threads 1] [--ref DIR] [--rounds 2]
+    python bench/sim.py [--frames 200] [--threads 1] [--ref DIR] [--rounds 2] [--parts]
 
 Rendering is measured with the robot trailing the target by 2 m through corridor_blue (the
 benchmark's frames: up to seven people, the lab, the corridor, the glass). Each pose is rendered
 ``--repeat`` times and the fastest counts, in CPU time of the rendering thread: on a machine shared
 with other jobs that is the least disturbed figure. ``--ref DIR`` times another checkout's renderer
 (e.g. ``git worktree add /tmp/main main``) on the same poses, alternating with this one ``--rounds``
-times, and prints the ratio. The lockstep factor runs the oracle detector as a stage.
+times, and prints the ratio. The lockstep factor runs the oracle detector as a stage. ``--parts`` splits a full
+render into its parts (CPU ms of the rendering thread per frame, each pose rendered once, so the background
+is cast for every pose as in a moving robot's lockstep run).
 """
 
 from __future__ import annotations
@@ -49,6 +51,62 @@ def render_cpu_ms(frames: int, repeat: int, overrides: list[str], outputs: dict[
     return out
 
 
+# The renderer's parts: (label, module, object path, attribute); each is timed where it is called.
+PARTS = (("background (walls, floor, ceiling)", "robot_side.sim.render", "Renderer", "_background_of"),
+         ("bodies", "robot_side.sim.render", None, "bodies_of"),
+         ("people: projection", "robot_side.sim.people_layer", "PeopleLayer", "_project"),
+         ("people: fill", "robot_side.sim.people_layer", "PeopleLayer", "_fill"),
+         ("people: shading pass", "robot_side.sim.people_layer", "PeopleLayer", "_shade"),
+         ("people: visible boxes", "robot_side.sim.people_layer", None, "_measure"),
+         ("depth sensor", "robot_side.sim.depth_sensor", "StructuredLight", "measure"),
+         ("camera noise and blur", "robot_side.sim.render", "Renderer", "_camera"))
+
+
+def render_parts_ms(frames: int) -> tuple[float, list[tuple[str, float]]]:
+    """CPU ms per full render and per part (the rest last), one render per pose along the target's walk."""
+    import importlib
+
+    from common.config import load_config
+    from robot_side.sim.rig import TrailRig
+    from robot_side.sim.world import SimWorld
+
+    spent: dict[str, float] = {label: 0.0 for label, *_ in PARTS}
+    undo = []
+    for label, module, owner, name in PARTS:
+        holder = importlib.import_module(module)
+        holder = getattr(holder, owner) if owner else holder
+        inner = getattr(holder, name)
+
+        def timed(*a: object, _inner=inner, _label=label, **k: object) -> object:
+            t = time.thread_time()
+            try:
+                return _inner(*a, **k)
+            finally:
+                spent[_label] += time.thread_time() - t
+
+        setattr(holder, name, timed)
+        undo.append((holder, name, inner))
+    try:
+        world = SimWorld.from_config(load_config(None))
+        rig = TrailRig(world, distance_m=2.0)
+        step = world.walks[world.scenario.target_index].end_s / frames
+        world.render(0)  # compiled passes loaded before timing
+        for k in spent:
+            spent[k] = 0.0
+        total = 0.0
+        for _ in range(frames):
+            world.advance(step)
+            rig.place()
+            t = time.thread_time()
+            world.render(0)
+            total += time.thread_time() - t
+    finally:
+        for holder, name, inner in undo:
+            setattr(holder, name, inner)
+    parts = [(label, 1000.0 * s / frames) for label, s in spent.items()]
+    return 1000.0 * total / frames, parts + [("the rest", 1000.0 * total / frames - sum(ms for _, ms in parts))]
+
+
 def scan_ms(cfg, scans: int) -> list[float]:
     from robot_side.sim.world import SimWorld
 
@@ -81,6 +139,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1, help="OpenCV threads (1 = the one-core figure)")
     ap.add_argument("--ref", type=Path, help="another checkout whose renderer to time beside this one")
     ap.add_argument("--rounds", type=int, default=2, help="with --ref: alternating rounds of both")
+    ap.add_argument("--parts", action="store_true", help="split a full render into its parts (CPU ms per frame)")
     ap.add_argument("--child", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
     import cv2
@@ -91,6 +150,13 @@ def main() -> None:
         print(json.dumps(render_cpu_ms(args.frames, args.repeat, [])))
         return
     sys.path.insert(0, str(REPO))
+    if args.parts:
+        total, parts = render_parts_ms(args.frames)
+        print(f"render color + depth + ids, corridor_blue, robot 2 m behind, one render per pose, {args.frames} poses: "
+              f"{total:.2f} CPU ms per frame")
+        for label, ms in parts:
+            print(f"  {label:36s} {ms:6.2f} ms  {100 * ms / total:5.1f} %")
+        return
     if args.ref:
         mine, ref = [], []
         for _ in range(args.rounds):
