@@ -3,7 +3,7 @@
 Every body part of every person is projected at once (ellipsoids exactly, the torso row by row).
 Each person is filled into a buffer of its own unclipped box (its silhouette if nothing hid it:
 ``full_px``), parts far to near, and composited far person to near person into one part-index
-image: that image *is* the id buffer's geometry. Then one vectorised pass ray-casts the pixels
+image: that image *is* the id buffer's geometry. Then one compiled pass (shade_kernels) ray-casts the pixels
 against the part drawn there, which gives their z-depth (tested against the walls), normal,
 texture and light — so colour, depth and ids come from the same surface.
 
@@ -18,11 +18,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
+from numba import njit
 
 from common.camera import Intrinsics
-from robot_side.sim import body, ellipsoids, sections, surfaces
+from robot_side.sim import body, ellipsoids, sections, shade_kernels
 from robot_side.sim.lighting import LightField
 from robot_side.sim.masks import masked_copy
 from robot_side.sim.viewpoint import CameraPose
@@ -32,6 +32,9 @@ FULL_RATE_PX = 140  # people taller than n times this many pixels are shaded on 
 MAX_STEP = 2
 MIN_DEPTH_M = 0.25  # a person's centre must be this far in front of the camera to be drawn
 SUN_RISE = 0.35  # the sunlight comes in slightly from above: this much up per unit horizontal
+# What the compiled pass is given for an image not asked for.
+_NO_DEPTH, _NO_COLOR, _NO_MASK = (np.zeros((0, 0), np.float32), np.zeros((0, 0, 3), np.uint8),
+                                  np.zeros((0, 0), np.bool_))
 
 
 @dataclass
@@ -60,7 +63,7 @@ class Crowd:
     """The people of one frame: bodies, clothes and the light where each one stands."""
 
     bodies: body.Bodies
-    palettes: np.ndarray     # (P, 5, 3) BGR albedos (robot_side.sim.surfaces slots)
+    palettes: np.ndarray     # (P, 5, 3) BGR albedos (robot_side.sim.shade_kernels slots)
     ambient: np.ndarray      # (P,)
     sun: np.ndarray          # (P,)
     positions: np.ndarray    # (P, 2) floor positions (x, y)
@@ -148,17 +151,16 @@ class PeopleLayer:
                     ellipsoids.fill(target, args)
                 elif torso is not None:
                     ellipsoids.fill_polygon(target, torso, i * K + k, (u0, v0))
-            drawn = (target >= i * K) & (target < (i + 1) * K)
-            rows_any, cols_any = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
-            if not len(rows_any):
+            n, r0, r1, c0, c1 = _silhouette(target, i * K, (i + 1) * K)
+            if not n:
                 continue
             view = views[i]
-            view.full_px = int(np.count_nonzero(drawn))
-            view.full_box = (u0 + cols_any[0] - 0.5, v0 + rows_any[0] - 0.5, u0 + cols_any[-1] + 0.5,
-                             v0 + rows_any[-1] + 0.5)
+            view.full_px = n
+            view.full_box = (u0 + c0 - 0.5, v0 + r0 - 0.5, u0 + c1 + 0.5, v0 + r1 + 0.5)
             if inside_image:
                 view.in_image_px = view.full_px
                 continue
+            drawn = (target >= i * K) & (target < (i + 1) * K)
             cu0, cv0, cu1, cv1 = max(u0, 0), max(v0, 0), min(u1, self.W - 1), min(v1, self.H - 1)
             if cu1 < cu0 or cv1 < cv0:
                 continue
@@ -172,93 +174,43 @@ class PeopleLayer:
     def _shade(self, cam: CameraPose, crowd: Crowd, proj: _Projected, part_index: np.ndarray,
                views: list[PersonView], zbuf: np.ndarray, color: np.ndarray | None, depth: np.ndarray | None,
                ids: np.ndarray, gain: float, veil: np.ndarray, color_mask: np.ndarray | None) -> None:
-        """Ray-cast and shade each person's pixels within its own box; all people's samples in one pass."""
-        K = body.N_PARTS
-        plans = []
+        """Ray-cast and shade each person's pixels within its own box, all people in one compiled pass."""
+        windows = []
         for v in views:
-            if not v.in_image_px:
-                continue
-            u0, v0, u1, v1 = _clip_box(v.full_box, self.W, self.H)
-            win = (slice(v0, v1), slice(u0, u1))
-            pidx = part_index[win]
-            mine = (pidx >= v.index * K) & (pidx < (v.index + 1) * K)
-            copies = None
-            r = shading_step(v.full_box[3] - v.full_box[1])
-            if r > 1:  # a pixel on the same part as its r x r cell's first pixel copies that pixel
-                copies = (_upsample(pidx[::r, ::r], r, pidx.shape) == pidx) & mine
-                copies[::r, ::r] = False
-            sy, sx = np.nonzero(mine if copies is None else mine & ~copies)
-            plans.append((v.index, win, mine, copies, r, sy, sx))
-        if not plans:
+            if v.in_image_px:
+                u0, v0, u1, v1 = _clip_box(v.full_box, self.W, self.H)
+                windows.append((v.index, v0, v1, u0, u1, shading_step(v.full_box[3] - v.full_box[1])))
+        if not windows:
             return
-        sy = np.concatenate([p[5] + p[1][0].start for p in plans])
-        sx = np.concatenate([p[6] + p[1][1].start for p in plans])
-        sw = part_index[sy, sx].astype(np.intp)
-        hits = self._ray_cast(cam, crowd.bodies, proj, sx, sy, sw)
-        rgb = None
-        if color is not None:
-            lit = slice(None) if color_mask is None else color_mask[sy, sx]  # only the samples color is asked for
-            rad = self._radiance(cam, crowd, sw[lit], _subset(hits, lit))
-            rad *= np.float32(gain * 255.0)
-            rad += veil[sx[lit], None]
-            rgb = np.zeros((len(sw), 3), dtype=np.uint8)
-            if len(rad):
-                rgb[lit] = cv2.convertScaleAbs(rad).reshape(-1, 3)
-        start = 0
-        for index, win, mine, copies, r, py, px in plans:
-            n = len(py)
-            part = slice(start, start + n)
-            start += n
-            z = np.full(mine.shape, np.inf, dtype=np.float32)
-            z[py, px] = hits.depth[part]
-            if copies is not None:
-                masked_copy(_upsample(z[::r, ::r], r, z.shape), copies, z)
-            front = z < zbuf[win]
-            masked_copy(np.full(front.shape, index, dtype=np.int16), front, ids[win])
-            if depth is not None:
-                masked_copy(z, front, depth[win])
-            if rgb is not None:
-                c = np.zeros((*mine.shape, 3), dtype=np.uint8)
-                c[py, px] = rgb[part]
-                if copies is not None:
-                    masked_copy(_upsample(c[::r, ::r], r, z.shape), copies, c)
-                masked_copy(c, front, color[win])
-
-    def _ray_cast(self, cam: CameraPose, bodies: body.Bodies, proj: _Projected, xs: np.ndarray, ys: np.ndarray,
-                  which: np.ndarray) -> ellipsoids.Hits:
-        """Depth, local point and normal of each pixel on the part drawn there."""
-        K = body.N_PARTS
-        is_torso = which % K == body.TORSO_PART
-        ell = np.flatnonzero(~is_torso)
-        depth = np.empty(len(which), dtype=np.float32)
-        local = np.empty((3, len(which)), dtype=np.float32)
-        normal = np.empty((3, len(which)), dtype=np.float32)
-        h = ellipsoids.ray_cast(xs[ell], ys[ell], which[ell], proj.centres, np.linalg.inv(proj.axes), self.intr)
-        depth[ell], local[:, ell], normal[:, ell] = h.depth, h.local, h.normal
-        tor = np.flatnonzero(is_torso)
-        person = which[tor] // K
-        for p in np.unique(person):
-            idx = tor[person == p]
-            h = sections.ray_cast(xs[idx], ys[idx], bodies.torsos[int(p)], cam, self.intr)
-            depth[idx], local[:, idx], normal[:, idx] = h.depth, h.local, h.normal
-        return ellipsoids.Hits(depth, local, normal)
-
-    def _radiance(self, cam: CameraPose, crowd: Crowd, which: np.ndarray, hits: ellipsoids.Hits) -> np.ndarray:
-        person = which // body.N_PARTS
-        material = body.PART_MATERIAL[which % body.N_PARTS]
-        alb, sheen = surfaces.albedo(material, hits.local, person, crowd.palettes)
+        inverse = np.linalg.inv(proj.axes)
+        e = (inverse @ proj.centres[:, :, None])[:, :, 0]  # M⁻¹c
+        ell = np.concatenate([inverse.reshape(-1, 9), e, (e * e).sum(axis=1, keepdims=True) - 1.0], axis=1)
+        frames = np.array([_torso_frame(t, cam) for t in crowd.bodies.torsos], dtype=np.float32).reshape(-1, 12)
+        tables = np.stack([t.shape.table for t in crowd.bodies.torsos])
         to_sun = self.light.to_sun
         sun_c = np.array([to_sun @ cam.right, -SUN_RISE, to_sun @ cam.fwd])
         sun_c /= np.linalg.norm(sun_c)
-        return surfaces.radiance(alb, sheen, hits.normal, crowd.ambient[person], crowd.sun[person],
-                                 sun_c.astype(np.float32), self.light.artificial_bgr,
-                                 self.light.sun_bgr).astype(np.float32)
+        k = self.intr
+        scene = (body.PART_MATERIAL, body.N_PARTS, body.TORSO_PART, np.ascontiguousarray(ell.T.astype(np.float32)),
+                 frames, tables, np.array([k.fx, k.fy, k.cx, k.cy], dtype=np.float64), crowd.palettes, crowd.ambient,
+                 crowd.sun, sun_c.astype(np.float32), self.light.artificial_bgr, self.light.sun_bgr,
+                 float(np.float32(gain * 255.0)), veil)
+        shade_kernels.draw(part_index, np.array(windows, dtype=np.int64), zbuf, ids,
+                           _NO_DEPTH if depth is None else depth, _NO_COLOR if color is None else color,
+                           _NO_MASK if color_mask is None else color_mask, scene)
 
 
-def _subset(hits: ellipsoids.Hits, keep: slice | np.ndarray) -> ellipsoids.Hits:
-    if isinstance(keep, slice):
-        return hits
-    return ellipsoids.Hits(hits.depth[keep], hits.local[:, keep], hits.normal[:, keep])
+def _torso_frame(torso: body.Torso, cam: CameraPose) -> tuple[float, ...]:
+    """What :func:`robot_side.sim.shade_kernels.shade` needs of a torso: its right and forward axes in the
+    camera's horizontal plane, its centre's components along them, the first guess of a ray's depth there, the
+    camera height, the section table's base and rows per metre, the bob and 1 / stature."""
+    c = cam.horizontal(torso.x, torso.y)
+    ef = cam.direction(torso.heading)
+    er = (float(ef[1]), float(-ef[0]))  # to the person's right: the heading turned clockwise
+    shape = torso.shape
+    return (er[0], er[1], float(ef[0]), float(ef[1]), er[0] * c[0] + er[1] * c[1], float(ef[0]) * c[0] + float(ef[1]) * c[1],
+            float(c[1]) - shade_kernels.FRONT_M, cam.height, shape.bottom_m + torso.bob_m,
+            (len(shape.half_width) - 1) / (shape.top_m - shape.bottom_m), torso.bob_m, 1.0 / shape.stature_m)
 
 
 def _clip_box(box: tuple[float, float, float, float], width: int, height: int) -> tuple[int, int, int, int]:
@@ -272,9 +224,22 @@ def shading_step(height_px: float) -> int:
     return int(min(MAX_STEP, max(1, height_px // FULL_RATE_PX)))
 
 
-def _upsample(a: np.ndarray, r: int, shape: tuple[int, ...]) -> np.ndarray:
-    """Each element of ``a`` repeated over an r x r cell, cropped to ``shape``."""
-    return cv2.resize(a, (r * a.shape[1], r * a.shape[0]), interpolation=cv2.INTER_NEAREST)[:shape[0], :shape[1]]
+@njit(cache=True)
+def _silhouette(buffer: np.ndarray, lo: int, hi: int) -> tuple[int, int, int, int, int]:
+    """How many pixels of ``buffer`` hold a value in [lo, hi), and the first and last row and column of them."""
+    n, r0, r1, c0, c1 = 0, buffer.shape[0], -1, buffer.shape[1], -1
+    for r in range(buffer.shape[0]):
+        row_n = 0
+        for c in range(buffer.shape[1]):
+            if lo <= buffer[r, c] < hi:
+                row_n += 1
+                c0 = min(c0, c)
+                c1 = max(c1, c)
+        if row_n:
+            n += row_n
+            r0 = min(r0, r)
+            r1 = r
+    return n, r0, r1, c0, c1
 
 
 def _measure(view: PersonView, ids: np.ndarray) -> None:
@@ -282,11 +247,7 @@ def _measure(view: PersonView, ids: np.ndarray) -> None:
     c0, r0, c1, r1 = _clip_box(view.full_box, ids.shape[1], ids.shape[0])
     if r1 <= r0 or c1 <= c0:
         return
-    mask = ids[r0:r1, c0:c1] == view.index
-    n = int(np.count_nonzero(mask))
+    n, top, bottom, left, right = _silhouette(ids[r0:r1, c0:c1], view.index, view.index + 1)
     view.visible_px = n
-    if n == 0:
-        return
-    ry = np.flatnonzero(mask.any(axis=1))
-    cx = np.flatnonzero(mask.any(axis=0))
-    view.box = (c0 + cx[0] - 0.5, r0 + ry[0] - 0.5, c0 + cx[-1] + 0.5, r0 + ry[-1] + 0.5)
+    if n:
+        view.box = (c0 + left - 0.5, r0 + top - 0.5, c0 + right + 0.5, r0 + bottom + 0.5)
