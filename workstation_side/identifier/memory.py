@@ -5,6 +5,8 @@ occlusion)."""
 
 from __future__ import annotations
 
+import math
+import statistics
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -36,14 +38,6 @@ class Whereabouts:
         if not self.known:
             return np.full(2, np.nan)
         return self.xy + self.velocity * float(np.clip(now_s - self.seen_s, 0.0, horizon_s))
-
-
-def _median(values: deque[float]) -> float:
-    """``statistics.median`` (the middle value, or the mean of the two middle ones), without its checks and
-    conversions: the same number for a fraction of the time."""
-    data = sorted(values)
-    n = len(data)
-    return data[n // 2] if n % 2 else (data[n // 2 - 1] + data[n // 2]) / 2
 
 
 class TargetMemory:
@@ -95,7 +89,7 @@ class TargetMemory:
                 distance_m: float = float("nan")) -> None:
         """The target was seen: update the last tracked state and, if it continued, the motion."""
         box = np.asarray(box, dtype=np.float64)
-        if distance_m == distance_m:  # not NaN
+        if not math.isnan(distance_m):
             self.distance_m = float(distance_m)
         if continuous and self.box is not None and self.frames_lost == 0:
             step = np.array([(box[0] + box[2] - self.box[0] - self.box[2]) / 2.0, angle_deg - self.angle_deg])
@@ -109,12 +103,12 @@ class TargetMemory:
 
     def confirm_height(self, height_m: float) -> None:
         """Add a height measured on a confirmed frame, unless it is far from the reference (an outlier)."""
-        if height_m != height_m:  # NaN (a Python float: no numpy call)
+        if math.isnan(height_m):
             return
         ref = self.height_m
-        if ref != ref or abs(height_m - ref) <= self.height_gate_m:
+        if math.isnan(ref) or abs(height_m - ref) <= self.height_gate_m:
             self.heights.append(float(height_m))
-            self._height = _median(self.heights)
+            self._height = statistics.median(self.heights)  # pure Python: 60 floats, no numpy overhead
 
     def missed(self, frame_scale: float = 1.0) -> None:
         """One more frame without the target; it lasted ``frame_scale`` nominal frames."""
