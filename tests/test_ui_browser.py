@@ -23,7 +23,7 @@ from common import messages as m
 from common.transport import Wire
 from tests.conftest import REPO, endpoint_overrides
 from tests.ui_util import (StandInRobot, browser_page, chromium_or_skip, config, free_port, keep_publishing, message,
-                           numbered_jpeg, ui_service, wait_page, wait_until)
+                           numbered_jpeg, ui_service, wait_page, wait_page_value, wait_until)
 from workstation_side.detection.messages import detections_message
 from workstation_side.detection.types import Detections
 
@@ -140,8 +140,8 @@ def test_clicking_a_person_makes_the_identifier_track_them(sim_ui: tuple[Any, st
                 const area = (p) => (p.box[2] - p.box[0]) * (p.box[3] - p.box[1]);
                 c.sort((a, b) => area(b) - area(a));
                 return c.length ? c[0] : null; })()"""
-            assert wait_page(page, pick, 30), "nobody with a box in view"
-            person = page.evaluate(pick)
+            person = wait_page_value(page, pick, 30)
+            assert person, "nobody with a box in view"
             u0, v0, u1, v1 = person["box"]
             rect = page.evaluate("(() => { const r = document.getElementById('color').getBoundingClientRect(); "
                                  "return {x: r.left, y: r.top, w: r.width, h: r.height}; })()")

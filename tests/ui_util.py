@@ -125,4 +125,21 @@ def wait_page(page: Any, expr: str, timeout_s: float = 15.0) -> bool:
     return wait_until(lambda: bool(page.evaluate(expr)), timeout_s=timeout_s, interval_s=0.05)
 
 
+def wait_page_value(page: Any, expr: str, timeout_s: float = 15.0) -> Any:
+    """The first truthy value of the JS expression ``expr`` in ``page``, or None after ``timeout_s``.
+
+    One evaluation both decides and returns, so a value that holds for one frame is not lost to a second
+    evaluation on the next frame (people walk out of view between two calls)."""
+    seen: list[Any] = []
+
+    def holds() -> bool:
+        value = page.evaluate(expr)
+        if value:
+            seen.append(value)
+        return bool(value)
+
+    wait_until(holds, timeout_s=timeout_s, interval_s=0.05)
+    return seen[0] if seen else None
+
+
 __all__ = ["free_port", "wait_until"]
