@@ -62,29 +62,25 @@ def project(centres: np.ndarray, axes: np.ndarray, intr: Intrinsics) -> Outlines
 
 
 def fill_many(outlines: Outlines, indices: np.ndarray, values: np.ndarray,
-              offset: tuple[int, int] = (0, 0)) -> list[tuple | None]:
+              offset: tuple[int, int] | np.ndarray = (0, 0)) -> list[tuple | None]:
     """OpenCV's arguments to fill outlines ``indices`` with ``values`` into a buffer whose pixel (0, 0) is at
-    image position ``offset``: one per outline, None where it is not drawn; pass each to :func:`fill`.
+    image position ``offset`` (one (u, v), or one per outline (n, 2)): one per outline, None where it is not
+    drawn; ``cv2.ellipse(buffer, *args)`` draws it.
 
     The semi-axes lose ``RIM_PX``: OpenCV fills every pixel the outline touches, the exact ellipse holds about
     half of those."""
-    cu = outlines.centre[indices, 0] - offset[0]
-    cv = outlines.centre[indices, 1] - offset[1]
+    off = np.asarray(offset)
+    cu = outlines.centre[indices, 0] - off[..., 0]
+    cv = outlines.centre[indices, 1] - off[..., 1]
     ok = outlines.valid[indices] & (np.abs(cu) <= _LIMIT) & (np.abs(cv) <= _LIMIT)
     axes = np.round(np.maximum(outlines.semi[indices] - RIM_PX, 0.0) * _ONE).astype(np.int64)
     centres = np.stack([np.round(np.where(ok, cu, 0.0) * _ONE), np.round(np.where(ok, cv, 0.0) * _ONE)], axis=1)
-    return [(tuple(c), tuple(ax), ang, int(value)) if good else None
+    return [(tuple(c), tuple(ax), ang, 0.0, 360.0, int(value), -1, cv2.LINE_8, SUBPIXEL_BITS) if good else None
             for c, ax, ang, value, good in zip(centres.astype(np.int64).tolist(), axes.tolist(),
                                                outlines.angle_deg[indices].tolist(), values.tolist(), ok.tolist())]
 
 
-def fill(buffer: np.ndarray, args: tuple | None) -> None:
-    """Fill one ellipse prepared by :func:`fill_many`."""
-    if args is not None:
-        cv2.ellipse(buffer, args[0], args[1], args[2], 0.0, 360.0, args[3], -1, cv2.LINE_8, SUBPIXEL_BITS)
-
-
 def fill_polygon(buffer: np.ndarray, polygon: np.ndarray, value: int, offset: tuple[int, int] = (0, 0)) -> None:
-    """Fill a polygon (N, 2) in image pixels into ``buffer`` (same offset convention as :func:`fill_one`)."""
+    """Fill a polygon (N, 2) in image pixels into ``buffer`` (same offset convention as :func:`fill_many`)."""
     pts = np.round((polygon - np.asarray(offset, dtype=np.float64)) * _ONE).astype(np.int32)
     cv2.fillPoly(buffer, [pts], int(value), cv2.LINE_8, SUBPIXEL_BITS)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from numba import njit
 
@@ -122,6 +123,8 @@ class PeopleLayer:
         """Fill everyone's parts, far to near, into ``part_index``; set the views' silhouette figures."""
         K = body.N_PARTS
         bounds = proj.outlines.bounds()
+        # Each person's box and the order of its parts first, then every ellipse's OpenCV arguments at once.
+        people = []
         for i in sorted(range(len(views)), key=lambda j: -views[j].distance_m):
             rows = slice(i * K, (i + 1) * K)
             valid = proj.outlines.valid[rows]
@@ -139,16 +142,23 @@ class PeopleLayer:
             v1 = int(min(math.ceil(hi_v) + 1, (FAR_LIMIT + 1) * self.H))
             if u1 <= u0 or v1 <= v0:
                 continue
+            people.append((i, torso, u0, v0, u1, v1, np.argsort(-proj.centres[rows, 2], kind="stable")))
+        if not people:
+            return
+        index = np.concatenate([i * K + order for i, *_, order in people])
+        offsets = np.repeat(np.array([(u0, v0) for _, _, u0, v0, *_ in people], dtype=np.int64), K, axis=0)
+        fills = ellipsoids.fill_many(proj.outlines, index, index, offsets)
+        for n_person, (i, torso, u0, v0, u1, v1, order) in enumerate(people):
             inside_image = u0 >= 0 and v0 >= 0 and u1 < self.W and v1 < self.H
             # A person wholly inside the image is drawn straight into it (nobody nearer is drawn yet, so what
             # it covers right after is its whole silhouette); one cut by the border gets a buffer of its own.
             target = part_index[v0:v1 + 1, u0:u1 + 1] if inside_image else \
                 np.full((v1 - v0 + 1, u1 - u0 + 1), -1, dtype=np.int16)
-            order = np.argsort(-proj.centres[rows, 2], kind="stable")
-            parts = ellipsoids.fill_many(proj.outlines, i * K + order, i * K + order, (u0, v0))
+            parts = fills[n_person * K:(n_person + 1) * K]
             for k, args in zip(order.tolist(), parts):
                 if k != body.TORSO_PART:
-                    ellipsoids.fill(target, args)
+                    if args is not None:
+                        cv2.ellipse(target, *args)
                 elif torso is not None:
                     ellipsoids.fill_polygon(target, torso, i * K + k, (u0, v0))
             n, r0, r1, c0, c1 = _silhouette(target, i * K, (i + 1) * K)

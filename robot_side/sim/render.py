@@ -45,6 +45,9 @@ _PAD = 48  # margin of the noise tiles, so each frame takes a random window
 _RAD_SCALE = 100.0  # background radiance is kept as uint8/16 in hundredths
 _PLANE_CELL_M = 0.025
 _INV_CELL = 1.0 / _PLANE_CELL_M
+# Baked floor/ceiling atlases by plan and light: a benchmark worker's runs of one map share one (0.4 s each).
+_ATLASES: dict[tuple, tuple[np.ndarray, tuple[int, int], float, float]] = {}
+_ATLASES_KEPT = 4
 
 
 def _blur_radius(sigma: float) -> int:
@@ -235,14 +238,28 @@ class Renderer:
 
     # -- walls, floor, ceiling ---------------------------------------------------------------
     def _build_plane_raster(self) -> None:
-        """Floor and ceiling radiance baked on a world raster: tiles, lamps, zone light and sun."""
+        """This renderer's copy of the atlas of its plan and light (baked once per process: its rows of wall
+        colors are rewritten every frame, the floor and ceiling never)."""
+        plan = self.plan
+        key = (plan.name, plan.segments.tobytes(), plan.materials.tobytes(), plan.zones, plan.ceiling_m,
+               plan.sun_zone, plan.sun_x, self.light.levels, self.bw)
+        if key not in _ATLASES:
+            if len(_ATLASES) >= _ATLASES_KEPT:
+                _ATLASES.pop(next(iter(_ATLASES)))
+            _ATLASES[key] = self._bake_plane_raster()
+        atlas, self._atlas_n, self._px0, self._py0 = _ATLASES[key]
+        self._atlas = atlas.copy()
+
+    def _bake_plane_raster(self) -> tuple[np.ndarray, tuple[int, int], float, float]:
+        """Floor and ceiling radiance baked on a world raster: tiles, lamps, zone light and sun; the atlas, its
+        raster size (nx, ny) and the raster's origin."""
         segs = self.plan.segments
-        self._px0 = float(min(segs[:, 0].min(), segs[:, 2].min())) - 1.0
-        self._py0 = float(min(segs[:, 1].min(), segs[:, 3].min())) - 1.0
-        nx = int((max(segs[:, 0].max(), segs[:, 2].max()) + 1.0 - self._px0) / _PLANE_CELL_M) + 1
-        ny = int((max(segs[:, 1].max(), segs[:, 3].max()) + 1.0 - self._py0) / _PLANE_CELL_M) + 1
-        gx, gy = np.meshgrid((self._px0 + _PLANE_CELL_M * np.arange(nx)).astype(np.float32),
-                             (self._py0 + _PLANE_CELL_M * np.arange(ny)).astype(np.float32))
+        px0 = float(min(segs[:, 0].min(), segs[:, 2].min())) - 1.0
+        py0 = float(min(segs[:, 1].min(), segs[:, 3].min())) - 1.0
+        nx = int((max(segs[:, 0].max(), segs[:, 2].max()) + 1.0 - px0) / _PLANE_CELL_M) + 1
+        ny = int((max(segs[:, 1].max(), segs[:, 3].max()) + 1.0 - py0) / _PLANE_CELL_M) + 1
+        gx, gy = np.meshgrid((px0 + _PLANE_CELL_M * np.arange(nx)).astype(np.float32),
+                             (py0 + _PLANE_CELL_M * np.arange(ny)).astype(np.float32))
         amb, sun = self.light.at(gx, gy)
         tile = (np.mod(gx, 0.6) < 0.025) | (np.mod(gy, 0.6) < 0.025)
         alb = np.where(tile, 0.8, 1.0).astype(np.float32)[..., None] * self._floor_albedo
@@ -257,8 +274,8 @@ class Renderer:
         atlas = np.zeros((2 * ny + 2, width, 3), dtype=np.uint8)
         atlas[:ny, :nx] = np.clip(floor * _RAD_SCALE, 0, 255)
         atlas[ny:2 * ny, :nx] = np.clip(ceiling * _RAD_SCALE, 0, 255)
-        self._atlas = atlas
-        self._atlas_n = (nx, ny)
+        atlas.flags.writeable = False  # the cached original: renderers write into their own copies
+        return atlas, (nx, ny), px0, py0
 
     def _background_of(self, pose: tuple[float, float, float]) -> "_Background":
         """The background of a pose; the last one is kept, as the walls do not move (exact, not approximate)."""
