@@ -82,26 +82,32 @@ def _profiled(profile: Path | None, name: str, fn: Any) -> Any:
 Run = tuple[str, LockstepRunner, LockstepResult, float, str]  # title, runner, result, CPU seconds, note
 
 
+def _setup_note(total_wall_s: float, res: LockstepResult) -> str:
+    """What a run costs besides its frames: building the stages, the world and the evaluator (wall seconds)."""
+    return f"; set-up before the first frame {max(total_wall_s - res.wall_s, 0.0):.2f} s wall"
+
+
 def follow_run(args: argparse.Namespace, detector: str) -> Run:
     cfg = follow_config(scenario=args.scenario, seed=args.seed, detector=detector,
                         overrides=["detector.threads=1", *args.overrides])
-    cpu0 = time.process_time()
+    cpu0, wall0 = time.process_time(), time.perf_counter()
     run = _profiled(args.profile, detector,
                     lambda: lockstep_follow(cfg, encode=args.encode, max_s=args.seconds, timed=True))
-    cpu = time.process_time() - cpu0
-    note = f"{run.row.status} ({run.row.reason}), tracking rate {run.row.rate:.3f}"
+    cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
+    note = f"{run.row.status} ({run.row.reason}), tracking rate {run.row.rate:.3f}" + _setup_note(wall, run.result)
     return f"follow, {detector}" + (", encoded" if args.encode else ""), run.runner, run.result, cpu, note
 
 
 def oracle_only_run(args: argparse.Namespace) -> Run:
     cfg = follow_config(scenario=args.scenario, seed=args.seed, overrides=args.overrides)
-    stage = OracleOnly(cfg)
-    runner = LockstepRunner(cfg, [stage], timed=True)
+    wall0 = time.perf_counter()
+    runner = LockstepRunner(cfg, [OracleOnly(cfg)], timed=True)
     cpu0 = time.process_time()
     res = _profiled(args.profile, "oracle_only", lambda: runner.run(seconds=args.seconds or 20.0))
-    cpu = time.process_time() - cpu0
+    cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     color, depth = runner.images
-    return "simulator + oracle stage only", runner, res, cpu, f"images rendered: color {color}, depth {depth}"
+    return "simulator + oracle stage only", runner, res, cpu, \
+        f"images rendered: color {color}, depth {depth}" + _setup_note(wall, res)
 
 
 # One run in a fresh process of a checkout (its cwd): only APIs that older checkouts have too.

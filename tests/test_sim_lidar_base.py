@@ -101,3 +101,42 @@ def test_the_watchdog_stops_the_sim_base_when_commands_stop():
     runner.run(seconds=2.0)
     assert world.robot.vx == 0.0 and abs(world.robot.x - x_after) < 0.05  # stopped within the 0.3 s watchdog
     assert runner.safety.stops >= 1
+
+
+def _ray_segments_numpy(origin, dirs, segs, usable=None):
+    """The (rays × segments) numpy formulas the compiled ray cast does per ray: the reference."""
+    p, e = segs[:, :2], segs[:, 2:] - segs[:, :2]
+    dx, dy = dirs[:, 0:1], dirs[:, 1:2]
+    denom = dx * e[None, :, 1] - dy * e[None, :, 0]
+    w = p - origin
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (w[None, :, 0] * e[None, :, 1] - w[None, :, 1] * e[None, :, 0]) / denom
+        s = (w[None, :, 0] * dy - w[None, :, 1] * dx) / denom
+    ok = (np.abs(denom) > 1e-12) & (t > 1e-9) & (s >= 0.0) & (s <= 1.0)
+    if usable is not None:
+        ok &= usable
+    t = np.where(ok, t, np.inf)
+    idx = np.argmin(t, axis=1)
+    rows = np.arange(len(dirs))
+    best = t[rows, idx]
+    hit = np.isfinite(best)
+    return best, np.where(hit, idx, -1), np.where(hit, s[rows, idx] * np.hypot(e[idx, 0], e[idx, 1]), 0.0)
+
+
+def test_the_compiled_ray_cast_gives_the_numpy_formulas_hits_to_the_bit():
+    from robot_side.sim.floorplan import floor_plan, ray_segments
+
+    segs = floor_plan("paper_fig9").segments
+    rng = np.random.default_rng(7)
+    for trial in range(40):
+        origin = rng.uniform([-2.0, 0.0], [30.0, 8.0])
+        dirs = rng.normal(size=(int(rng.integers(1, 400)), 2)) * rng.uniform(0.1, 3.0)
+        if trial % 4 == 0:
+            dirs[:, 1] = 0.0  # rays along the corridor: parallel to its walls
+        usable = rng.random((len(dirs), len(segs))) < 0.7 if trial % 2 else None
+        got, want = ray_segments(origin, dirs, segs, usable), _ray_segments_numpy(origin, dirs, segs, usable)
+        for g, w in zip(got, want):
+            assert np.array_equal(g, w)
+    # And it does hit: a ray north from the corridor meets its north wall 1.1 m away, 2 m along some segment.
+    t, seg, along = ray_segments(np.array([10.0, 7.3]), np.array([[0.0, 1.0]]), segs)
+    assert abs(t[0] - 1.1) < 1e-9 and seg[0] >= 0 and along[0] > 0

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
+from numba import njit
 
 from common.errors import ConfigError
 
@@ -81,26 +82,49 @@ def ray_segments(origin: np.ndarray, dirs: np.ndarray, segs: np.ndarray,
 
     Returns (t, segment index, position along the segment in m) per ray; t = inf and index
     -1 where nothing is hit. ``usable`` (N, S) bool can hide segments from some rays
-    (glass that a LiDAR beam passes through).
+    (glass that a LiDAR beam passes through). One compiled pass (:func:`_first_hits`).
     """
-    p = segs[:, :2]
-    e = segs[:, 2:] - p  # (S, 2)
-    dx, dy = dirs[:, 0:1], dirs[:, 1:2]  # (N, 1)
-    denom = dx * e[None, :, 1] - dy * e[None, :, 0]  # cross(d, e), (N, S)
-    w = p - origin  # (S, 2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (w[None, :, 0] * e[None, :, 1] - w[None, :, 1] * e[None, :, 0]) / denom
-        s = (w[None, :, 0] * dy - w[None, :, 1] * dx) / denom
-    ok = (np.abs(denom) > 1e-12) & (t > 1e-9) & (s >= 0.0) & (s <= 1.0)
-    if usable is not None:
-        ok &= usable
-    t = np.where(ok, t, np.inf)
-    idx = np.argmin(t, axis=1)
-    rows = np.arange(len(dirs))
-    best = t[rows, idx]
-    along = s[rows, idx] * np.hypot(e[idx, 0], e[idx, 1])
-    hit = np.isfinite(best)
-    return best, np.where(hit, idx, -1), np.where(hit, along, 0.0)
+    n = len(dirs)
+    t, idx, along = np.empty(n), np.empty(n, dtype=np.int64), np.empty(n)
+    _first_hits(np.ascontiguousarray(origin, dtype=np.float64), np.ascontiguousarray(dirs, dtype=np.float64),
+                np.ascontiguousarray(segs, dtype=np.float64),
+                _ALL_USABLE if usable is None else np.ascontiguousarray(usable, dtype=np.bool_), t, idx, along)
+    return t, idx, along
+
+
+_ALL_USABLE = np.zeros((0, 0), dtype=np.bool_)
+
+
+@njit(cache=True, error_model="numpy")
+def _first_hits(origin: np.ndarray, dirs: np.ndarray, segs: np.ndarray, usable: np.ndarray, t_out: np.ndarray,
+                idx_out: np.ndarray, along_out: np.ndarray) -> None:
+    """Per ray the nearest segment it crosses: the float64 operations of the (N, S) numpy expressions this
+    replaced, in their order (cross products, the two quotients, the tests), the first of equal nearest, so
+    the same numbers to the bit; ``usable`` empty: every segment."""
+    masked = usable.shape[0] > 0
+    o0, o1 = origin[0], origin[1]
+    for i in range(dirs.shape[0]):
+        dx, dy = dirs[i, 0], dirs[i, 1]
+        best, k, best_s = np.inf, 0, 0.0
+        for j in range(segs.shape[0]):
+            p0, p1 = segs[j, 0], segs[j, 1]
+            e0, e1 = segs[j, 2] - p0, segs[j, 3] - p1
+            denom = dx * e1 - dy * e0
+            w0, w1 = p0 - o0, p1 - o1
+            t = (w0 * e1 - w1 * e0) / denom
+            s = (w0 * dy - w1 * dx) / denom
+            ok = (np.abs(denom) > 1e-12) and (t > 1e-9) and (s >= 0.0) and (s <= 1.0)
+            if masked:
+                ok = ok and usable[i, j]
+            if ok and t < best:
+                best, k, best_s = t, j, s
+        t_out[i] = best
+        if np.isfinite(best):
+            idx_out[i] = k
+            along_out[i] = best_s * np.hypot(segs[k, 2] - segs[k, 0], segs[k, 3] - segs[k, 1])
+        else:
+            idx_out[i] = -1
+            along_out[i] = 0.0
 
 
 def point_segment_distance(point: np.ndarray, segs: np.ndarray) -> np.ndarray:
