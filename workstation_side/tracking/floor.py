@@ -31,7 +31,7 @@ import statistics
 from typing import Any
 
 import numpy as np
-from scipy.stats import chi2
+from scipy.special import chdtr, gammaincinv
 
 from common.camera import CameraModel, box_depths_m
 from common.config.appearance import AppearanceSection
@@ -225,8 +225,9 @@ class FloorTracker:
         self._next_id = 1
         self._last_ns: int | None = None
         self.last_descriptors: Descriptors | None = None  # the last frame's detections' descriptors
-        # The bearing gate: the 1-dof quantile of the floor gate's probability.
-        self._bearing_gate = float(chi2.ppf(chi2.cdf(cfg.gate_chi2, 2), 1))
+        # The bearing gate: the 1-dof quantile of the floor gate's probability, chi2.ppf(chi2.cdf(g, 2), 1) by the
+        # two functions scipy.stats.chi2 computes them with (the same numbers; scipy.stats takes a second to import).
+        self._bearing_gate = float(2.0 * gammaincinv(0.5, chdtr(2, cfg.gate_chi2)))
 
     @classmethod
     def from_config(cls, cfg: Any) -> "FloorTracker":
