@@ -15,6 +15,14 @@ REPO = Path(__file__).resolve().parent.parent
 DATA = Path(os.environ.get("HEELER_DATA", REPO.parent / "shared" / "data"))
 
 
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
+    """``-n auto`` (pyproject.toml's addopts): no workers when the output is wanted on the terminal (``-s``)
+    or a debugger (``--pdb``), which only this process has; else pytest-xdist's own count (usable cores)."""
+    if config.getoption("capture") == "no" or config.getoption("usepdb"):
+        return 0
+    return None
+
+
 def data_path(*parts: str) -> Path:
     """A path under ../shared/data; the test is skipped with a reason when it is absent."""
     p = DATA.joinpath(*parts)
