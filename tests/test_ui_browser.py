@@ -22,12 +22,13 @@ from common import keys
 from common import messages as m
 from common.transport import Wire
 from tests.conftest import REPO, endpoint_overrides
-from tests.ui_util import (StandInRobot, browser_page, chromium_or_skip, config, free_port, keep_publishing, message,
-                           numbered_jpeg, ui_service, wait_page, wait_page_value, wait_until)
+from tests.ui_util import (SharedChromium, StandInRobot, chromium_or_skip, config, free_port, keep_publishing, message,
+                           numbered_jpeg, shared_chromium, ui_service, wait_page, wait_page_value, wait_until)
 from workstation_side.detection.messages import detections_message
 from workstation_side.detection.types import Detections
 
 pytestmark = pytest.mark.slow
+PAGE_UP_S = 120.0  # wall seconds for `heeler workstation --ui` to serve its page: only a broken start takes this long
 
 
 def http_ok(url: str) -> bool:
@@ -91,6 +92,13 @@ class Logged:
 
 
 @pytest.fixture(scope="module")
+def chromium() -> Iterator[SharedChromium]:
+    """One browser for the module (a context of its own per page)."""
+    with shared_chromium() as browser:
+        yield browser
+
+
+@pytest.fixture(scope="module")
 def sim_ui(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any, str, Logged]]:
     """`heeler sim --scenario corridor_blue` and `heeler workstation --ui 127.0.0.1:PORT`, as a user starts them.
 
@@ -108,7 +116,10 @@ def sim_ui(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any, str,
                 *endpoint_overrides(port))
     url = f"http://127.0.0.1:{ui_port}/"
     try:
-        if not wait_until(lambda: http_ok(url + "api/robots"), 30, 0.2):
+        # Until the page answers or the workstation has exited; the cap only ends a hung start. A loaded machine
+        # (another test file's processes run beside these) can take half a minute to start both processes.
+        wait_until(lambda: http_ok(url + "api/robots") or ws.proc.poll() is not None, PAGE_UP_S, 0.2)
+        if not http_ok(url + "api/robots"):
             pytest.fail("the workstation's page never came up:\n" + ws.tail())
         yield config(port), url, ws
     finally:
@@ -120,7 +131,8 @@ def shown_color(page: Any) -> int:
     return page.evaluate("heeler.shown.color")
 
 
-def test_clicking_a_person_makes_the_identifier_track_them(sim_ui: tuple[Any, str, Logged], tmp_path: Path) -> None:
+def test_clicking_a_person_makes_the_identifier_track_them(chromium: SharedChromium,
+                                                           sim_ui: tuple[Any, str, Logged], tmp_path: Path) -> None:
     """The acceptance: a click on a person in the page → the identifier's state TRACKING with that person.
 
     First in the module, while the scenario's people are still in front of the robot."""
@@ -130,7 +142,7 @@ def test_clicking_a_person_makes_the_identifier_track_them(sim_ui: tuple[Any, st
     watcher.wire.subscribe(keys.TARGET, lambda msg, info: targets.append(msg), latest_only=False)
     try:
         assert wait_until(lambda: targets, 10), "the workstation publishes no TargetState\n" + workstation.tail()
-        with browser_page(width=1280, height=1000) as page:
+        with chromium.page(width=1280, height=1000) as page:
             page.goto(url)
             page.click("#clear")  # nobody is the target: the click alone must make one
             assert wait_until(lambda: targets[-1].state == 0, 10), f"state {targets[-1].state} after Clear"
@@ -160,13 +172,14 @@ def test_clicking_a_person_makes_the_identifier_track_them(sim_ui: tuple[Any, st
         watcher.close()
 
 
-def test_page_shows_the_sims_frames_depth_and_scan(sim_ui: tuple[Any, str, Logged], tmp_path: Path) -> None:
+def test_page_shows_the_sims_frames_depth_and_scan(chromium: SharedChromium,
+                                                   sim_ui: tuple[Any, str, Logged], tmp_path: Path) -> None:
     cfg, url, _ = sim_ui
     watcher = Watcher(cfg)
     watcher.watch_frames()
     requests: list[str] = []
     try:
-        with browser_page(width=1280, height=1000) as page:
+        with chromium.page(width=1280, height=1000) as page:
             page.on("request", lambda r: requests.append(r.url))
             page.goto(url)
             assert wait_page(page, "heeler.shown.color >= 5 && heeler.shown.depth >= 2 && heeler.state.scan", 30)
@@ -195,11 +208,12 @@ def test_page_shows_the_sims_frames_depth_and_scan(sim_ui: tuple[Any, str, Logge
         watcher.close()
 
 
-def test_click_publishes_the_pixel_in_camera_coordinates(sim_ui: tuple[Any, str, Logged]) -> None:
+def test_click_publishes_the_pixel_in_camera_coordinates(chromium: SharedChromium,
+                                                         sim_ui: tuple[Any, str, Logged]) -> None:
     cfg, url, _ = sim_ui
     watcher = Watcher(cfg)
     try:
-        with browser_page(width=1700, height=1000) as page:  # room for the enlarged view in its column
+        with chromium.page(width=1700, height=1000) as page:  # room for the enlarged view in its column
             page.goto(url)
             assert wait_page(page, "heeler.shown.color >= 1", 30)
             # Show the 640 × 480 image at 960 × 720: 1.5 screen pixels per camera pixel.
@@ -223,13 +237,14 @@ def test_click_publishes_the_pixel_in_camera_coordinates(sim_ui: tuple[Any, str,
         watcher.close()
 
 
-def test_estop_button_makes_the_robot_report_the_estop(sim_ui: tuple[Any, str, Logged], tmp_path: Path) -> None:
+def test_estop_button_makes_the_robot_report_the_estop(chromium: SharedChromium,
+                                                       sim_ui: tuple[Any, str, Logged], tmp_path: Path) -> None:
     """The e-stop round trip against the simulated robot, by the Esc shortcut and by the button: the page says
     ENGAGED only once the robot's own safety status does, with how long that took."""
     cfg, url, _ = sim_ui
     watcher = Watcher(cfg)
     try:
-        with browser_page() as page:
+        with chromium.page() as page:
             page.goto(url)
             assert wait_page(page, "heeler.state.status && heeler.state.status['robot/safety']", 30)
             assert wait_until(lambda: watcher.estop() == "released", 5)
@@ -262,7 +277,8 @@ def status_array(*statuses: tuple[str, int, str, dict[str, Any]]) -> Any:
     return m.diagnostic_array(m.now_ns(), [m.diagnostic_status(*s) for s in statuses])
 
 
-def test_the_robots_limits_are_shown_beside_the_control_state_at_the_top(tmp_path: Path) -> None:
+def test_the_robots_limits_are_shown_beside_the_control_state_at_the_top(chromium: SharedChromium,
+                                                                         tmp_path: Path) -> None:
     """A robot held by its LiDAR stop zone while control says it follows: the page's top says both, side by side."""
     chromium_or_skip()
     port = free_port()
@@ -270,7 +286,7 @@ def test_the_robots_limits_are_shown_beside_the_control_state_at_the_top(tmp_pat
     robot = StandInRobot(cfg)
     held = "lidar stop zone: obstacle 0.47 m ahead (turning in place allowed)"
     try:
-        with ui_service(cfg) as ui, browser_page(width=1280, height=900) as page:
+        with ui_service(cfg) as ui, chromium.page(width=1280, height=900) as page:
             page.goto(ui.url)
 
             def publish(*statuses: tuple) -> None:
@@ -304,7 +320,7 @@ def test_the_robots_limits_are_shown_beside_the_control_state_at_the_top(tmp_pat
         robot.close()
 
 
-def test_panes_wait_for_frames_and_an_unconfirmed_estop_says_so(tmp_path: Path) -> None:
+def test_panes_wait_for_frames_and_an_unconfirmed_estop_says_so(chromium: SharedChromium, tmp_path: Path) -> None:
     """Before a robot's first frame each pane says it is waiting for it; an e-stop the robot does not confirm is
     reported as not confirmed, and one it confirms (its safety status says engaged) as confirmed."""
     chromium_or_skip()
@@ -313,7 +329,7 @@ def test_panes_wait_for_frames_and_an_unconfirmed_estop_says_so(tmp_path: Path) 
     robot = StandInRobot(cfg)
     estops = robot.listen(keys.ESTOP)
     try:
-        with ui_service(cfg) as ui, browser_page() as page:
+        with ui_service(cfg) as ui, chromium.page() as page:
             page.goto(ui.url)
             assert wait_page(page, "heeler.robot === 'robot1'", 10)
             for pane in ("#color-waiting", "#depth-waiting"):
@@ -342,7 +358,7 @@ def test_panes_wait_for_frames_and_an_unconfirmed_estop_says_so(tmp_path: Path) 
         robot.close()
 
 
-def test_heeler_ui_serves_two_robots_and_the_selector_switches(tmp_path: Path) -> None:
+def test_heeler_ui_serves_two_robots_and_the_selector_switches(chromium: SharedChromium, tmp_path: Path) -> None:
     """`heeler ui` on its own (a third computer's view): the selector picks the robot whose frames are
     shown and to whom a click goes."""
     chromium_or_skip()
@@ -370,7 +386,7 @@ def test_heeler_ui_serves_two_robots_and_the_selector_switches(tmp_path: Path) -
         serving = re.compile(r"^heeler ui: serving (http://127\.0\.0\.1:\d+/)$", re.M)
         assert wait_until(lambda: serving.search(ui.log.read_text()), 20), ui.tail()
         url = serving.search(ui.log.read_text()).group(1)
-        with browser_page() as page:
+        with chromium.page() as page:
             page.goto(url)
             assert wait_page(page, "heeler.shown.color >= 3", 20)
             assert page.evaluate("heeler.robots") == ["robot1", "robot2"]
@@ -415,7 +431,8 @@ def near(rgb: list[int], want: tuple[int, int, int], tol: int = 30) -> bool:
     return all(abs(a - b) <= tol for a, b in zip(rgb, want))
 
 
-def test_boxes_target_green_others_red_last_tracked_yellow_and_the_features(tmp_path: Path) -> None:
+def test_boxes_target_green_others_red_last_tracked_yellow_and_the_features(chromium: SharedChromium,
+                                                                            tmp_path: Path) -> None:
     """The overlay as in the paper's figures, drawn from the identifier's TargetState."""
     chromium_or_skip()
     port = free_port()
@@ -425,7 +442,7 @@ def test_boxes_target_green_others_red_last_tracked_yellow_and_the_features(tmp_
     target_box, other_box = (100, 100, 200, 400), (400, 120, 480, 380)
     people = [(7, target_box, True), (9, other_box, False)]
     try:
-        with ui_service(cfg) as ui, browser_page() as page:
+        with ui_service(cfg) as ui, chromium.page() as page:
             page.goto(ui.url)
 
             def publish(state: int, track_id: int, box: tuple) -> None:

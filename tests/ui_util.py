@@ -112,12 +112,51 @@ def chromium_or_skip() -> None:
         pytest.skip(reason)
 
 
+class SharedChromium:
+    """One headless Debian Chromium (bench/browser.py's binary and flags) for a module's tests.
+
+    Starting Playwright's driver and the browser takes seconds; each page still gets a browser context of
+    its own (its own cookies, storage and cache, as a fresh profile), so the tests do not see each other."""
+
+    def __init__(self) -> None:
+        from playwright.sync_api import sync_playwright
+
+        self._playwright = sync_playwright().start()
+        try:
+            self._browser = self._playwright.chromium.launch(executable_path=str(browser.CHROMIUM), headless=True,
+                                                             args=browser.CHROMIUM_ARGS)
+        except BaseException:
+            self._playwright.stop()
+            raise
+
+    @contextlib.contextmanager
+    def page(self, *, width: int = 1280, height: int = 900) -> Iterator[Any]:
+        """A page in a context of its own; ``page.errors`` collects the page's uncaught errors."""
+        ctx = self._browser.new_context(viewport={"width": width, "height": height})
+        try:
+            page = ctx.new_page()
+            page.errors = []
+            page.on("pageerror", lambda e: page.errors.append(str(e)))
+            yield page
+        finally:
+            ctx.close()
+
+    def close(self) -> None:
+        try:
+            self._browser.close()
+        finally:
+            self._playwright.stop()
+
+
 @contextlib.contextmanager
-def browser_page(*, width: int = 1280, height: int = 900) -> Iterator[Any]:
-    """A page in headless Debian Chromium (bench/browser.py), skipped with a reason where there is none."""
+def shared_chromium() -> Iterator[SharedChromium]:
+    """A :class:`SharedChromium` (skipped with a reason where there is no browser), closed afterwards."""
     chromium_or_skip()
-    with browser.chromium_page(width=width, height=height) as page:
-        yield page
+    chromium = SharedChromium()
+    try:
+        yield chromium
+    finally:
+        chromium.close()
 
 
 def wait_page(page: Any, expr: str, timeout_s: float = 15.0) -> bool:
