@@ -18,7 +18,7 @@ from common import messages as m
 from common.codecs import ImageCodec
 from common.config import load_config
 from tests.conftest import DATA, REPO, endpoint_overrides, free_port, heeler, wait_until
-from tests.network_util import Probe
+from tests.network_util import Probe, stop_all
 
 N_FRAMES = 12
 
@@ -48,6 +48,11 @@ def _probe(port: int) -> Probe:
     return Probe(load_config(None, overrides=[f'zenoh.workstation.connect=["tcp/127.0.0.1:{port}"]']))
 
 
+# Wall seconds for a process to start (import, open its session, report): only a broken start takes this long.
+# Another test file's processes share the cores (the suite runs in a worker per core: docs/tests.md).
+START_S = 120.0
+
+
 @pytest.fixture(scope="module")
 def system(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("procs")
@@ -57,19 +62,22 @@ def system(tmp_path_factory):
     robot = heeler("robot", *ep, "--set", 'camera_source.kind="folder"',
                    "--set", f'camera_source.color="{tmp / "color"}"', "--set", f'camera_source.depth="{tmp / "depth"}"',
                    "--set", "camera.fps=15", "--set", "status.bad_input_log_period_s=30")
+    procs = [robot]
     probe = _probe(port)
-    assert wait_until(lambda: probe.latest_odom() is not None, 20), "robot process did not come up"
-    ws = heeler("workstation", *ep, "--save-frames", str(tmp / "saved"), "--set", "status.bad_input_log_period_s=30")
-    yield dict(tmp=tmp, frames=frames, port=port, ep=ep, robot=robot, ws=ws, probe=probe)
-    probe.close()
-    for p in (ws, robot):
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in (ws, robot):
-        try:
-            p.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            p.kill()
+    try:
+        assert wait_until(lambda: probe.latest_odom() is not None or robot.poll() is not None, START_S), \
+            "robot process did not come up"
+        assert robot.poll() is None, robot.communicate()[1][-3000:]
+        ws = heeler("workstation", *ep, "--save-frames", str(tmp / "saved"), "--set", "status.bad_input_log_period_s=30")
+        procs.insert(0, ws)
+        # Up once it reports its streams: the tests' own waits then time the pipeline, not a loaded machine's start-up.
+        assert wait_until(lambda: probe.value("workstation/streams", "frames") is not None or ws.poll() is not None,
+                          START_S), "the workstation did not come up"
+        assert ws.poll() is None, ws.communicate()[1][-3000:]
+        yield dict(tmp=tmp, frames=frames, port=port, ep=ep, robot=robot, ws=ws, probe=probe)
+    finally:
+        probe.close()
+        stop_all(*procs)
 
 
 def test_workstation_decodes_depth_bit_exact_and_color_within_jpeg_tolerance(system) -> None:
