@@ -16,7 +16,7 @@ DATA = Path(os.environ.get("HEELER_DATA", REPO.parent / "shared" / "data"))
 
 
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
-    """``-n auto`` (pyproject.toml's addopts): no workers when the output is wanted on the terminal (``-s``)
+    """``-n auto`` (docs/tests.md): no workers when the output is wanted on the terminal (``-s``)
     or a debugger (``--pdb``), which only this process has; else pytest-xdist's own count (usable cores)."""
     if config.getoption("capture") == "no" or config.getoption("usepdb"):
         return 0

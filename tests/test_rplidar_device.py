@@ -74,7 +74,8 @@ def test_third_party_client_and_our_driver_read_the_same_scans(monkeypatch):
         client.stop()
         client.stop_motor()
         client.disconnect()
-        assert dev.motor_pwm == 0  # its stop_motor reached the device as SET_MOTOR_PWM 0
+        # its stop_motor reached the device as SET_MOTOR_PWM 0 (once the device's thread has read it)
+        assert wait_until(lambda: dev.motor_pwm == 0, 5.0), dev.motor_pwm
     with SimulatedRPLidar(ROOM) as dev, Running(lidar_cfg(dev.path)) as run:
         run.wait_revs(3)
         truth = measured(dev.sent[0].nodes)
