@@ -21,6 +21,8 @@ import numpy as np
 from workstation_side.control.trail import Pose
 
 HEADING_STEP_DEG = 5.0  # headings a lost person may have walked on, tried this far apart (either side of its own)
+_STEPS = np.arange(0.0, 180.0 + HEADING_STEP_DEG / 2, HEADING_STEP_DEG)
+HEADING_OFFSETS = np.radians(np.column_stack((_STEPS, -_STEPS)).ravel()[1:])  # 0, +5, -5, +10, -10, ... 180
 
 
 class ScanPoints:
@@ -58,25 +60,21 @@ class ScanPoints:
     def free_m(self, x: float, y: float, heading: float, half_width_m: float) -> float:
         """How far from (x, y) along ``heading`` (odometry frame) a body ``2 * half_width_m`` wide can go before it
         meets a return (inf: nothing in the way)."""
-        along, across = self._project(x, y, np.array([heading]))
-        hit = (along > 0.0) & (np.abs(across) <= half_width_m)
+        rel = self.xy - (x, y)
+        c, s = math.cos(heading), math.sin(heading)
+        along = rel[:, 0] * c + rel[:, 1] * s
+        hit = (along > 0.0) & (np.abs(rel[:, 1] * c - rel[:, 0] * s) <= half_width_m)
         return float(along[hit].min()) if hit.any() else math.inf
 
     def nearest_free_heading(self, x: float, y: float, heading: float, reach_m: float, half_width_m: float) -> float:
         """The heading nearest ``heading`` (odometry frame; either side, 5° steps) along which a body
         ``2 * half_width_m`` wide walks ``reach_m`` from (x, y) without meeting a return; NaN when there is none."""
-        steps = np.arange(0.0, 180.0 + HEADING_STEP_DEG / 2, HEADING_STEP_DEG)
-        offsets = np.radians(np.column_stack((steps, -steps)).ravel()[1:])  # 0, +5, -5, +10, -10, ...
-        headings = heading + offsets
-        along, across = self._project(x, y, headings)
+        headings = heading + HEADING_OFFSETS
+        rel = self.xy - (x, y)
+        near = np.einsum("ij,ij->i", rel, rel) <= (reach_m + half_width_m) ** 2  # only these can be in the way
+        rel, c, s = rel[near], np.cos(headings), np.sin(headings)
+        along = rel[:, :1] * c + rel[:, 1:] * s      # each return's distance along each heading: (returns, headings)
+        across = rel[:, 1:] * c - rel[:, :1] * s
         blocked = ((along > 0.0) & (along <= reach_m) & (np.abs(across) <= half_width_m)).any(axis=0)
         free = np.flatnonzero(~blocked)
         return float(headings[free[0]]) if len(free) else math.nan
-
-    def _project(self, x: float, y: float, headings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Each return's distance along and across each heading from (x, y): arrays (returns, headings)."""
-        rel = self.xy - (x, y)
-        c, s = np.cos(headings), np.sin(headings)
-        along = rel[:, :1] * c + rel[:, 1:] * s
-        across = rel[:, 1:] * c - rel[:, :1] * s
-        return along, across

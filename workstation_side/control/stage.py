@@ -75,6 +75,7 @@ class FollowController:
         self._stop_reach_m = safety.footprint_front_m + safety.stop_zone_m  # the safety layer holds the robot inside
         self._half_width_m = safety.footprint_width_m / 2.0 + safety.zone_margin_m
         self._scan_range_m = lidar.range_max_m  # the scan tells nothing of what is farther
+        self._reachable: tuple[tuple[float, float], float] = ((math.nan, math.nan), math.nan)  # (scan, sighting): heading
 
     def handle(self, topic: Any, msg: Any, now_ns: int) -> Iterable[Output]:
         """``now_ns`` (when the message arrived) is not used: the stamps are the clock (module docstring)."""
@@ -200,7 +201,11 @@ class FollowController:
         reach = min(v * (now - self.motion.last_s), self._scan_range_m)
         if v < WALKING_MIN_SPEED or not reach > PERSON_HALF_WIDTH_M:
             return math.nan
-        heading = self.scan.nearest_free_heading(x, y, math.atan2(vy, vx), reach, PERSON_HALF_WIDTH_M)
+        key = (self.scan.stamp_s, self.motion.last_s)  # once per scan: the reach grows by 0.1 m between scans
+        if self._reachable[0] != key:
+            self._reachable = key, self.scan.nearest_free_heading(x, y, math.atan2(vy, vx), reach,
+                                                                  PERSON_HALF_WIDTH_M)
+        heading = self._reachable[1]
         if math.isnan(heading):
             return math.nan
         return pose.bearing(x + reach * math.cos(heading), y + reach * math.sin(heading))
