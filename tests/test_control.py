@@ -13,6 +13,7 @@ from common import messages as m
 from common.camera import CameraModel
 from common.config import load_config
 from workstation_side.control import FollowController
+from workstation_side.control.free_space import ScanPoints
 from workstation_side.control.geometry import distance_from_box
 from workstation_side.control.trail import Pose, Trail
 from workstation_side.perception.messages import STATES
@@ -354,3 +355,18 @@ def test_a_walk_on_into_a_wall_stops_asking_to_drive_there_and_turns_to_where_th
     assert v > 0.5
     _, v, w = without.hold(lost, C.search_blocked_s + 0.5)
     assert v == 0.0 and w == pytest.approx(-C.search_rate)
+
+
+def test_the_scan_is_placed_in_the_odometry_frame_and_only_returns_block_the_way() -> None:
+    """REP 117: ±inf and NaN are no return (they promise nothing, and block nothing); a return is placed from the
+    robot's pose when it was measured and the LiDAR's mount; a scan whose geometry is not finite is refused."""
+    points = ScanPoints(Pose(0.1, 0.0, 0.0))  # mounted 0.1 m ahead of the base origin
+    ranges = np.array([np.nan, 1.0, np.inf, -np.inf])  # behind, right, ahead, left of the LiDAR
+    scan = m.laser_scan(0, "laser", angle_min=-math.pi, angle_increment=math.pi / 2, ranges=ranges,
+                        range_min=0.15, range_max=12.0)
+    assert points.update(scan, Pose(2.0, 1.0, math.pi / 2), 5.0)  # the robot at (2, 1) facing +y
+    assert points.xy == pytest.approx(np.array([[3.0, 1.1]]))  # the one return: 1 m to the robot's right (+x)
+    assert points.free_m(2.0, 1.1, 0.0, 0.3) == pytest.approx(1.0) and points.free_m(2.0, 1.1, math.pi, 0.3) == math.inf
+    assert points.fresh(5.4, 0.5) and not points.fresh(5.6, 0.5)
+    scan.angle_increment = math.nan
+    assert not points.update(scan, Pose(0.0, 0.0, 0.0), 6.0) and points.stamp_s == 5.0
