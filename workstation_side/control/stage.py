@@ -75,7 +75,7 @@ class FollowController:
         self._stop_reach_m = safety.footprint_front_m + safety.stop_zone_m  # the safety layer holds the robot inside
         self._half_width_m = safety.footprint_width_m / 2.0 + safety.zone_margin_m
         self._scan_range_m = lidar.range_max_m  # the scan tells nothing of what is farther
-        self._reachable: tuple[tuple[float, float], float] = ((math.nan, math.nan), math.nan)  # (scan, sighting): heading
+        self._turned: tuple[tuple[float, float], float] = ((math.nan, math.nan), math.nan)  # (scan, sighting): heading
 
     def handle(self, topic: Any, msg: Any, now_ns: int) -> Iterable[Output]:
         """``now_ns`` (when the message arrived) is not used: the stamps are the clock (module docstring)."""
@@ -179,20 +179,21 @@ class FollowController:
                 aim = pose.bearing(px, py)
         walked = self.motion.walked()
         walked_speed = math.hypot(*walked[1]) if walked is not None else 0.0
-        blocked, reachable = False, math.nan
+        blocked, turned = False, math.nan
         if not seen and pose is not None and self.scan.fresh(now, self.cfg.search_scan_age_s):
             if to is not None:
                 heading = math.atan2(to[1] - pose.y, to[0] - pose.x)
                 blocked = self.scan.free_m(pose.x, pose.y, heading, self._half_width_m) <= self._stop_reach_m
-            reachable = self._reachable_rad(pose, now)
+            turned = self._turned_to_rad(pose, now)
         return Sight(now, fresh, self._selected, seen, now - self._seen_s, distance, aim,
                      last_seen, last_seen_m, speed, self._angle, to_rad, to_m, coasting,
-                     walked_speed if walked_speed >= WALKING_MIN_SPEED else 0.0, blocked, reachable)
+                     walked_speed if walked_speed >= WALKING_MIN_SPEED else 0.0, blocked, turned)
 
-    def _reachable_rad(self, pose: Pose, now: float) -> float:
-        """Bearing from ``pose`` of where the target can be by ``now``, walking on at its pace from where it was
-        last seen: along its own heading, or (a wall, someone in the way on the scan) the free heading nearest
-        it — a person walking into a corridor's far wall turns along it. NaN when it stood or is not known."""
+    def _turned_to_rad(self, pose: Pose, now: float) -> float:
+        """Bearing from ``pose`` of where the target can be by ``now`` when the scan shows its own way closed (a
+        wall, someone in the way), walking on at its pace from where it was last seen along the free heading
+        nearest its own: a person walking into a corridor's far wall turned along it. NaN when its own way is
+        open (where it was walking says it all), it stood, or it is not known."""
         walked = self.motion.walked()
         if walked is None:
             return math.nan
@@ -202,11 +203,11 @@ class FollowController:
         if v < WALKING_MIN_SPEED or not reach > PERSON_HALF_WIDTH_M:
             return math.nan
         key = (self.scan.stamp_s, self.motion.last_s)  # once per scan: the reach grows by 0.1 m between scans
-        if self._reachable[0] != key:
-            self._reachable = key, self.scan.nearest_free_heading(x, y, math.atan2(vy, vx), reach,
+        if self._turned[0] != key:
+            self._turned = key, self.scan.nearest_free_heading(x, y, math.atan2(vy, vx), reach,
                                                                   PERSON_HALF_WIDTH_M)
-        heading = self._reachable[1]
-        if math.isnan(heading):
+        heading = self._turned[1]
+        if math.isnan(heading) or heading == math.atan2(vy, vx):  # (its own heading is tried first, exactly)
             return math.nan
         return pose.bearing(x + reach * math.cos(heading), y + reach * math.sin(heading))
 

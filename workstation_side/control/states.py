@@ -40,8 +40,8 @@ class Sight:
     walked_speed: float = 0.0         # how fast it was walking when last seen (m/s; 0: standing, unknown)
     way_on_blocked: bool = False      # the LiDAR shows something inside the robot's stop zone on the way to where
                                       # it was walking (the safety layer would hold the robot there)
-    reachable_rad: float = math.nan   # bearing of where it can be by now, walking on at its pace from where it was
-                                      # last seen: its own heading, or the free one nearest it (NaN: no scan, standing)
+    turned_to_rad: float = math.nan   # its own way closed on the scan: bearing of where it can be by now, walking on
+                                      # at its pace along the free heading nearest its own (NaN: open, no scan, standing)
 
 
 def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float, speed: float = 0.0) -> tuple[float, float]:
@@ -158,8 +158,8 @@ class Searching(State):
                 return _creep(cfg, s.walking_to_rad, _pace(cfg, s))
             if not self.looked:
                 self.looked = True
-                if math.isfinite(s.reachable_rad) and abs(s.reachable_rad) > dead:
-                    self.turn = _sign(s.reachable_rad)
+                if math.isfinite(s.turned_to_rad) and abs(s.turned_to_rad) > dead:
+                    self.turn = _sign(s.turned_to_rad)
             return 0.0, self.turn * cfg.search_rate
         if math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
             return 0.0, 0.0  # no trail, facing where it was: nothing to turn to
