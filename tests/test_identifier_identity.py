@@ -299,3 +299,27 @@ def test_a_candidate_less_like_the_target_than_someone_known_to_be_someone_else_
         mp.setattr(IdentityRules, "find", without_known_others)
         _ident, records = run(Scene(CAMERA, people()), END, step)
     assert OTHER in named(records, HIDES)
+
+
+def test_the_targets_track_back_on_a_companions_place_is_that_companion(monkeypatch):
+    """A twin walks beside the target (a companion). The target is hidden; a second later the tracker gives the
+    target's coasting id to a second box on the twin (two boxes, one body). Two people cannot stand in one place:
+    that track is the twin's, and nobody is named. Without the rule the target's own track is taken back where
+    the target could be, and the twin followed (TUD-Stadtmitte id 9: its track came back on a companion)."""
+    HIDES, DOUBLE, END = int(FPS), 2 * int(FPS), 2 * int(FPS) + 15
+
+    def people() -> list[Person]:
+        return [Person(TARGET, -0.4, 3.0, 1.75), Person(TWIN, 0.4, 3.0, 1.75),
+                Person(TARGET, 0.5, 3.0, 1.75, visible=False)]    # a second box on the twin, under the target's id
+
+    def step(t: int, people: list[Person]) -> None:
+        people[0].visible = t < HIDES
+        people[2].visible = t >= DOUBLE
+
+    ident, records = run(Scene(CAMERA, people()), END, step)
+    assert TWIN in ident.memory.companions
+    assert named(records, HIDES) == set()
+    monkeypatch.setattr(IdentityRules, "known_others", lambda self, frame, memory: np.isin(
+        frame.obs.track_ids, list(memory.companions)))
+    _ident, records = run(Scene(CAMERA, people()), END, step)
+    assert TARGET in named(records, DOUBLE)

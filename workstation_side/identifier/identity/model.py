@@ -9,6 +9,8 @@ everyone else seen clearly is a negative — the people seen alongside it are wh
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from common.camera import CameraModel
@@ -157,7 +159,15 @@ class IdentityMode:
         if not self.cfg.two_features:
             self.classifier.learn_one(self._look_alike(frame.X[i]), 0)
         self.appearance.learn(frame.colors, i)
-        memory.confirm_height(float(frame.meas.height_m[i]))  # this frame's: the target's is their median
+        memory.confirm_height(self._height_of(frame, i))  # this frame's: the target's is their median
+
+    @staticmethod
+    def _height_of(frame: Frame, i: int) -> float:
+        """Person i's height in this frame: measured from its depth, else its track's (the floor tracker's head top
+        over its foot point, or the median of its recent measurements). Without depth (TUD-Stadtmitte) the
+        target had no height at all, and a look-alike differing only in height was told apart by nothing."""
+        h = float(frame.meas.height_m[i])
+        return h if not math.isnan(h) else float(frame.colors.height_m[i])
 
     def _look_alike(self, x: np.ndarray) -> np.ndarray:
         """A look-alike of the target as seen now: alike in every part but one — head, torso, legs or height —

@@ -90,6 +90,29 @@ class IdentityRules:
         apart[i] = near[i] = False
         return apart, near & frame.visible
 
+    def known_others(self, frame: Frame, memory: TargetMemory) -> np.ndarray:
+        """(N,) people known to be somebody else: the target's companions, and whoever stands where a companion in
+        view stands (two people cannot stand in one place: the same person at ``dt = 0``, :func:`.reach.reachable`).
+        A tracker that gives a coasting track — the target's own — to a companion's second box, or a new id
+        to a companion stepping out from behind someone, hands over no one but that companion (TUD-Stadtmitte:
+        the target's track came back on a companion's box, the companion's own track beside it, and was
+        followed for a second). Those tracks join the companions."""
+        ids = frame.obs.track_ids
+        companion = np.isin(ids, np.fromiter(memory.companions, dtype=np.int64, count=len(memory.companions)))
+        beside = np.zeros(len(ids), dtype=bool)
+        b = frame.obs.boxes
+        axis, width = (b[:, 0] + b[:, 2]) / 2.0, b[:, 2] - b[:, 0]
+        for c in np.flatnonzero(companion & frame.visible & np.isfinite(frame.floor_xy).all(axis=1)):
+            here = Whereabouts(frame.time_s, frame.floor_xy[c], np.zeros(2), frame.floor_cov[c])
+            # one body: on the floor within the noise, and in the view their axes closer than half a body's width
+            # (people side by side stand a body apart; a range from a far foot point is metres uncertain)
+            one_body = np.abs(axis - axis[c]) < 0.5 * np.minimum(width, width[c])
+            beside |= one_body & reachable(here, frame.time_s, frame.floor_xy, frame.floor_cov, self.icfg)
+        beside &= frame.visible & np.isfinite(frame.floor_xy).all(axis=1) & ~companion
+        if beside.any():
+            memory.companions.update(ids[beside].tolist())
+        return companion | beside
+
     def refute(self, frame: Frame, memory: TargetMemory, i: int) -> None:
         """The followed track ``i`` is refuted by its looks: the tracker gave it to someone else, most likely
         where the target met someone — so the companions it met in the last ``usual_s`` may carry the target's
@@ -103,13 +126,15 @@ class IdentityRules:
         """While lost: the target's own track back where it could be (continuity), else the candidate the
         appearance evidence names with a margin (re-identification); None when nobody is clearly it."""
         reach = self.reachable(frame, memory)
+        ids = frame.obs.track_ids
+        companion = self.known_others(frame, memory)
         own = self.followed(frame, memory)
-        if own is not None and reach[own]:
+        if own is not None and reach[own] and not companion[own]:
             return own
         if own is not None:
-            self.disown(frame, memory, own)  # its track, but where the target cannot be: the tracker gave it away
-        ids = frame.obs.track_ids
-        companion = np.isin(ids, np.fromiter(memory.companions, dtype=np.int64, count=len(memory.companions)))
+            # its track, but where the target cannot be, or where someone known to be somebody else stands:
+            # the tracker gave it away
+            self.disown(frame, memory, own)
         candidate = frame.visible & reach & ~companion
         score, enough = self.evidence.of(ids, frame.time_s, self.icfg.min_evidence_frames)
         ranked = np.where(candidate & np.isfinite(score), score, -np.inf)
