@@ -122,3 +122,35 @@ def test_running_descriptors_blend_in_one_pass_as_each_alone():
         alone = olds[k].blend(news[k], 0.3)
         assert np.array_equal(batched[k].hist, alone.hist) and np.array_equal(batched[k].valid, alone.valid)
         assert batched[k].height_m == alone.height_m == olds.height_m[k]
+
+
+def person_in_black(light: float) -> np.ndarray:
+    """A person in a black jacket, dark grey trousers and black hair, with a face and a blue bag strap, on a mid
+    grey wall, under ``light`` times the nominal light (BGR)."""
+    image = np.full((120, 160, 3), 128, dtype=np.float64)
+    image[5:20, 60:100] = (30, 30, 30)        # hair
+    image[12:20, 70:90] = (120, 150, 200)     # face
+    image[20:65, 55:105] = (45, 45, 45)       # jacket
+    image[20:65, 75:80] = (200, 80, 20)       # a blue strap
+    image[65:115, 60:100] = (85, 85, 85)      # trousers
+    return np.clip(image * light, 0, 255).astype(np.uint8)
+
+
+def test_relative_brightness_keeps_dark_clothes_in_their_bins_under_another_light():
+    """The same person under 0.6 and 1.3 of the light: binned by brightness over their own brightest tenth, each
+    region's histogram stays what it was (Bhattacharyya coefficient ≥ 0.95); binned by brightness alone, the
+    black jacket and grey trousers move bins (TUD-Stadtmitte's frames dimmed to 0.6 of their light: 0.96–1.0
+    against 0.0–0.92). A dark grey and a black cloth stay apart."""
+    box = np.array([[55.0, 5.0, 105.0, 115.0]])
+    binning = HsvBinning.of(CFG.identifier, hue_bins=CFG.appearance.hue_bins, value_bins=CFG.appearance.value_bins)
+
+    def coefficients(relative: bool) -> np.ndarray:
+        ex = AppearanceExtractor(CFG.appearance, binning, relative_brightness=relative)
+        ref = ex.describe(person_in_black(1.0), box).hist[0]
+        return np.array([np.sqrt(ref * ex.describe(person_in_black(k), box).hist[0]).sum(axis=1) for k in (0.6, 1.3)])
+
+    assert (coefficients(True) >= 0.95).all(), coefficients(True).round(2)
+    assert (coefficients(False)[:, 1:] < 0.5).any(), coefficients(False).round(2)
+    ex = AppearanceExtractor(CFG.appearance, binning, relative_brightness=True)
+    d = ex.describe(person_in_black(0.6), box).hist[0]
+    assert np.sqrt(d[1] * d[2]).sum() < 0.5   # the jacket's bins are not the trousers'

@@ -323,3 +323,38 @@ def test_the_targets_track_back_on_a_companions_place_is_that_companion(monkeypa
         frame.obs.track_ids, list(memory.companions)))
     _ident, records = run(Scene(CAMERA, people()), END, step)
     assert TARGET in named(records, DOUBLE)
+
+
+@pytest.mark.parametrize("people", [1, 3])
+def test_the_evidence_asked_of_a_candidate_grows_with_the_reachable_candidates(people: int):
+    """After a loss, one reachable person who looks like the target is named after one window of clear views;
+    among three reachable people (the best winning by twice the margin) it is named only after the window times
+    1 + log2(3): the best of several alike people wins for a moment by chance far more often than one person
+    beats nobody. Fails with one window whatever the number of candidates."""
+    from workstation_side.identifier.frame import Frame
+    from workstation_side.identifier.identity.evidence import Evidence
+    from workstation_side.identifier.memory import TargetMemory
+
+    icfg = CFG.identifier.identity
+    evidence = Evidence(icfg.window_s, icfg.height_span_s)
+    rules = IdentityRules(CFG.identifier, evidence, lambda memory, until_s: float("nan"))
+    memory = TargetMemory(60, 0.1)
+    memory.track_id = 99
+    memory.where = Whereabouts(-5.0, np.array([3.0, 0.0]), np.zeros(2), np.eye(2) * 0.01)  # lost 5 s ago
+    ids = np.arange(1, people + 1)
+    boxes = np.array([[100.0 + 150 * k, 100.0, 160.0 + 150 * k, 400.0] for k in range(people)])
+    xy = np.array([[3.0, -1.0 + k] for k in range(people)])
+    scores = np.where(ids == 1, 0.7, 0.4)
+    ones = np.ones(people, dtype=bool)
+    named_at = None
+    for f in range(1, 60):
+        t = 0.1 + f / FPS
+        evidence.update(t, ids, scores, ones)
+        obs = Observation(np.zeros((480, 640, 3), np.uint8), None, ids, boxes)
+        frame = Frame(f, t, obs, None, None, None, scores, np.zeros(people), ones, None, ones, xy,
+                      np.repeat(np.eye(2)[None] * 0.01, people, axis=0))
+        if rules.find(frame, memory) is not None:
+            named_at = t - (0.1 + 1 / FPS)
+            break
+    span = icfg.window_s * (1 + np.log2(people))
+    assert named_at is not None and span - 1.5 / FPS <= named_at <= span + 1.5 / FPS, named_at

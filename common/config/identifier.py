@@ -69,6 +69,10 @@ class IdentitySection:
                                      "ranged from the box's height and a person's height")
     nominal_height_m: float = setting(1.7, gt=0.5, le=2.5, unit="m",
                                       doc="Height assumed to range a person without depth before the target's is known")
+    brightness: Literal["absolute", "relative"] = setting(
+        "absolute", doc="How the appearance bins achromatic pixels (black, grey, white clothes, hair): absolute: by "
+                        "their brightness; relative: by their brightness over the person's own brightest tenth "
+                        "(skin, a light shirt), so the same cloth under another light falls in the same bins")
 
 
 @dataclass(frozen=True)

@@ -83,8 +83,11 @@ class Descriptors:
 class AppearanceExtractor:
     """Describes every box of a frame at once."""
 
-    def __init__(self, cfg: AppearanceSection, binning: HsvBinning) -> None:
+    def __init__(self, cfg: AppearanceSection, binning: HsvBinning, *, relative_brightness: bool = False) -> None:
+        """``relative_brightness``: achromatic pixels are binned by their brightness over the person's own
+        (:func:`relative_bins`) instead of by their brightness."""
         self.cfg, self.binning = cfg, binning
+        self.relative_brightness = relative_brightness
         self.parts = np.array(cfg.parts, dtype=np.float64)          # (P, 4) fractions of the box
         self.samples = cfg.grid[0] * cfg.grid[1]
         self._fu = (np.arange(cfg.grid[0]) + 0.5) / cfg.grid[0]   # sample centres across a region
@@ -145,6 +148,8 @@ class AppearanceExtractor:
         hsv = cv2.cvtColor(pixels.reshape(1, -1, 3), cv2.COLOR_BGR2HSV)
         bin_of = self.binning.of_hsv(hsv).reshape(n, parts, self.samples)
         usable = usable.reshape(n, parts, self.samples)
+        if self.relative_brightness:
+            bin_of = relative_bins(bin_of, hsv[0, :, 2].reshape(n, parts, self.samples), usable, self.binning)
         slot = (np.arange(n * parts).reshape(n, parts, 1) * bins + bin_of)[usable]
         hist = np.bincount(slot, minlength=n * parts * bins).reshape(n, parts, bins).astype(np.float64)
         seen = usable.sum(axis=2)
@@ -152,3 +157,30 @@ class AppearanceExtractor:
         coverage = seen / self.samples
         height = np.full(n, np.nan) if heights_m is None else np.asarray(heights_m, dtype=np.float64).reshape(n)
         return Descriptors(hist, coverage >= self.cfg.min_coverage, height, coverage)
+
+
+RELATIVE_QUANTILE = 0.9  # a person's own brightness: the brightness of their brightest tenth (skin, a light shirt)
+RELATIVE_LEVEL = 200.0   # ... is mapped to this 8-bit level
+
+
+def relative_bins(bins: np.ndarray, value: np.ndarray, usable: np.ndarray, binning: HsvBinning) -> np.ndarray:
+    """``bins`` (N, P, S) with each achromatic sample's brightness bin taken from its value over its person's own
+    brightness (the ``RELATIVE_QUANTILE`` of the person's usable samples, all regions), scaled to
+    ``RELATIVE_LEVEL``.
+
+    Light multiplies what cloth sends to the camera: a black jacket under the corridor's lights is darker grey
+    than in the lab, and the brightness bins it falls in move by more than a bin or two; the person's skin and
+    lighter clothes move by the same factor. Chromatic samples keep their hue bins, and the chromatic gate stays
+    on the pixel's own saturation and value (dark pixels' hue is noise, whatever the light)."""
+    hb = binning.hue_bins
+    gray = bins >= hb
+    v = value.astype(np.float64)
+    own = np.where(usable, v, np.nan).reshape(len(v), -1)
+    some = np.isfinite(own).any(axis=1)
+    ref = np.full(len(v), np.nan)
+    if some.any():
+        ref[some] = np.nanquantile(own[some], RELATIVE_QUANTILE, axis=1)
+    scale = np.where(np.isfinite(ref) & (ref > 0), RELATIVE_LEVEL / np.where(ref > 0, ref, 1.0), 1.0)
+    rel = np.minimum(v * scale[:, None, None], 255.0)
+    level = hb + np.minimum((rel * binning.value_bins / 256.0).astype(np.intp), binning.value_bins - 1)
+    return np.where(gray, level, bins)

@@ -72,7 +72,8 @@ class Appearance:
     def __init__(self, cfg: IdentifierSection, appearance: AppearanceSection) -> None:
         self.cfg, self.acfg = cfg, appearance
         self.extractor = AppearanceExtractor(appearance, HsvBinning.of(cfg, hue_bins=appearance.hue_bins,
-                                                                       value_bins=appearance.value_bins))
+                                                                       value_bins=appearance.value_bins),
+                                             relative_brightness=cfg.identity.brightness == "relative")
         self.spread = tolerance(appearance.hue_bins, appearance.value_bins)
         self.target: Descriptor | None = None
 

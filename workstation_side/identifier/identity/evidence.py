@@ -94,19 +94,22 @@ class Evidence:
         self.times[gone], self.scores[gone], self.since_s[gone] = np.nan, np.nan, np.nan
         self.height_times[gone], self.heights[gone] = np.nan, np.nan
 
-    def of(self, track_ids: np.ndarray, now_s: float, min_frames: int) -> tuple[np.ndarray, np.ndarray]:
+    def of(self, track_ids: np.ndarray, now_s: float, min_frames: int,
+           span_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(mean score of the last window, whether the person has been seen clearly for a whole window without a
-        break, in ``min_frames`` frames of it) of each track; NaN/False without evidence in the window."""
+        break, in ``min_frames`` frames of it) of each track; NaN/False without evidence in the window. The window
+        is ``window_s``, or ``span_s`` when given (at most what the ring of ``SLOTS`` scores holds)."""
+        window_s = self.window_s if span_s is None else span_s
         n = len(track_ids)
         if not len(self.ids):
             return np.full(n, np.nan), np.zeros(n, dtype=bool)
         order = np.argsort(self.ids)
         r = order[np.clip(np.searchsorted(self.ids, track_ids, sorter=order), 0, len(self.ids) - 1)]
         found = self.ids[r] == track_ids
-        recent = now_s - self.times[r] <= self.window_s * (1 + 1e-6)  # NaN slots are not recent
+        recent = now_s - self.times[r] <= window_s * (1 + 1e-6)  # NaN slots are not recent
         count = recent.sum(axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
             mean = np.where(recent, self.scores[r], 0.0).sum(axis=1) / count
         mean = np.where(found & (count > 0), mean, np.nan)
-        enough = found & (count >= min_frames) & (now_s - self.since_s[r] >= self.window_s * (1 - 1e-6))
+        enough = found & (count >= min_frames) & (now_s - self.since_s[r] >= window_s * (1 - 1e-6))
         return mean, enough

@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 import numpy as np
@@ -122,6 +123,14 @@ class IdentityRules:
         for tid in [t for t, met_s in memory.met.items() if met_s >= since]:
             memory.companions.discard(tid)
 
+    def evidence_span_s(self, candidates: int) -> float:
+        """How long a candidate must be seen clearly (and its score averaged) to be named among ``candidates``
+        reachable people: ``window_s`` for one, growing as log2 of their number — picking one of n hypotheses
+        asks for evidence in proportion to log n (a sequential test), and the best of many alike people's
+        noisy scores beats the rest by the margin for a moment by chance far more often than one person's
+        beats nobody. One reachable person who looks right is named soon; among look-alikes it waits."""
+        return self.icfg.window_s * (1.0 + math.log2(max(candidates, 1)))
+
     def find(self, frame: Frame, memory: TargetMemory) -> int | None:
         """While lost: the target's own track back where it could be (continuity), else the candidate the
         appearance evidence names with a margin (re-identification); None when nobody is clearly it."""
@@ -136,7 +145,8 @@ class IdentityRules:
             # the tracker gave it away
             self.disown(frame, memory, own)
         candidate = frame.visible & reach & ~companion
-        score, enough = self.evidence.of(ids, frame.time_s, self.icfg.min_evidence_frames)
+        span = self.evidence_span_s(int(candidate.sum()))
+        score, enough = self.evidence.of(ids, frame.time_s, self.icfg.min_evidence_frames, span)
         ranked = np.where(candidate & np.isfinite(score), score, -np.inf)
         if not len(ranked) or not np.isfinite(ranked.max()):
             return None
