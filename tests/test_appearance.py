@@ -139,8 +139,8 @@ def person_in_black(light: float) -> np.ndarray:
 def test_relative_brightness_keeps_dark_clothes_in_their_bins_under_another_light():
     """The same person under 0.6 and 1.3 of the light: binned by brightness over their own brightest tenth, each
     region's histogram stays what it was (Bhattacharyya coefficient ≥ 0.95); binned by brightness alone, the
-    black jacket and grey trousers move bins (TUD-Stadtmitte's frames dimmed to 0.6 of their light: 0.96–1.0
-    against 0.0–0.92). A dark grey and a black cloth stay apart."""
+    black jacket and grey trousers move bins (TUD-Stadtmitte frame 50's 7 people at 0.6 of its light: median
+    coefficient 0.99 against 0.79, docs/identifier.md). A dark grey and a black cloth stay apart."""
     box = np.array([[55.0, 5.0, 105.0, 115.0]])
     binning = HsvBinning.of(CFG.identifier, hue_bins=CFG.appearance.hue_bins, value_bins=CFG.appearance.value_bins)
 

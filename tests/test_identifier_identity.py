@@ -328,9 +328,9 @@ def test_the_targets_track_back_on_a_companions_place_is_that_companion(monkeypa
 @pytest.mark.parametrize("people", [1, 3])
 def test_the_evidence_asked_of_a_candidate_grows_with_the_reachable_candidates(people: int):
     """After a loss, one reachable person who looks like the target is named after one window of clear views;
-    among three reachable people (the best winning by twice the margin) it is named only after the window times
-    1 + log2(3): the best of several alike people wins for a moment by chance far more often than one person
-    beats nobody. Fails with one window whatever the number of candidates."""
+    among three reachable people whose looks do not refute them (the best winning by twice the margin) it is
+    named only after the window times 1 + log2(3): the best of several alike people wins for a moment by chance
+    far more often than one person beats nobody. Fails with one window whatever the number of candidates."""
     from workstation_side.identifier.frame import Frame
     from workstation_side.identifier.identity.evidence import Evidence
     from workstation_side.identifier.memory import TargetMemory

@@ -125,10 +125,11 @@ class IdentityRules:
 
     def evidence_span_s(self, candidates: int) -> float:
         """How long a candidate must be seen clearly (and its score averaged) to be named among ``candidates``
-        reachable people: ``window_s`` for one, growing as log2 of their number — picking one of n hypotheses
-        asks for evidence in proportion to log n (a sequential test), and the best of many alike people's
-        noisy scores beats the rest by the margin for a moment by chance far more often than one person's
-        beats nobody. One reachable person who looks right is named soon; among look-alikes it waits."""
+        look-alikes (reachable people whose looks do not refute them): ``window_s`` for one, growing as log2 of
+        their number — picking one of n hypotheses asks for evidence in proportion to log n (a sequential
+        test), and the best of many alike people's noisy scores beats the rest by the margin for a moment by
+        chance far more often than one person's beats nobody. People whose looks refute them are not
+        hypotheses. One reachable person who looks right is named soon; among look-alikes it waits."""
         return self.icfg.window_s * (1.0 + math.log2(max(candidates, 1)))
 
     def find(self, frame: Frame, memory: TargetMemory) -> int | None:
@@ -145,8 +146,10 @@ class IdentityRules:
             # the tracker gave it away
             self.disown(frame, memory, own)
         candidate = frame.visible & reach & ~companion
-        span = self.evidence_span_s(int(candidate.sum()))
-        score, enough = self.evidence.of(ids, frame.time_s, self.icfg.min_evidence_frames, span)
+        bar = self.acceptable(memory, frame.time_s)
+        score, _ = self.evidence.of(ids, frame.time_s, self.icfg.min_evidence_frames)
+        alike = int((candidate & (score >= bar)).sum())  # the hypotheses left: reachable, not refuted by their looks
+        score, enough = self.evidence.of(ids, frame.time_s, self.icfg.min_evidence_frames, self.evidence_span_s(alike))
         ranked = np.where(candidate & np.isfinite(score), score, -np.inf)
         if not len(ranked) or not np.isfinite(ranked.max()):
             return None
@@ -156,4 +159,4 @@ class IdentityRules:
         others = np.where(frame.visible & ~candidate & np.isfinite(score), score, -np.inf)
         if not (frame.clear[k] and enough[k] and margin >= self.icfg.margin and ranked[k] >= others.max()):
             return None
-        return k if ranked[k] >= self.acceptable(memory, frame.time_s) else None
+        return k if ranked[k] >= bar else None
