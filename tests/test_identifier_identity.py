@@ -306,7 +306,7 @@ def test_the_targets_track_back_on_a_companions_place_is_that_companion(monkeypa
     target's coasting id to a second box on the twin (two boxes, one body). Two people cannot stand in one place:
     that track is the twin's, and nobody is named. Without the rule the target's own track is taken back where
     the target could be, and the twin followed (TUD-Stadtmitte id 9: its track came back on a companion)."""
-    HIDES, DOUBLE, END = int(FPS), 2 * int(FPS), 2 * int(FPS) + 15
+    HIDES, DOUBLE = int(FPS) // 2, int(FPS) // 2 + int(FPS)    # hidden after training; the second box 1 s later
 
     def people() -> list[Person]:
         return [Person(TARGET, -0.4, 3.0, 1.75), Person(TWIN, 0.4, 3.0, 1.75),
@@ -316,12 +316,12 @@ def test_the_targets_track_back_on_a_companions_place_is_that_companion(monkeypa
         people[0].visible = t < HIDES
         people[2].visible = t >= DOUBLE
 
-    ident, records = run(Scene(CAMERA, people()), END, step)
+    ident, records = run(Scene(CAMERA, people()), DOUBLE + 10, step)
     assert TWIN in ident.memory.companions
     assert named(records, HIDES) == set()
     monkeypatch.setattr(IdentityRules, "known_others", lambda self, frame, memory: np.isin(
         frame.obs.track_ids, list(memory.companions)))
-    _ident, records = run(Scene(CAMERA, people()), END, step)
+    _ident, records = run(Scene(CAMERA, people()), DOUBLE + 3, step)
     assert TARGET in named(records, DOUBLE)
 
 
