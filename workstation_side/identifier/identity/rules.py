@@ -6,9 +6,11 @@
    of whom may carry the target's track now — are no longer proven somebody else.
 2. **Reachability**: after a loss, only people physically reachable from the target's last floor position
    and velocity in the time elapsed (:mod:`.reach`) are candidates; people tracked as someone else while the
-   target was in view (its companions) never are.
+   target was in view (its companions) never are, nor anyone standing where a companion in view stands (two
+   people cannot stand in one place).
 3. **Re-identification by appearance**: among the candidates, the one whose windowed appearance score
-   (:mod:`.evidence`) beats every other candidate's by ``margin``, over at least ``window_s``, and is not
+   (:mod:`.evidence`) beats every other candidate's by ``margin``, over at least ``window_s`` (longer among
+   several look-alikes: :meth:`IdentityRules.evidence_span_s`), and is not
    refuted by its looks (the same bar as refuting the followed track); otherwise nobody — the robot searches
    rather than guessing.
 """
