@@ -99,7 +99,9 @@ class IdentityRules:
         A tracker that gives a coasting track — the target's own — to a companion's second box, or a new id
         to a companion stepping out from behind someone, hands over no one but that companion (TUD-Stadtmitte:
         the target's track came back on a companion's box, the companion's own track beside it, and was
-        followed for a second). Those tracks join the companions."""
+        followed for a second). They are known others in this frame only: made companions for good, the
+        target's own new track passing beside a companion was never a candidate again (corridor_blue seed 2 in
+        this mode: following person 2)."""
         ids = frame.obs.track_ids
         companion = np.isin(ids, np.fromiter(memory.companions, dtype=np.int64, count=len(memory.companions)))
         beside = np.zeros(len(ids), dtype=bool)
@@ -112,8 +114,6 @@ class IdentityRules:
             one_body = np.abs(axis - axis[c]) < 0.5 * np.minimum(width, width[c])
             beside |= one_body & reachable(here, frame.time_s, frame.floor_xy, frame.floor_cov, self.icfg)
         beside &= frame.visible & np.isfinite(frame.floor_xy).all(axis=1) & ~companion
-        if beside.any():
-            memory.companions.update(ids[beside].tolist())
         return companion | beside
 
     def refute(self, frame: Frame, memory: TargetMemory, i: int) -> None:
