@@ -6,15 +6,18 @@
    of whom may carry the target's track now — are no longer proven somebody else.
 2. **Reachability**: after a loss, only people physically reachable from the target's last floor position
    and velocity in the time elapsed (:mod:`.reach`) are candidates; people tracked as someone else while the
-   target was in view (its companions) never are.
+   target was in view (its companions) never are, nor anyone standing where a companion in view stands (two
+   people cannot stand in one place).
 3. **Re-identification by appearance**: among the candidates, the one whose windowed appearance score
-   (:mod:`.evidence`) beats every other candidate's by ``margin``, over at least ``window_s``, and is not
+   (:mod:`.evidence`) beats every other candidate's by ``margin``, over at least ``window_s`` (longer among
+   several look-alikes: :meth:`IdentityRules.evidence_span_s`), and is not
    refuted by its looks (the same bar as refuting the followed track); otherwise nobody — the robot searches
    rather than guessing.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 import numpy as np
@@ -90,6 +93,29 @@ class IdentityRules:
         apart[i] = near[i] = False
         return apart, near & frame.visible
 
+    def known_others(self, frame: Frame, memory: TargetMemory) -> np.ndarray:
+        """(N,) people known to be somebody else: the target's companions, and whoever stands where a companion in
+        view stands (two people cannot stand in one place: the same person at ``dt = 0``, :func:`.reach.reachable`).
+        A tracker that gives a coasting track — the target's own — to a companion's second box, or a new id
+        to a companion stepping out from behind someone, hands over no one but that companion (TUD-Stadtmitte:
+        the target's track came back on a companion's box, the companion's own track beside it, and was
+        followed for a second). They are known others in this frame only: made companions for good, the
+        target's own new track passing beside a companion was never a candidate again (corridor_blue seed 2 in
+        this mode: following person 2)."""
+        ids = frame.obs.track_ids
+        companion = np.isin(ids, np.fromiter(memory.companions, dtype=np.int64, count=len(memory.companions)))
+        beside = np.zeros(len(ids), dtype=bool)
+        b = frame.obs.boxes
+        axis, width = (b[:, 0] + b[:, 2]) / 2.0, b[:, 2] - b[:, 0]
+        for c in np.flatnonzero(companion & frame.visible & np.isfinite(frame.floor_xy).all(axis=1)):
+            here = Whereabouts(frame.time_s, frame.floor_xy[c], np.zeros(2), frame.floor_cov[c])
+            # one body: on the floor within the noise, and in the view their axes closer than half a body's width
+            # (people side by side stand a body apart; a range from a far foot point is metres uncertain)
+            one_body = np.abs(axis - axis[c]) < 0.5 * np.minimum(width, width[c])
+            beside |= one_body & reachable(here, frame.time_s, frame.floor_xy, frame.floor_cov, self.icfg)
+        beside &= frame.visible & np.isfinite(frame.floor_xy).all(axis=1) & ~companion
+        return companion | beside
+
     def refute(self, frame: Frame, memory: TargetMemory, i: int) -> None:
         """The followed track ``i`` is refuted by its looks: the tracker gave it to someone else, most likely
         where the target met someone — so the companions it met in the last ``usual_s`` may carry the target's
@@ -99,19 +125,33 @@ class IdentityRules:
         for tid in [t for t, met_s in memory.met.items() if met_s >= since]:
             memory.companions.discard(tid)
 
+    def evidence_span_s(self, candidates: int) -> float:
+        """How long a candidate must be seen clearly (and its score averaged) to be named among ``candidates``
+        look-alikes (reachable people whose looks do not refute them): ``window_s`` for one, growing as log2 of
+        their number — picking one of n hypotheses asks for evidence in proportion to log n (a sequential
+        test), and the best of many alike people's noisy scores beats the rest by the margin for a moment by
+        chance far more often than one person's beats nobody. People whose looks refute them are not
+        hypotheses. One reachable person who looks right is named soon; among look-alikes it waits."""
+        return self.icfg.window_s * (1.0 + math.log2(max(candidates, 1)))
+
     def find(self, frame: Frame, memory: TargetMemory) -> int | None:
         """While lost: the target's own track back where it could be (continuity), else the candidate the
         appearance evidence names with a margin (re-identification); None when nobody is clearly it."""
         reach = self.reachable(frame, memory)
+        ids = frame.obs.track_ids
+        companion = self.known_others(frame, memory)
         own = self.followed(frame, memory)
-        if own is not None and reach[own]:
+        if own is not None and reach[own] and not companion[own]:
             return own
         if own is not None:
-            self.disown(frame, memory, own)  # its track, but where the target cannot be: the tracker gave it away
-        ids = frame.obs.track_ids
-        companion = np.isin(ids, np.fromiter(memory.companions, dtype=np.int64, count=len(memory.companions)))
+            # its track, but where the target cannot be, or where someone known to be somebody else stands:
+            # the tracker gave it away
+            self.disown(frame, memory, own)
         candidate = frame.visible & reach & ~companion
-        score, enough = self.evidence.of(ids, frame.time_s, self.icfg.min_evidence_frames)
+        bar = self.acceptable(memory, frame.time_s)
+        score, _ = self.evidence.of(ids, frame.time_s, self.icfg.min_evidence_frames)
+        alike = int((candidate & (score >= bar)).sum())  # the hypotheses left: reachable, not refuted by their looks
+        score, enough = self.evidence.of(ids, frame.time_s, self.icfg.min_evidence_frames, self.evidence_span_s(alike))
         ranked = np.where(candidate & np.isfinite(score), score, -np.inf)
         if not len(ranked) or not np.isfinite(ranked.max()):
             return None
@@ -121,4 +161,4 @@ class IdentityRules:
         others = np.where(frame.visible & ~candidate & np.isfinite(score), score, -np.inf)
         if not (frame.clear[k] and enough[k] and margin >= self.icfg.margin and ranked[k] >= others.max()):
             return None
-        return k if ranked[k] >= self.acceptable(memory, frame.time_s) else None
+        return k if ranked[k] >= bar else None
