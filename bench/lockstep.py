@@ -163,8 +163,8 @@ class LockstepRunner:
             for stage in workstation_stages:
                 self.workstation_bus.add(stage)
             # Encoded: everything crosses as CDR, counted. Else what CDR would give back unchanged is handed
-            # over as it is (odom, cmd_vel, and the truth, built wire-exact), and the rest is coded.
-            self.link = HostLink(self.bus, self.workstation_bus, counted=encode, exact=(keys.SIM_TRUTH,))
+            # over as it is (odom, cmd_vel, and the truth and the scan, built wire-exact), and the rest is coded.
+            self.link = HostLink(self.bus, self.workstation_bus, counted=encode, exact=(keys.SIM_TRUTH, keys.SCAN))
         self.safety = SafetyLayer(cfg.safety, lidar_mount=lidar_mount(cfg.lidar) if cfg.lidar.kind != "none" else None)
         self.base = SimBase(self.world)
         self.base_loop = BaseLoop(None, self.base, self.safety, cfg.base)  # type: ignore[arg-type]  # tick() only

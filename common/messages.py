@@ -194,15 +194,22 @@ def tf_message(transforms: list[Any]) -> Any:
 def laser_scan(ns: int, frame_id: str, *, angle_min: float, angle_increment: float, ranges: np.ndarray,
                intensities: np.ndarray | None = None, scan_time: float = 0.0, range_min: float = 0.0,
                range_max: float = float("inf")) -> Any:
-    """sensor_msgs/LaserScan of ``len(ranges)`` beams from ``angle_min`` (rad, counter-clockwise)."""
+    """sensor_msgs/LaserScan of ``len(ranges)`` beams from ``angle_min`` (rad, counter-clockwise).
+
+    Built as the wire carries it: every field of LaserScan is float32, so each scalar holds a float32 value
+    and CDR gives the message back unchanged (a reader in the same process sees what a far one decodes)."""
     r = np.asarray(ranges, dtype=np.float32)
     n = len(r)
     inten = np.zeros(n, dtype=np.float32) if intensities is None else np.asarray(intensities, dtype=np.float32)
+
+    def f32(x: float) -> float:
+        return float(np.float32(x))
+
     return msg_class(LASER_SCAN)(
-        header=header(ns, frame_id), angle_min=float(angle_min),
-        angle_max=float(angle_min + angle_increment * max(n - 1, 0)), angle_increment=float(angle_increment),
-        time_increment=float(scan_time / n) if n else 0.0, scan_time=float(scan_time),
-        range_min=float(range_min), range_max=float(range_max), ranges=r, intensities=inten)
+        header=header(ns, frame_id), angle_min=f32(angle_min),
+        angle_max=f32(angle_min + angle_increment * max(n - 1, 0)), angle_increment=f32(angle_increment),
+        time_increment=f32(scan_time / n) if n else 0.0, scan_time=f32(scan_time),
+        range_min=f32(range_min), range_max=f32(range_max), ranges=r, intensities=inten)
 
 
 def yaw_of(orientation: Any) -> float:

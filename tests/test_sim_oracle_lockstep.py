@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 
 import numpy as np
 import pytest
@@ -197,6 +198,13 @@ def test_what_a_far_host_is_handed_by_reference_is_what_the_wire_would_carry():
     assert link.messages[("robot→workstation", keys.ODOM.name)] > 0 and not link.bytes  # nothing needed coding
     assert m.decode(m.encode(truth), m.SIM_TRUTH) == truth  # float32 fields already hold float32 values
     assert truth.people[truth.target_id].visibility > 0.5
+    # The scan crosses by reference too (control takes it): built wire-exact, CDR gives it back unchanged.
+    scan = m.laser_scan(7, "laser", angle_min=-math.pi, angle_increment=2 * math.pi / 720,
+                        ranges=np.linspace(0.1, 12.0, 720), scan_time=0.1, range_min=0.15, range_max=12.0)
+    back_scan = m.decode(m.encode(scan), m.LASER_SCAN)
+    scalars = ("angle_min", "angle_max", "angle_increment", "time_increment", "scan_time", "range_min", "range_max")
+    assert all(getattr(back_scan, k) == getattr(scan, k) for k in scalars) and back_scan.header == scan.header
+    assert np.array_equal(back_scan.ranges, scan.ranges) and np.array_equal(back_scan.intensities, scan.intensities)
     odom = m.odometry(5, "odom", "base_link", 0.1, 0.2, 0.3, 0.4, 0.5)
     back = m.decode(m.encode(odom), m.ODOMETRY)
     assert m.cdr_exact(m.ODOMETRY) and back.pose.pose == odom.pose.pose and back.twist.twist == odom.twist.twist
