@@ -27,7 +27,6 @@ from common.config import HeelerConfig
 from common.ramps import ramp
 from common.stage import Output
 from common.status import OK, WARN
-from workstation_side.control.free_space import ScanPoints
 from workstation_side.control.geometry import distance_from_box
 from workstation_side.control.states import Idle, Sight, State
 from workstation_side.control.trail import Pose, PoseHistory, TargetMotion, Trail
@@ -37,15 +36,13 @@ MAX_RAMP_DT_S = 0.2  # a gap in the inputs must not turn into one big step of th
 OUTLIER_SLACK_M = 0.3  # a sighting may be this much off the last one whatever the time between them
 WALKING_MIN_SPEED = 0.2  # m/s: slower than this when last seen, it was standing (no way it was walking)
 WALKING_ON_S = 2.0  # the search looks toward where the target's last walk leads this long after
-PERSON_HALF_WIDTH_M = 0.2  # a person walking on passes a wall or a leg this close (half a body's width)
 
 
 class FollowController:
-    """Stage: TargetState (and odometry, for the rate; the LiDAR scan, for the search) in, geometry_msgs/Twist on
-    cmd_vel out."""
+    """Stage: TargetState (and odometry, for the rate) in, geometry_msgs/Twist on cmd_vel out."""
 
     name = "control"
-    inputs = (keys.TARGET, keys.ODOM, keys.SCAN)
+    inputs = (keys.TARGET, keys.ODOM)
     outputs = (keys.CMD_VEL,)
 
     def __init__(self, cfg: HeelerConfig) -> None:
@@ -69,20 +66,10 @@ class FollowController:
         self.poses = PoseHistory()      # from odometry; without it the robot steers straight at the target
         self.trail = Trail()
         self.motion = TargetMotion()
-        lidar, safety = cfg.lidar, cfg.safety
-        self.scan = ScanPoints(Pose(lidar.mount_x_m, lidar.mount_y_m, math.radians(lidar.mount_yaw_deg)))
-        self.bad_scans = 0  # scans refused: their geometry was not finite
-        self._stop_reach_m = safety.footprint_front_m + safety.stop_zone_m  # the safety layer holds the robot inside
-        self._half_width_m = safety.footprint_width_m / 2.0 + safety.zone_margin_m
-        self._scan_range_m = lidar.range_max_m  # the scan tells nothing of what is farther
-        self._turned: tuple[tuple[float, float], float] = ((math.nan, math.nan), math.nan)  # (scan, sighting): heading
 
     def handle(self, topic: Any, msg: Any, now_ns: int) -> Iterable[Output]:
         """``now_ns`` (when the message arrived) is not used: the stamps are the clock (module docstring)."""
         stamp_ns = m.stamp_ns(msg.header.stamp)
-        if topic.name == keys.SCAN.name:
-            self._take_scan(msg, stamp_ns)
-            return ()  # the scan informs the search; commands go out on the target and odometry
         if self.clock.advance(stamp_ns):
             self._forget_times()
         now = self.clock.now_ns / 1e9
@@ -106,13 +93,6 @@ class FollowController:
         self._seen_s = self._distance_s = -math.inf
         self.trail.clear()
         self.motion.clear()
-        self.scan.clear()
-
-    def _take_scan(self, msg: Any, stamp_ns: int) -> None:
-        """Keep the scan's returns in the odometry frame, placed from the robot's pose when it was measured."""
-        pose = self.poses.at(stamp_ns)
-        if pose is not None and not self.scan.update(msg, pose, stamp_ns / 1e9):
-            self.bad_scans += 1
 
     def _observe(self, msg: Any, now: float) -> None:
         """``now``: the stamp of the frame the message judged."""
@@ -179,37 +159,9 @@ class FollowController:
                 aim = pose.bearing(px, py)
         walked = self.motion.walked()
         walked_speed = math.hypot(*walked[1]) if walked is not None else 0.0
-        blocked, turned = False, math.nan
-        if not seen and pose is not None and self.scan.fresh(now, self.cfg.search_scan_age_s):
-            if to is not None:
-                heading = math.atan2(to[1] - pose.y, to[0] - pose.x)
-                blocked = self.scan.free_m(pose.x, pose.y, heading, self._half_width_m) <= self._stop_reach_m
-            turned = self._turned_to_rad(pose, now)
         return Sight(now, fresh, self._selected, seen, now - self._seen_s, distance, aim,
                      last_seen, last_seen_m, speed, self._angle, to_rad, to_m, coasting,
-                     walked_speed if walked_speed >= WALKING_MIN_SPEED else 0.0, blocked, turned)
-
-    def _turned_to_rad(self, pose: Pose, now: float) -> float:
-        """Bearing from ``pose`` of where the target can be by ``now`` when the scan shows its own way closed (a
-        wall, someone in the way), walking on at its pace from where it was last seen along the free heading
-        nearest its own: a person walking into a corridor's far wall turned along it. NaN when its own way is
-        open (where it was walking says it all), it stood, or it is not known."""
-        walked = self.motion.walked()
-        if walked is None:
-            return math.nan
-        (x, y), (vx, vy) = walked
-        v = math.hypot(vx, vy)
-        reach = min(v * (now - self.motion.last_s), self._scan_range_m)
-        if v < WALKING_MIN_SPEED or not reach > PERSON_HALF_WIDTH_M:
-            return math.nan
-        key = (self.scan.stamp_s, self.motion.last_s)  # once per scan: the reach grows by 0.1 m between scans
-        if self._turned[0] != key:
-            self._turned = key, self.scan.nearest_free_heading(x, y, math.atan2(vy, vx), reach,
-                                                                  PERSON_HALF_WIDTH_M)
-        heading = self._turned[1]
-        if math.isnan(heading) or heading == math.atan2(vy, vx):  # (its own heading is tried first, exactly)
-            return math.nan
-        return pose.bearing(x + reach * math.cos(heading), y + reach * math.sin(heading))
+                     walked_speed if walked_speed >= WALKING_MIN_SPEED else 0.0)
 
     def _walking_on(self, now: float) -> tuple[tuple[float, float], float] | None:
         """Where the target's walk has led it by ``now`` and its speed, while it has been out of sight for at most
@@ -255,4 +207,4 @@ class FollowController:
                                    f"{self.state.name}: {v:.2f} m/s, {w:.2f} rad/s",
                                    {"state": self.state.name, "vx": v, "wz": w, "commands": self.commands,
                                     "distance_m": self._distance, "estimated_distances": self.estimated,
-                                    "outlier_sightings": self.outliers, "bad_scans": self.bad_scans})
+                                    "outlier_sightings": self.outliers})
