@@ -87,6 +87,9 @@ def test_an_image_folder_with_a_calibration_is_taken_with_that_camera(tmp_path: 
     assert cfg.camera.fx == pytest.approx(800.0) and cfg.camera.mount_height_m == pytest.approx(2.0)
     assert cfg.camera.pitch_deg == pytest.approx(tsai_camera_settings(tmp_path / "calib.xml")["pitch_deg"])
     assert cfg.camera.fps == 25.0
+    asked = open_input(tmp_path, fps=25.0).camera_config(load_config(None, overrides=["camera.pitch_deg=3.5"]),
+                                                         keep={"pitch_deg"})
+    assert asked.camera.pitch_deg == 3.5 and asked.camera.fx == pytest.approx(800.0)  # asked for by name: kept
     (tmp_path / "calib.xml").unlink()
     plain = open_input(tmp_path, fps=25.0).camera_config(load_config(None))
     assert plain.camera.pitch_deg == 0.0 and plain.camera.fx == load_config(None).camera.fx

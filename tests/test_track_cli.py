@@ -241,6 +241,23 @@ def test_a_missing_input_and_a_track_never_seen(few: Path, tmp_path: Path, capsy
     assert {s["state_name"] for s in lines(tmp_path / "x.jsonl")} == {"waiting"}
 
 
+def test_the_folders_calibration_gives_the_camera_but_a_setting_asked_for_by_name_wins(
+        tud: Path, tmp_path: Path, capsys) -> None:
+    folder = tmp_path / "calibrated"
+    (folder / "frames").mkdir(parents=True)
+    for n in (1, 2):
+        shutil.copy(tud / "frames" / f"{n:06d}.jpg", folder / "frames")
+    shutil.copy(tud / "calib.xml", folder)
+    code, out, _ = run(capsys, folder, "--nearest", "--fps", "25")
+    assert code == 0, out
+    from_file = next(line for line in out.splitlines() if line.startswith("camera from"))
+    assert "fx 2454.6" in from_file and "pitched down 2.18°" in from_file
+    code, out, _ = run(capsys, folder, "--nearest", "--fps", "25", "--set", "camera.pitch_deg=3.5")
+    assert code == 0, out
+    asked = next(line for line in out.splitlines() if line.startswith("camera from"))
+    assert "fx 2454.6" in asked and "pitched down 3.50°" in asked
+
+
 def test_the_lost_targets_last_box_is_drawn_yellow_until_someone_is_tracked_again() -> None:
     from tests.ui_util import message
     from workstation_side.track.annotate import Annotator

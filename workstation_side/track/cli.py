@@ -64,6 +64,12 @@ def _progress(total: int | None, enabled: bool) -> Any:
                 dynamic_ncols=True, smoothing=0.1)
 
 
+def _camera_keys_set(overrides: list[str]) -> set[str]:
+    """The ``[camera]`` settings named by ``--set camera.KEY=VALUE``: the input's calibration leaves them be."""
+    named = (item.partition("=")[0].strip() for item in overrides)
+    return {key.removeprefix("camera.") for key in named if key.startswith("camera.")}
+
+
 def _run(args: argparse.Namespace) -> int:
     from workstation_side.track.annotate import Annotator, VideoOut
     from workstation_side.track.loop import TrackLoop
@@ -79,7 +85,7 @@ def _run(args: argparse.Namespace) -> int:
     cfg = load_config_from_args(args)
     truth = read_truth(args.gt, first=args.gt_first) if args.gt else None  # refused before any work
     source = open_input(args.input, depth=args.depth, fps=args.fps, default_fps=cfg.camera.fps, robot=args.robot)
-    cfg = source.camera_config(cfg)
+    cfg = source.camera_config(cfg, keep=_camera_keys_set(args.overrides))
     total = f"{source.frames} frames" if source.frames is not None else "frames"
     print(f"heeler track: {source.kind} {source.path}: {total}, {source.width}x{source.height} at "
           f"{source.fps:.2f} fps ({source.fps_source}); detector {cfg.detector.kind}, tracker {cfg.tracker.kind}, "

@@ -20,7 +20,7 @@ import configparser
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Collection, Iterator
 
 import cv2
 import numpy as np
@@ -75,17 +75,23 @@ class Input:
     def __iter__(self) -> Iterator[InputFrame]:
         return self._iterate()
 
-    def camera_config(self, cfg: HeelerConfig) -> HeelerConfig:
+    def camera_config(self, cfg: HeelerConfig, *, keep: Collection[str] = ()) -> HeelerConfig:
         """``cfg`` with the camera this input was taken with: its size (the field of view kept), and a bag's
         intrinsics from its camera_info, an image folder's calibration (intrinsics, height, tilt);
-        ``camera.fps`` is the input's rate."""
-        changes: dict[str, Any] = {"width": self.width, "height": self.height, "fps": self.fps}
+        ``camera.fps`` is the input's rate.
+
+        ``keep`` names ``[camera]`` settings the user gave explicitly (``--set camera.pitch_deg=3``): a
+        calibration or camera_info does not override what someone asked for by name. The size and the rate
+        are the input's own and are always taken from it."""
+        found: dict[str, Any] = {}
         if self.camera_info is not None:
             intr = intrinsics_from_camera_info(self.camera_info)
             if intr.fx > 0 and intr.fy > 0:
-                changes.update(fx=intr.fx, fy=intr.fy, cx=intr.cx, cy=intr.cy)
+                found.update(fx=intr.fx, fy=intr.fy, cx=intr.cx, cy=intr.cy)
         if self.calibration is not None:
-            changes.update(tsai_camera_settings(self.calibration))
+            found.update(tsai_camera_settings(self.calibration))
+        changes: dict[str, Any] = {k: v for k, v in found.items() if k not in keep}
+        changes.update(width=self.width, height=self.height, fps=self.fps)
         return dataclasses.replace(cfg, camera=dataclasses.replace(cfg.camera, **changes))
 
 
