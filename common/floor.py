@@ -137,7 +137,7 @@ class FloorNoise:
     nominal_height_sigma_m: float = 0.09
     learnt_height_sigma_m: float = 0.04
     cut_margin_px: float = 2.0        # an edge this close to the image's border is cut
-    consistency_chi2: float = 13.8    # depth vs image cues: farther apart than this (99.9 %, 2 dof) disagree
+    consistency_chi2: float = 13.8    # a depth nearer than the image cues by more than this (99.9 %, 2 dof) is someone else's
     same_depth_m: float = 0.3         # a covered box's depth this close to its coverer's is the coverer's
     separation_m: float = 0.4         # two people's axes are at least this far apart side by side (shoulders)
     max_width_m: float = 0.9          # no one person is wider (arms and bag included): a depth making a box wider is not theirs
@@ -293,17 +293,24 @@ class FloorGeometry:
         alt_xy, alt_cov = np.full((n, 2), np.nan), np.full((n, 2, 2), np.nan)
         if has_depth.any():
             d_xy, d_cov = self._depth_cue(b, use_z, sigma_u)
-            # A depth that the image cues put elsewhere is someone else's (an occluder no box covers, e.g. a person
-            # the detector missed; the wall beside a person cut by the image's side): the image cues stand, and the
-            # depth is not offered as a second reading. It is where that someone else stands, and would continue
-            # their track with this box (in the simulator a far person half behind a missed target took the
-            # target's track that way).
+            # A depth nearer than the image cues put the person is someone else's (an occluder no box covers, e.g.
+            # a person the detector missed): the image cues stand, and the depth is not offered as a second
+            # reading. It is where that someone else stands, and would continue their track with this box (in the
+            # simulator a far person half behind a missed target took the target's track that way). A depth
+            # farther than the image cues is not overruled by them: nobody stands behind a person and in front of
+            # the camera at once, and the image cues lean on the camera's height and tilt and on a nominal
+            # height, which a real mounting gets wrong by enough (on the real PCL frame, a camera configured
+            # 20 cm high and untilted put five people at 0.8-1.0 m where the depth read 1.8-2.7 m, and the
+            # tracker kept one track of them). Where depth can be the background's (a box cut at the image's
+            # side, one wider than a person at that depth) it is doubtful or refused above.
             disagree = np.zeros(n, dtype=bool)
             check = np.flatnonzero(has_depth & (source != NONE))
             if len(check):
                 gap = d_xy[check] - xy[check]
                 d2 = np.einsum("ni,nij,nj->n", gap, _inv2(d_cov[check] + cov[check]), gap)
-                disagree[check] = d2 > nz.consistency_chi2
+                nearer = (np.linalg.norm(d_xy[check] - self.mount, axis=1)
+                          < np.linalg.norm(xy[check] - self.mount, axis=1))
+                disagree[check] = (d2 > nz.consistency_chi2) & nearer
             second = doubtful & ~disagree & (source != NONE)
             alt_xy[second], alt_cov[second] = xy[second], cov[second]
             agree = has_depth & ~disagree

@@ -95,6 +95,21 @@ def test_a_depth_read_on_a_nearer_persons_coat_gives_way_to_confident_image_cues
     assert np.isnan(alone.alt_xy[0]).all()
 
 
+def test_a_depth_farther_than_the_image_cues_stands_when_the_camera_is_lower_than_configured():
+    # The camera is 30 cm lower than the model says (1.17 m, configured 1.47 m) and the people are tall: head
+    # tops look higher in the view, so the head-top cue puts them at well under half their distance. Nobody can stand behind a
+    # person and in front of the camera at once, so a depth farther than the image cues is the person's own.
+    true_cam = CameraModel(Intrinsics.from_fov(640, 480, 60.0, 49.5), mount_height_m=1.17)
+    geo = FloorGeometry(CAM)
+    where = [(1.9, 0.8), (2.3, -0.6), (2.7, 0.0), (2.5, 0.5)]
+    boxes, depths = zip(*(person_box(a, b, height_m=1.85, cam=true_cam) for a, b in where))
+    m = geo.measure(np.array(boxes), np.array(depths))
+    assert m.source.tolist() == [DEPTH] * 4
+    assert m.xy == pytest.approx(np.array(where), abs=0.1)
+    image_only = geo.measure(np.array(boxes))           # the cue the depth disagrees with, by metres
+    assert (np.linalg.norm(image_only.xy, axis=1)[1:] < 0.5 * np.linalg.norm(where, axis=1)[1:]).all()
+
+
 def test_projection_inverts_the_ray_to_the_floor():
     geo = FloorGeometry(CAM, mount_xy=(0.2, -0.1))
     uv = geo.project(np.array([[4.0, 1.0], [2.5, -0.7]]))
