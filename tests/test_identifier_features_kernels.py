@@ -371,3 +371,22 @@ def test_the_paper_modes_frame_in_one_call_is_the_three_calls(seed):
                     want = feature_matrix(want_f1, want_look.meas, boxes, ref, height_bound_m=0.2,
                                           angle_bound_deg=30.0, use_location=use_location)
                     assert np.array_equal(feats, want, equal_nan=True)
+
+
+def test_member_bins_are_the_spread_histograms_matrix_product():
+    """The compiled member bins are numpy's ``spread @ hist >= min_mass``, also for sums within an ulp of the bar
+    (those are left to numpy: BLAS may sum a row in another order)."""
+    rng = np.random.default_rng(5)
+    model = HsvColorModel()
+    spread = model._spread()
+    near = 0
+    for trial in range(300):
+        hist = rng.dirichlet(np.full(model.n_bins, 0.3))
+        if trial % 3 == 0:  # scale so that one bin's spread sum lands on the bar, within a few ulps
+            i = rng.integers(model.n_bins)
+            hist *= model.min_mass / (spread[i] @ hist)
+        model.hist, model._member = hist, None
+        got = model.member_bins()
+        assert np.array_equal(got, spread @ hist >= model.min_mass)
+        near += not kernels.spread_members(spread, hist, model.min_mass, np.empty(model.n_bins, dtype=np.bool_))
+    assert near > 0  # the fallback was exercised

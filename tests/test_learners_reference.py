@@ -108,6 +108,12 @@ def test_poisson_draws_are_the_python_ones():
         drawn = [poisson_from_uniform(v, lam) for v in u]
         assert drawn == [poisson_from_uniform.py_func(v, lam) for v in u], lam
         assert drawn == [ref.poisson(v, lam) for v in u], lam
+    # k = 0 is decided without exp below (1 − λ)(1 − 4ε): uniforms at that bound and at e^−λ, and their neighbours.
+    for lam in [1e-300, 1e-17, 1e-9, 1e-3, 0.3, 0.9999999999, 1.0]:
+        edges = [(1.0 - lam) * (1.0 - 4.0 * 2.0 ** -52), 1.0 - lam, float(np.exp(-lam))]
+        u = [x for e in edges for x in (np.nextafter(np.nextafter(e, 0.0), 0.0), np.nextafter(e, 0.0), e,
+                                        np.nextafter(e, 1.0), np.nextafter(np.nextafter(e, 1.0), 1.0))]
+        assert [poisson_from_uniform(v, lam) for v in u] == [ref.poisson(v, lam) for v in u], lam
 
 
 def test_compiled_chains_are_the_python_ones():

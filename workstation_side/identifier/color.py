@@ -110,7 +110,10 @@ class HsvColorModel:
         if self._member is None:
             if self.hist is None:
                 raise RuntimeError("the color model has not learnt a target yet")
-            self._member = self._spread() @ self.hist >= self.min_mass
+            member = np.empty(self.n_bins, dtype=np.bool_)
+            if not feature_kernels.spread_members(self._spread(), self.hist, float(self.min_mass), member):
+                member = self._spread() @ self.hist >= self.min_mass  # a sum too near min_mass: BLAS's own
+            self._member = member
         return self._member
 
     def _spread(self) -> np.ndarray:

@@ -310,6 +310,27 @@ def blend_histogram(bins: np.ndarray, hist: np.ndarray, first: bool, rate: float
         out[j] = h if first else keep * hist[j] + rate * h
 
 
+@njit(cache=True)
+def spread_members(spread: np.ndarray, hist: np.ndarray, min_mass: float, out: np.ndarray) -> bool:
+    """``out``: ``spread @ hist >= min_mass`` (``HsvColorModel.member_bins``) without a BLAS call; False when a row's
+    sum lies too near ``min_mass`` to be sure of BLAS's last bit (``out`` is then incomplete: ask numpy).
+
+    BLAS may sum a row's products in any order, with or without fused multiply-adds; every such sum is within
+    n·ε·Σ|m·h| of this one (n terms), so the comparison is certain outside twice that."""
+    n = hist.shape[0]
+    for i in range(spread.shape[0]):
+        total = bound = 0.0
+        for j in range(n):
+            p = spread[i, j] * hist[j]
+            total += p
+            bound += abs(p)
+        tol = 2.0 * (n + 2) * EPS * bound
+        if not abs(total - min_mass) > tol:  # NaN: not certain either
+            return False
+        out[i] = total >= min_mass
+    return True
+
+
 # -- overlaps and features --------------------------------------------------------------------------------
 @njit(cache=True)
 def _area(b: np.ndarray, i: int) -> float:
@@ -512,6 +533,14 @@ def look_kernel(depth: np.ndarray, has_depth: bool, boxes: np.ndarray, stride: i
 
 
 @njit(cache=True)
+def column_offsets(boxes: np.ndarray, cx: float, out: np.ndarray) -> None:
+    """``out[i]``: cx − u of box i's centre column u = (u_min + u_max) / 2, as numpy computes it: what
+    ``CameraModel.horizontal_angle_deg`` takes the arctangent of."""
+    for i in range(boxes.shape[0]):
+        out[i] = cx - (boxes[i, 0] + boxes[i, 2]) / 2.0
+
+
+@njit(cache=True)
 def paper_kernel(depth: np.ndarray, boxes: np.ndarray, bounds: np.ndarray, patch: np.ndarray, camera: np.ndarray,
                  floor: np.ndarray, ip: np.ndarray, fp: np.ndarray, z: np.ndarray, distance: np.ndarray,
                  height: np.ndarray, overlaps: np.ndarray, overlap: np.ndarray, hidden: np.ndarray, image: np.ndarray,
@@ -524,7 +553,12 @@ def paper_kernel(depth: np.ndarray, boxes: np.ndarray, bounds: np.ndarray, patch
     ``ip`` = (has depth, stride, bounds given, grid columns, grid rows, min mm, max mm, top mm, ROI width, ROI
     height, S min, V min, colour learnt, location, IoU), ``fp`` = (cluster radius mm, min valid fraction,
     partial px·m, occlusion threshold, min box px, reference height, height bound, reference angle, angle
-    slack, angle bound). False, having done nothing else, when the patch bounds need the numpy code."""
+    slack, angle bound). ``angles`` come in radians (numpy's arctan2 of :func:`column_offsets`) and leave in
+    degrees, as ``np.degrees`` gives them (× 180/π). False, having done nothing else but that, when the patch
+    bounds need the numpy code (a second call is then given the angles in degrees: ``ip[2]`` set)."""
+    if ip[2] == 0:
+        for i in range(angles.shape[0]):
+            angles[i] = angles[i] * (180.0 / math.pi)
     if not look_kernel(depth, ip[0] != 0, boxes, ip[1], bounds, ip[2] != 0, patch, ip[3], ip[4], ip[5], ip[6],
                        fp[0], fp[1], ip[7], camera, floor, fp[2], True, fp[3], z, distance, height, overlaps,
                        overlap, hidden):

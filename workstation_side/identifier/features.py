@@ -255,7 +255,8 @@ def paper_look(camera: CameraModel, obs, cfg, color, ref: Reference, *,
     if obs.color.dtype != np.uint8:
         raise TypeError(f"the color image must be 8-bit BGR, not {obs.color.dtype}")
     roi, hue_bin, value_bin, sdiv, hdiv, member, learnt, rw, rh, s_min, v_min, min_box_px = color.kernel_inputs()
-    location = use_location and (ref.box is not None or not np.isnan(ref.angle_h_deg))
+    ref_angle = ref.angle_h_deg
+    location = use_location and (ref.box is not None or ref_angle == ref_angle)  # a known angle (not NaN)
     iou = use_location and ref.box is not None
     s = max(int(cfg.depth_stride), 1)
     depth = _NO_DEPTH if obs.depth is None else obs.depth[::s, ::s]
@@ -263,13 +264,17 @@ def paper_look(camera: CameraModel, obs, cfg, color, ref: Reference, *,
     ip = np.array([obs.depth is not None, s, False, o["grid"][0], o["grid"][1], o["min_mm"], o["max_mm"], TOP_MM, rw,
                    rh, s_min, v_min, learnt, location, iou], dtype=np.int64)
     fp = np.array([o["cluster_m"] * 1000.0, o["min_valid_fraction"], PARTIAL_WIDTH * camera.intrinsics.fx * PERSON_WIDTH_M,
-                   cfg.overlap_ambiguous, min_box_px, ref.height_m, cfg.height_bound_m, ref.angle_h_deg,
+                   cfg.overlap_ambiguous, min_box_px, ref.height_m, cfg.height_bound_m, ref_angle,
                    ref.angle_slack_deg, cfg.angle_bound_deg])
+    # The outputs in a few blocks (one allocation each), their rows the arrays handed on.
     bounds = np.empty((n, 4), dtype=np.intp)
-    z, distance, height, overlap, f1 = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    pairs, hidden, ok = np.empty((n, n)), np.empty(n, dtype=np.bool_), np.empty(n, dtype=np.bool_)
-    bins, feats = np.empty((n, rh * rw), dtype=np.int64), np.empty((n, N_FEATURES))
-    angles = camera.horizontal_angle_deg((b[:, 0] + b[:, 2]) / 2.0)  # numpy's arctan2 (it may be SIMD's)
+    z, distance, height, overlap, f1, angles = np.empty((6, n))
+    hidden, ok = np.empty((2, n), dtype=np.bool_)
+    pairs, bins, feats = np.empty((n, n)), np.empty((n, rh * rw), dtype=np.int64), np.empty((n, N_FEATURES))
+    # CameraModel.horizontal_angle_deg of the box centres' columns: the kernel takes cx − u and turns numpy's arctan2
+    # of it (it may be SIMD's) into degrees, as np.degrees does (× 180/π).
+    kernels.column_offsets(b, float(consts[0][2]), angles)
+    np.arctan2(angles, consts[0][0], out=angles)
     ref_box = np.asarray(ref.box if iou else _NO_BOX, dtype=np.float64).reshape(4)
     args = (consts[0], consts[1], ip, fp, z, distance, height, pairs, overlap, hidden, obs.color, roi, hue_bin,
             value_bin, sdiv, hdiv, member, bins, ok, f1, angles, ref_box, feats)
@@ -278,7 +283,11 @@ def paper_look(camera: CameraModel, obs, cfg, color, ref: Reference, *,
         bounds = np.ascontiguousarray(patch_bounds(b / s, o["patch"], w, h))
         ip[2] = True
         kernels.paper_kernel(depth, b, bounds, _PATCH, *args)
-    visible = np.ones(n, dtype=bool) if obs.visible is None else obs.visible
+    if obs.visible is None:
+        visible = np.empty(n, dtype=np.bool_)
+        visible.fill(True)
+    else:
+        visible = obs.visible
     return Look(Measurements(distance, height, angles), overlap, visible), f1, bins, feats
 
 

@@ -65,6 +65,9 @@ class Observation:
         object.__setattr__(self, "height_m", _optional(self.height_m, (n,), np.float64))
 
 
+_NAN_PAIR = np.full(2, np.nan)
+
+
 @dataclass(frozen=True)
 class Verdict:
     """The identifier's answer for one frame; per-person arrays follow the observation's order."""
@@ -85,7 +88,7 @@ class Verdict:
     last_track_id: int | None = None  # the track the target was last confirmed on (while lost: its last one)
     # Where the target is on the floor (odometry metres): seen now, or — while it is hidden — where it was
     # last seen moved on by its velocity for a short while; NaN when unknown. ``seconds_lost`` since seen.
-    target_floor_xy: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    target_floor_xy: np.ndarray = field(default_factory=_NAN_PAIR.copy)  # a fresh one each (np.full: µs)
     seconds_lost: float = 0.0
 
 

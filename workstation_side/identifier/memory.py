@@ -5,8 +5,8 @@ occlusion)."""
 
 from __future__ import annotations
 
+import bisect
 import math
-import statistics
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -49,6 +49,7 @@ class TargetMemory:
         self.angle_deg = float("nan")
         self.distance_m = float("nan")  # the target's last measured forward distance
         self.heights: deque[float] = deque(maxlen=height_memory)
+        self._sorted_heights: list[float] = []  # the same heights in order: their median without sorting 60 floats
         self.height_gate_m = height_gate_m
         self.velocity = np.zeros(2)   # (pixels, degrees) per frame
         self.frames_lost = 0
@@ -92,8 +93,11 @@ class TargetMemory:
         if not math.isnan(distance_m):
             self.distance_m = float(distance_m)
         if continuous and self.box is not None and self.frames_lost == 0:
-            step = np.array([(box[0] + box[2] - self.box[0] - self.box[2]) / 2.0, angle_deg - self.angle_deg])
-            self.velocity += _VELOCITY_GAIN * (step - self.velocity)
+            # Python floats: the numpy 2-vector expressions' IEEE operations, without a numpy call each.
+            (u0, _, u1, _), (p0, _, p1, _) = box.tolist(), self.box.tolist()
+            vu, va = self.velocity.tolist()
+            du, da = (u0 + u1 - p0 - p1) / 2.0, float(angle_deg) - self.angle_deg
+            self.velocity[0], self.velocity[1] = vu + _VELOCITY_GAIN * (du - vu), va + _VELOCITY_GAIN * (da - va)
         elif not continuous:
             self.velocity[:] = 0.0
         if track_id != self.track_id:
@@ -107,8 +111,14 @@ class TargetMemory:
             return
         ref = self.height_m
         if math.isnan(ref) or abs(height_m - ref) <= self.height_gate_m:
-            self.heights.append(float(height_m))
-            self._height = statistics.median(self.heights)  # pure Python: 60 floats, no numpy overhead
+            height_m = float(height_m)
+            ordered, heights = self._sorted_heights, self.heights
+            if len(heights) == heights.maxlen:
+                del ordered[bisect.bisect_left(ordered, heights[0])]  # the one the deque drops
+            heights.append(height_m)
+            bisect.insort(ordered, height_m)
+            n = len(ordered)  # statistics.median's arithmetic on the same sorted values
+            self._height = ordered[n // 2] if n % 2 else (ordered[n // 2 - 1] + ordered[n // 2]) / 2
 
     def missed(self, frame_scale: float = 1.0) -> None:
         """One more frame without the target; it lasted ``frame_scale`` nominal frames."""

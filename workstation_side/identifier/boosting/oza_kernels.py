@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from workstation_side.identifier.boosting.poisson import poisson_from_uniform
-from workstation_side.identifier.learners.stump_kernels import answer, learn_sample, learn_weighted
+from workstation_side.identifier.learners.stump_kernels import answer, choose_learnt, learn_sample, learn_weighted
 
 
 @njit(cache=True)
@@ -69,11 +69,11 @@ def frame_draws(U: np.ndarray, lam0: np.ndarray, outcomes: np.ndarray, lam_sc: n
 
 @njit(cache=True)
 def learn_scored_frame(stats: np.ndarray, lam_sc: np.ndarray, lam_sw: np.ndarray, U: np.ndarray, lam0: np.ndarray,
-                       log_odds: np.ndarray, able: np.ndarray, X: np.ndarray, y: np.ndarray) -> None:
+                       log_odds: np.ndarray, able: np.ndarray, X: np.ndarray, y: np.ndarray) -> np.ndarray:
     """A two-class frame just scored (``log_odds``, ``able`` of :func:`..learners.stump_kernels.score_two_class`)
     learnt in one call: each stump's outcome on each sample as ``answers_two_class`` gives it, the chains of
     :func:`frame_draws`, and the stumps learning the k's (``learn_weighted``) — three calls of
-    ``OzaBoost.learn_many``, in their order and arithmetic (the bank then settles)."""
+    ``OzaBoost.learn_many``, in their order and arithmetic (the bank then settles). Returns the k's (S, L)."""
     S, L = U.shape
     ks = np.empty((S, L))
     for s in range(S):
@@ -85,6 +85,7 @@ def learn_scored_frame(stats: np.ndarray, lam_sc: np.ndarray, lam_sw: np.ndarray
                 r = 0 if not able[s, m] else (1 if (log_odds[s, m] > 0.0) == positive else -1)
                 lam = step(m, r, lam, lam_sc, lam_sw)
     learn_weighted(stats, X, y, ks)
+    return ks
 
 
 @njit(cache=True)
@@ -100,6 +101,20 @@ def model_weights(lam_sc: np.ndarray, lam_sw: np.ndarray, prior: float, max_odds
             out[m] = 0.0
 
 
+@njit(cache=True)
+def learn_scored_frame_settled(stats: np.ndarray, lam_sc: np.ndarray, lam_sw: np.ndarray, U: np.ndarray,
+                               lam0: np.ndarray, log_odds: np.ndarray, able: np.ndarray, X: np.ndarray, y: np.ndarray,
+                               var_floor: float, increasing: bool, f: np.ndarray, var_f: np.ndarray,
+                               params: np.ndarray, prior: float, max_odds: float, alpha: np.ndarray) -> None:
+    """:func:`learn_scored_frame`, then what the next frame's answers need — the bank settling (each stump's
+    feature and parameters, :func:`..learners.stump_kernels.choose`, redone for the stumps that learnt) and the
+    learners' votes
+    (:func:`model_weights` into ``alpha``) — in one call: the same three calls' arithmetic, in their order."""
+    ks = learn_scored_frame(stats, lam_sc, lam_sw, U, lam0, log_odds, able, X, y)
+    choose_learnt(stats, ks, var_floor, f, var_f, params, increasing)  # a stump that learnt nothing chose already
+    model_weights(lam_sc, lam_sw, prior, max_odds, alpha)
+
+
 def warm() -> None:
     """Load (or compile, the first time) every kernel, so the first frame does not wait for it."""
     one, lam, sums = np.zeros((1, 1)), np.ones(1), np.zeros((3, 2, 1, 1))
@@ -108,6 +123,9 @@ def warm() -> None:
     model_weights(np.zeros(1), np.zeros(1), 1.0, 2.0, np.zeros(1))
     learn_scored_frame(sums, np.zeros(1), np.zeros(1), one, lam, one, np.zeros((1, 1), dtype=np.bool_), one,
                        np.zeros(1, dtype=np.intp))
+    learn_scored_frame_settled(sums, np.zeros(1), np.zeros(1), one, lam, one, np.zeros((1, 1), dtype=np.bool_), one,
+                               np.zeros(1, dtype=np.intp), 1e-4, False, np.zeros(1, dtype=np.intp), np.zeros(1),
+                               np.zeros((4, 1)), 1.0, 2.0, np.zeros(1))
     step(0, 1, 1.0, np.zeros(1), np.zeros(1))  # from Python: the chains of other weak learners
 
 

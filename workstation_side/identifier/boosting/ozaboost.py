@@ -39,8 +39,8 @@ import math
 import numpy as np
 
 from workstation_side.identifier.boosting.ensemble import LearnerFactory, WeakEnsemble, weighted_vote
-from workstation_side.identifier.boosting.oza_kernels import (frame_draws, learn_scored_frame, model_weights, sequence,
-                                                              step)
+from workstation_side.identifier.boosting.oza_kernels import (frame_draws,
+                                                              learn_scored_frame_settled, model_weights, sequence, step)
 from workstation_side.identifier.boosting.poisson import poisson_from_uniform
 from workstation_side.identifier.learners.base import FeatureVector, OnlineClassifier, as_matrix, as_vector
 from workstation_side.identifier.learners.stump import BinaryScores
@@ -109,16 +109,25 @@ class OzaBoost(OnlineClassifier):
         the learners (Poisson draws from the frame's uniforms, λ^sc/λ^sw bookkeeping) then runs in turn,
         and all the k's are learnt in one update.
         """
-        X, Y, lam = self._batch(X, Y, weights)
+        scores = self._scores
+        if weights is None and scores is not None and scores.X is X:  # the array just scored: checked then
+            Y, lam = self._labels(Y, len(X)), _ones(len(X))
+        else:
+            X, Y, lam = self._batch(X, Y, weights)
         U = self.rng.random((len(X), self.n_models))
         if not len(X):
             return
         bank = self.weak.bank
-        scores, self._scores = self._scores, None
+        self._scores = None
         if bank is not None and bank.binary and scores is not None and scores.X is X:
-            self._learnt()  # the frame just scored: its answers, chains and learning in one compiled call
-            learn_scored_frame(bank.sums, self.lam_sc, self.lam_sw, U, lam, scores.log_odds, scores.able, X, Y)
-            bank.settle()
+            # The frame just scored: its answers, chains and learning, the bank settling and the learners' new
+            # votes in one compiled call.
+            alpha = np.empty(self.n_models)
+            learn_scored_frame_settled(bank.sums, self.lam_sc, self.lam_sw, U, lam, scores.log_odds, scores.able, X,
+                                       Y, bank.var_floor, bank.increasing, *bank.choice, float(self.error_prior),
+                                       _MAX_ODDS, alpha)
+            bank.settled()
+            self._alpha = alpha
             return
         if bank is not None:
             table = bank.answers(X, Y, scores)
@@ -138,18 +147,23 @@ class OzaBoost(OnlineClassifier):
     def _batch(self, X: np.ndarray, Y: np.ndarray, weights: np.ndarray | None) -> tuple[np.ndarray, ...]:
         """X (S, F), labels (S,) checked, sample weights (S,) checked."""
         X = as_matrix(X, self.n_features)
-        Y = np.asarray(Y, dtype=np.intp).reshape(-1)
-        labels = Y.tolist()
-        if len(Y) != len(X):
-            raise ValueError(f"{len(X)} samples but {len(Y)} labels")
-        if labels and not (0 <= min(labels) and max(labels) < self.n_classes):
-            raise ValueError(f"labels must be in 0..{self.n_classes - 1}, got {sorted(set(labels))}")
+        Y = self._labels(Y, len(X))
         if weights is None:
-            return X, Y, np.ones(len(X))
+            return X, Y, _ones(len(X))
         lam = np.asarray(weights, dtype=np.float64).reshape(-1)
         if len(lam) != len(X) or not (np.isfinite(lam).all() and (lam >= 0).all()):
             raise ValueError("sample weights must be one finite, non-negative number per sample")
         return X, Y, lam
+
+    def _labels(self, Y: np.ndarray, n: int) -> np.ndarray:
+        """The labels of n samples as an (n,) intp array, checked."""
+        Y = np.asarray(Y, dtype=np.intp).reshape(-1)
+        labels = Y.tolist()
+        if len(Y) != n:
+            raise ValueError(f"{n} samples but {len(Y)} labels")
+        if labels and not (0 <= min(labels) and max(labels) < self.n_classes):
+            raise ValueError(f"labels must be in 0..{self.n_classes - 1}, got {sorted(set(labels))}")
+        return Y
 
     def _draws(self, U: np.ndarray, lam: np.ndarray, outcomes: np.ndarray) -> np.ndarray:
         """Each learner's k for each sample (S, L) when every outcome (S, L) is known beforehand (the frame-
@@ -196,10 +210,8 @@ class OzaBoost(OnlineClassifier):
         X = as_matrix(X, self.n_features)
         bank = self.weak.bank
         if bank is not None and bank.binary:
-            p1, self._scores = bank.score_frame(X, self.model_weights())  # learn_many on this X reuses the answers
-            out = np.empty((len(X), 2))
-            out[:, 1] = p1
-            np.subtract(1.0, p1, out=out[:, 0])
+            X = np.ascontiguousarray(X)
+            out, self._scores = bank.score_proba(X, self.model_weights())  # learn_many on this X reuses the answers
             return out
         p, valid = self.weak.proba(X)
         return weighted_vote(p, valid, self.model_weights())
@@ -207,6 +219,13 @@ class OzaBoost(OnlineClassifier):
     def __repr__(self) -> str:
         kind = "stumps" if self.weak.bank is not None else type(self.weak.models[0]).__name__
         return f"OzaBoost({self.n_models} {kind}, {self.n_features} features, {self.n_classes} classes)"
+
+
+def _ones(n: int) -> np.ndarray:
+    """n ones, the unit sample weights (``np.ones`` is Python around an empty array and a copy: a µs)."""
+    out = np.empty(n)
+    out.fill(1.0)
+    return out
 
 
 def _weight(w: float) -> float:

@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit
 
 NORMAL_ABOVE = 50.0  # above this λ the draw is the normal approximation
+_EPS = 2.0 ** -52
 MAX_K = 1000         # where the inversion gives up (the CDF has reached 1 in floating point)
 
 
@@ -100,6 +101,10 @@ def poisson_from_uniform(u: float, lam: float) -> int:
     if lam > NORMAL_ABOVE:
         z = _normal_inv_cdf(min(max(u, 1e-12), 1 - 1e-12))
         return max(0, int(np.rint(lam + math.sqrt(lam) * z)))  # Python's round(): half to even
+    if u <= (1.0 - lam) * (1.0 - 4.0 * _EPS):
+        # k = 0 without exp: u is below 1 − λ ≤ e^−λ, rounding included (below it by more than a few ulps), so
+        # below the exp the loop would compare it with. Most of a chain's draws: λ falls along it.
+        return 0
     p = math.exp(-lam)
     cdf, k = p, 0
     while u > cdf and k < MAX_K:

@@ -111,6 +111,24 @@ class StumpBank:
                                 log_odds, able, p1)
         return p1, BinaryScores(X, log_odds, able)
 
+    def score_proba(self, X: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray, BinaryScores]:
+        """:meth:`score_frame` as class probabilities (N, 2): (1 − P(class 1), P(class 1)) per row, in one call.
+        ``X`` must be C-contiguous float64 and ``alpha`` float64 (OzaBoost's own)."""
+        N, L = len(X), self.shape[0]
+        log_odds, able, proba = np.empty((N, L)), np.empty((N, L), dtype=np.bool_), np.empty((N, 2))
+        kernels.score_two_class_proba(X, self._f, self._params, alpha, log_odds, able, proba)
+        return proba, BinaryScores(X, log_odds, able)
+
+    @property
+    def choice(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The arrays :func:`.stump_kernels.choose` fills (each stump's feature, pooled variance, parameters), for a
+        compiled loop that learns and settles in one call; call :meth:`settled` after it."""
+        return self._f, self._var_f, self._params
+
+    def settled(self) -> None:
+        """The sums were changed and :attr:`choice` recomputed by compiled code: what else answers need goes."""
+        self._general = None
+
     def answers(self, X: np.ndarray, Y: np.ndarray, scores: BinaryScores | None = None) -> np.ndarray:
         """RIGHT/WRONG/ABSTAIN of every learner on every sample as the bank is now, (S, L) int8.
 

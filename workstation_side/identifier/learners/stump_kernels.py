@@ -78,22 +78,40 @@ def answer(stats: np.ndarray, lrn: int, x: np.ndarray, c: int, var_floor: float,
 
 
 @njit(cache=True)
+def choose_one(stats: np.ndarray, lrn: int, var_floor: float, f: np.ndarray, var_f: np.ndarray, params: np.ndarray,
+               increasing: bool) -> None:
+    """:func:`choose` of stump ``lrn`` alone."""
+    at, var, wtot = best_feature(stats, lrn, var_floor, increasing)
+    f[lrn], var_f[lrn] = at, var
+    params[3, lrn] = wtot
+    if stats.shape[1] == 2:
+        w0, w1 = stats[0, 0, at, lrn], stats[0, 1, at, lrn]
+        mu0, mu1 = stats[1, 0, at, lrn] / max(w0, TINY), stats[1, 1, at, lrn] / max(w1, TINY)
+        params[0, lrn] = _log(w1) - _log(w0)   # NaN if nothing learnt: params[3] says it cannot answer
+        params[1, lrn] = (mu1 - mu0) / var
+        params[2, lrn] = (mu0 + mu1) * 0.5
+
+
+@njit(cache=True)
 def choose(stats: np.ndarray, var_floor: float, f: np.ndarray, var_f: np.ndarray, params: np.ndarray,
            increasing: bool) -> None:
     """Each stump's best feature into ``f`` (L,) and its pooled variance into ``var_f`` (L,); with two classes its
     answer as a log-odds of class 1 linear in the feature, bias + slope·(x − mid), into ``params`` (4, L):
     bias log(w1/w0), slope (μ1 − μ0)/σ², mid (μ0 + μ1)/2, and the weight it has seen (0: cannot answer)."""
-    L = stats.shape[3]
-    for lrn in range(L):
-        at, var, wtot = best_feature(stats, lrn, var_floor, increasing)
-        f[lrn], var_f[lrn] = at, var
-        params[3, lrn] = wtot
-        if stats.shape[1] == 2:
-            w0, w1 = stats[0, 0, at, lrn], stats[0, 1, at, lrn]
-            mu0, mu1 = stats[1, 0, at, lrn] / max(w0, TINY), stats[1, 1, at, lrn] / max(w1, TINY)
-            params[0, lrn] = _log(w1) - _log(w0)   # NaN if nothing learnt: params[3] says it cannot answer
-            params[1, lrn] = (mu1 - mu0) / var
-            params[2, lrn] = (mu0 + mu1) * 0.5
+    for lrn in range(stats.shape[3]):
+        choose_one(stats, lrn, var_floor, f, var_f, params, increasing)
+
+
+@njit(cache=True)
+def choose_learnt(stats: np.ndarray, weights: np.ndarray, var_floor: float, f: np.ndarray, var_f: np.ndarray,
+                  params: np.ndarray, increasing: bool) -> None:
+    """:func:`choose` of the stumps that have just learnt (``weights`` (S, L) of :func:`learn_weighted`: a column
+    not all 0); the others' sums, so their choice, are as they were."""
+    for lrn in range(weights.shape[1]):
+        for s in range(weights.shape[0]):
+            if weights[s, lrn] != 0.0:
+                choose_one(stats, lrn, var_floor, f, var_f, params, increasing)
+                break
 
 
 @njit(cache=True)
@@ -123,6 +141,18 @@ def score_two_class(X: np.ndarray, f: np.ndarray, params: np.ndarray, alpha: np.
                 num += alpha[lrn] * _expit(v)
                 den += alpha[lrn]
         p1[n] = num / den if den > 0.0 else 0.5
+
+
+@njit(cache=True)
+def score_two_class_proba(X: np.ndarray, f: np.ndarray, params: np.ndarray, alpha: np.ndarray, log_odds: np.ndarray,
+                          able: np.ndarray, proba: np.ndarray) -> None:
+    """:func:`score_two_class` with its P(class 1) written as class probabilities, ``proba[n] = (1 − p1, p1)``."""
+    N = X.shape[0]
+    p1 = np.empty(N)
+    score_two_class(X, f, params, alpha, log_odds, able, p1)
+    for n in range(N):
+        proba[n, 1] = p1[n]
+        proba[n, 0] = 1.0 - p1[n]
 
 
 @njit(cache=True)
@@ -170,10 +200,12 @@ def warm() -> None:
     X, y = np.zeros((1, 1)), np.zeros(1, dtype=np.intp)
     learn_weighted(stats, X, y, np.ones((1, 1)))
     choose(stats, 1e-4, f, var, params, False)
+    choose_learnt(stats, np.ones((1, 1)), 1e-4, f, var, params, False)
     answer(stats, 0, X[0], 0, 1e-4, False)
     z, able = np.zeros((1, 1)), np.zeros((1, 1), dtype=np.bool_)
     score_two_class(X, f, params, np.zeros(1), z, able, np.zeros(1))
     answers_two_class(z, able, y, np.zeros((1, 1), dtype=np.int8))
+    score_two_class_proba(X, f, params, np.zeros(1), z, able, np.zeros((1, 2)))
 
 
 warm()
