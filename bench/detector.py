@@ -65,9 +65,18 @@ FIGURES = {
     "detector.perception.track_ms": "{:.2f} ms",
     "detector.perception.identify_ms": "{:.2f} ms",
     "detector.perception.cpu_over_detector_cpu": "{:.2f}",
+    "detector.overlapped.perception_over_detector": "{:.2f}",
+    "detector.overlapped.cpu_over_detector_cpu": "{:.2f}",
+    "detector.overlapped.frame_ms": "{:.1f} ms",
+    "detector.overlapped.latency_ms": "{:.1f} ms",
     "detector.live.perception_over_detector": "{:.2f}",
     "detector.live.cpu_over_detector_cpu": "{:.2f}",
     "detector.live.frame_ms": "{:.1f} ms",
+    "detector.live.latency_ms": "{:.1f} ms",
+    "detector.live.inline.perception_over_detector": "{:.2f}",
+    "detector.live.inline.cpu_over_detector_cpu": "{:.2f}",
+    "detector.live.inline.frame_ms": "{:.1f} ms",
+    "detector.live.inline.latency_ms": "{:.1f} ms",
     "detector.int8.infer_over_float": "{:.2f}",
     "detector.int8.recall_drop": "{:.3f}",
     "detector.int8.recall_drop_held_out": "{:.3f}",
@@ -184,10 +193,74 @@ def bench_perception(rounds: int, overrides: tuple[str, ...] = ()) -> dict:
           f"perception ÷ detector {fr / al:.2f}; process CPU per frame {cpu:.1f} ms vs {alone_cpu:.1f} ms "
           f"({cpu / alone_cpu:.2f}); of a frame, the tracker's update {track:.2f} ms and the identifier's "
           f"{identify:.2f} ms (wall, medians)")
-    return {"detector.perception_over_detector": fr / al, "detector.perception.frame_ms": fr,
-            "detector.perception.detector_ms": al, "detector.perception.decode_ms": de,
-            "detector.perception.cpu_over_detector_cpu": cpu / alone_cpu,
-            "detector.perception.track_ms": track, "detector.perception.identify_ms": identify}
+    figures = {"detector.perception_over_detector": fr / al, "detector.perception.frame_ms": fr,
+               "detector.perception.detector_ms": al, "detector.perception.decode_ms": de,
+               "detector.perception.cpu_over_detector_cpu": cpu / alone_cpu,
+               "detector.perception.track_ms": track, "detector.perception.identify_ms": identify}
+    stage.close()
+    overlapped = load_config(None, overrides=['perception.auto_select="nearest"', *overrides, "detector.overlap=true"])
+    figures.update(bench_overlapped(overlapped, rounds, jpeg, depth_bytes, fmt, decoded))
+    return figures
+
+
+def bench_overlapped(cfg, frames: int, jpeg: bytes, depth_bytes: bytes, fmt: str, decoded: np.ndarray,
+                     blocks: int = 4) -> dict:
+    """Perception as it runs live (``detector.overlap``), fed the PCL pair as fast as it takes frames,
+    ÷ the detector alone; blocks of each alternate. This thread decodes the next pair (the FramePairer,
+    as a subscription thread would) while the stage's threads detect one frame and track and identify
+    the one before; a frame is offered once the detector has taken the last one, so none is skipped.
+    Figures: wall and process CPU per frame out, and each frame's latency inside perception."""
+    from workstation_side.perception.stage import PerceptionStage
+
+    stage = PerceptionStage(cfg)
+    stage.live(lambda topic, msg: None)
+    pairer = FramePairer(shape=(cfg.camera.height, cfg.camera.width))
+    period = int(1e9 / cfg.camera.fps)
+    ov = stage.overlap
+    assert ov is not None
+    fed = 0
+
+    def feed(n: int) -> None:
+        nonlocal fed
+        for _ in range(n):
+            fed += 1
+            stamp = 1_000_000_000 + fed * period
+            pairer.handle(keys.DEPTH, m.compressed_image(stamp, "cam", fmt, depth_bytes), stamp)
+            (_topic, frame), = pairer.handle(keys.COLOR, m.compressed_image(stamp, "cam", "jpeg", jpeg), stamp)
+            ov.wait_ready()
+            ov.offer(frame)
+        while ov.finished < fed:
+            time.sleep(0.0005)
+
+    feed(cfg.perception.auto_select_frames + 5)            # tracks confirmed, the target selected
+    per_block = max(frames // blocks, 5)
+    spent = {"over": [0.0, 0.0, 0], "alone": [0.0, 0.0, 0]}  # wall s, CPU s, frames
+    lat0 = stage.timing.wall_s
+    lat_frames0 = stage.timing.frames
+    for _ in range(blocks):
+        c0, t0 = time.process_time(), time.perf_counter()
+        feed(per_block)
+        s_ = spent["over"]
+        s_[0] += time.perf_counter() - t0
+        s_[1] += time.process_time() - c0
+        s_[2] += per_block
+        c0, t0 = time.process_time(), time.perf_counter()
+        for _ in range(per_block):
+            stage.detector.detect(decoded)
+        s_ = spent["alone"]
+        s_[0] += time.perf_counter() - t0
+        s_[1] += time.process_time() - c0
+        s_[2] += per_block
+    latency = (stage.timing.wall_s - lat0) / max(stage.timing.frames - lat_frames0, 1)
+    stage.close()
+    (ow, oc, n), (aw, ac, _n) = spent["over"], spent["alone"]
+    print(f"  overlapped (detector.overlap = true, as it runs live): {1e3 * ow / n:.1f} ms a frame out vs the detector alone "
+          f"{1e3 * aw / n:.1f} ms: perception ÷ detector {ow / aw:.2f}; process CPU {1e3 * oc / n:.1f} vs "
+          f"{1e3 * ac / n:.1f} ms ({oc / ac:.2f}); a frame's latency in perception {1e3 * latency:.1f} ms "
+          f"({blocks} alternating blocks of {per_block} frames; {ov.skipped} skipped)")
+    return {"detector.overlapped.perception_over_detector": ow / aw,
+            "detector.overlapped.cpu_over_detector_cpu": oc / ac,
+            "detector.overlapped.frame_ms": 1e3 * ow / n, "detector.overlapped.latency_ms": 1e3 * latency}
 
 
 def _timed_into(spent: dict[str, float], key: str, fn):
@@ -201,8 +274,15 @@ def _timed_into(spent: dict[str, float], key: str, fn):
     return timed
 
 
-def _camera(port: int, go, stop) -> None:
-    """Another process: the PCL pair published at the camera rate whenever ``go`` is set."""
+#: The live paths measured side by side: name → overrides of the default configuration.
+LIVE_PATHS = {"overlap": ("detector.overlap=true",), "inline": ("detector.overlap=false",),
+              "overlap_t1": ("detector.overlap=true", "detector.threads=1"),
+              "inline_t1": ("detector.overlap=false", "detector.threads=1")}
+
+
+def _camera(port: int, fps: float, names: list[str], which, stop) -> None:
+    """Another process: the PCL pair published at ``fps`` to the namespace ``names[which.value]``
+    (nothing while it is -1)."""
     from common.transport import Wire
 
     cfg = load_config(None, overrides=[f'zenoh.robot.listen=["tcp/127.0.0.1:{port}"]', "zenoh.shared_memory=false"])
@@ -210,27 +290,38 @@ def _camera(port: int, go, stop) -> None:
     color = cv2.imread(str(PCL / "rgb.png"))
     depth = cv2.imread(str(PCL / "depth_mm.png"), cv2.IMREAD_UNCHANGED)
     jpeg, depth_bytes, fmt = codec.encode_color(color), codec.encode_depth(depth), codec.depth_format_string()
-    wire = Wire.open(cfg, "robot")
-    period, i = 1.0 / cfg.camera.fps, 0
+    wire = Wire.open(cfg, "robot", namespace=names[0])
+    wires = {i: wire if i == 0 else wire.sharing(name) for i, name in enumerate(names)}
+    period, i = 1.0 / fps, 0
+    next_t = time.monotonic()
     while not stop.is_set():
-        if not go.wait(0.1):
+        w = wires.get(which.value)
+        if w is None:
+            stop.wait(0.05)
+            next_t = time.monotonic()
             continue
         stamp = m.now_ns()
-        wire.publish(keys.COLOR, m.compressed_image(stamp, "cam", "jpeg", jpeg), frame=i)
-        wire.publish(keys.DEPTH, m.compressed_image(stamp, "cam", fmt, depth_bytes), frame=i)
+        w.publish(keys.COLOR, m.compressed_image(stamp, "cam", "jpeg", jpeg), frame=i)
+        w.publish(keys.DEPTH, m.compressed_image(stamp, "cam", fmt, depth_bytes), frame=i)
         i += 1
-        stop.wait(period)
+        next_t += period
+        stop.wait(max(next_t - time.monotonic(), 0.0))
     wire.close()
 
 
-def bench_perception_live(seconds: float, rounds: int) -> dict:
-    """Perception as the workstation runs it, ÷ the detector alone, alternating ``rounds`` times.
+def bench_perception_live(seconds: float, rounds: int, fps: float = 60.0,
+                          paths: tuple[str, ...] = ("overlap", "inline")) -> dict:
+    """Perception as the workstation runs it, ÷ the detector alone: overlapped and inline, side by side.
 
-    Another process publishes the PCL pair at the camera rate over Zenoh on loopback; this one
-    runs the workstation's path: CDR decoding on Zenoh's thread, latest-only subscriptions drained
-    by a thread per stream, the bus, the concurrent FramePairer, the perception stage. Its figure
-    is wall seconds (and this process's CPU seconds) per perception frame while the camera outpaces
-    it; the detector alone runs on the decoded colour image between the windows, the camera paused.
+    Another process publishes the PCL pair over Zenoh on loopback at ``fps`` — faster than perception
+    can take it, so frames per second measure perception, not the camera (at 30 fps a 22 ms detector
+    could never show better than 33 ms a frame). This one runs the workstation's path twice, on two
+    namespaces (``paths``, of LIVE_PATHS): CDR decoding on Zenoh's thread, latest-only subscriptions drained by a thread per
+    stream, the bus, the concurrent FramePairer, the perception stage with ``detector.overlap`` on and
+    off. The camera feeds one at a time, alternating windows of ``seconds``; between rounds the
+    detector alone runs on the decoded colour image with the camera paused. Figures: wall seconds per
+    perception frame (the rate frames come out), this process's CPU seconds per frame, and the median
+    latency inside perception (start of detection → outputs published).
     """
     import multiprocessing as mp
 
@@ -245,53 +336,74 @@ def bench_perception_live(seconds: float, rounds: int) -> dict:
     cfg = load_config(None, overrides=['perception.auto_select="nearest"', "zenoh.shared_memory=false",
                                        f'zenoh.workstation.connect=["tcp/127.0.0.1:{port}"]'])
     ctx = mp.get_context("spawn")
-    go, stop = ctx.Event(), ctx.Event()
-    camera = ctx.Process(target=_camera, args=(port, go, stop), daemon=True)
+    which, stop = ctx.Value("i", -1), ctx.Event()
+    camera = ctx.Process(target=_camera, args=(port, fps, list(paths), which, stop), daemon=True)
     camera.start()
-    wire = Wire.open(cfg, "workstation")
-    bus = Bus(wire)
-    bus.add(FramePairer(tolerance_s=cfg.streams.pair_tolerance_s, window=cfg.streams.pair_window,
-                        shape=(cfg.camera.height, cfg.camera.width)))
-    stage = bus.add(PerceptionStage(cfg))
-    bus.connect()
+    wire = Wire.open(cfg, "workstation", namespace=paths[0])
+    stages = {}
+    for name in paths:
+        bus = Bus(wire if name == paths[0] else wire.sharing(name))
+        bus.add(FramePairer(tolerance_s=cfg.streams.pair_tolerance_s, window=cfg.streams.pair_window,
+                            shape=(cfg.camera.height, cfg.camera.width)))
+        stages[name] = bus.add(PerceptionStage(load_config(None, overrides=[
+            'perception.auto_select="nearest"', *LIVE_PATHS[name]])))
+        bus.connect()
     decoded = cv2.imread(str(PCL / "rgb.png"))
-    live, alone = {"wall": 0.0, "cpu": 0.0, "frames": 0}, {"wall": 0.0, "cpu": 0.0, "frames": 0}
+    totals = {k: {"wall": 0.0, "cpu": 0.0, "frames": 0, "latency": 0.0} for k in (*paths, "alone")}
     try:
-        go.set()
-        deadline = time.monotonic() + 60
-        while stage.identifier.state_name == "waiting" and time.monotonic() < deadline:
-            time.sleep(0.2)                                 # connected, tracks confirmed, the target selected
-        for _ in range(rounds):
-            f0, c0, t0 = stage.timing.frames, time.process_time(), time.perf_counter()
-            time.sleep(seconds)
-            live["frames"] += stage.timing.frames - f0
-            live["wall"] += time.perf_counter() - t0
-            live["cpu"] += time.process_time() - c0
-            go.clear()
-            time.sleep(0.5)                                  # the frames in flight finish
+        for i, name in enumerate(paths):                  # connected, tracks confirmed, the target selected
+            which.value = i
+            deadline = time.monotonic() + 60
+            while stages[name].identifier.state_name == "waiting" and time.monotonic() < deadline:
+                time.sleep(0.2)
+        for r in range(rounds):
+            for i, name in (list(enumerate(paths)) if r % 2 == 0 else list(enumerate(paths))[::-1]):
+                stage, d = stages[name], totals[name]
+                which.value = i
+                time.sleep(0.5)                              # the other path's frames in flight finish
+                f0, lat0 = stage.timing.frames, stage.timing.wall_s
+                c0, t0 = time.process_time(), time.perf_counter()
+                time.sleep(seconds)
+                d["frames"] += stage.timing.frames - f0
+                d["latency"] += stage.timing.wall_s - lat0
+                d["wall"] += time.perf_counter() - t0
+                d["cpu"] += time.process_time() - c0
+            which.value = -1
+            time.sleep(0.5)
+            d = totals["alone"]
             c0, t0 = time.process_time(), time.perf_counter()
             while time.perf_counter() - t0 < seconds:
-                stage.detector.detect(decoded)
-                alone["frames"] += 1
-            alone["wall"] += time.perf_counter() - t0
-            alone["cpu"] += time.process_time() - c0
-            go.set()
+                stages[paths[0]].detector.detect(decoded)
+                d["frames"] += 1
+            d["wall"] += time.perf_counter() - t0
+            d["cpu"] += time.process_time() - c0
     finally:
         stop.set()
-        go.set()
         camera.join(timeout=10)
+        for stage in stages.values():
+            stage.close()
         wire.close()
-    per = {k: (d["wall"] / max(d["frames"], 1), d["cpu"] / max(d["frames"], 1)) for k, d in
-           (("live", live), ("alone", alone))}
-    state = stage.last.verdict.state if stage.last else "none"
-    print(f"\nperception live on the PCL pair, {cfg.camera.fps:g} fps from another process over Zenoh (identifier "
-          f"{state}): {live['frames']} frames, {1e3 * per['live'][0]:.1f} ms wall and {1e3 * per['live'][1]:.1f} ms "
-          f"CPU each; detector alone {1e3 * per['alone'][0]:.1f} ms wall, {1e3 * per['alone'][1]:.1f} ms CPU; "
-          f"perception ÷ detector {per['live'][0] / per['alone'][0]:.2f} (wall), "
-          f"{per['live'][1] / per['alone'][1]:.2f} (CPU)")
-    return {"detector.live.perception_over_detector": per["live"][0] / per["alone"][0],
-            "detector.live.cpu_over_detector_cpu": per["live"][1] / per["alone"][1],
-            "detector.live.frame_ms": 1e3 * per["live"][0]}
+    per = {k: (d["wall"] / max(d["frames"], 1), d["cpu"] / max(d["frames"], 1), d["latency"] / max(d["frames"], 1))
+           for k, d in totals.items()}
+    alone_wall, alone_cpu = per["alone"][0], per["alone"][1]
+    print(f"\nperception live on the PCL pair, {fps:g} fps from another process over Zenoh (faster than it can take), "
+          f"{rounds} alternating windows of {seconds:g} s; detector alone {1e3 * alone_wall:.1f} ms wall, "
+          f"{1e3 * alone_cpu:.1f} ms CPU a frame:")
+    print(f"{'path':>10} {'frames':>7} {'ms/frame':>9} {'÷ det':>6} {'CPU ms':>7} {'÷ det':>6} {'latency ms':>11}")
+    for name in paths:
+        w, c, lat = per[name]
+        print(f"{name:>10} {totals[name]['frames']:>7} {1e3 * w:9.1f} {w / alone_wall:6.2f} {1e3 * c:7.1f} "
+              f"{c / alone_cpu:6.2f} {1e3 * lat:11.1f}")
+    if set(paths) != {"overlap", "inline"}:
+        return {}
+    return {"detector.live.perception_over_detector": per["overlap"][0] / alone_wall,
+            "detector.live.cpu_over_detector_cpu": per["overlap"][1] / alone_cpu,
+            "detector.live.frame_ms": 1e3 * per["overlap"][0],
+            "detector.live.latency_ms": 1e3 * per["overlap"][2],
+            "detector.live.inline.perception_over_detector": per["inline"][0] / alone_wall,
+            "detector.live.inline.cpu_over_detector_cpu": per["inline"][1] / alone_cpu,
+            "detector.live.inline.frame_ms": 1e3 * per["inline"][0],
+            "detector.live.inline.latency_ms": 1e3 * per["inline"][2]}
 
 
 def bench_int8(rounds: int) -> dict:
@@ -374,12 +486,23 @@ def main() -> int:
     parser.add_argument("--rounds", type=int, default=5, help="timing rounds per setting")
     parser.add_argument("--perception-frames", type=int, default=60, help="interleaved perception/detector frames")
     parser.add_argument("--live-seconds", type=float, default=5.0, help="seconds per live perception window")
+    parser.add_argument("--live-fps", type=float, default=60.0,
+                        help="camera rate of the live windows; above what perception takes (default 60)")
+    parser.add_argument("--live-only", action="store_true", help="only the live perception A/B (2.)")
+    parser.add_argument("--live-paths", default="overlap,inline",
+                        help=f"live paths side by side, of {', '.join(LIVE_PATHS)} (default overlap,inline)")
     parser.add_argument("--no-eval", action="store_true", help="timing only")
     parser.add_argument("--json", type=Path, help="also write the figures as JSON here")
     parser.add_argument("--perception-only", action="store_true", help="only the serial perception frame (2.)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a setting for the serial perception frame (repeatable)")
     args = parser.parse_args()
+    if args.live_only:
+        figures = bench_perception_live(args.live_seconds, args.rounds, args.live_fps,
+                                        tuple(args.live_paths.split(",")))
+        if args.json:
+            write_json(str(args.json), {"figures": figures})
+        return 0
     if args.perception_only:
         figures = bench_perception(args.perception_frames, tuple(args.set))
         if args.json:
@@ -391,7 +514,7 @@ def main() -> int:
           f"{os.cpu_count()} CPUs, load average {load0:.1f}")
     figures = bench_timing(frames, args.rounds)
     figures.update(bench_perception(args.perception_frames, tuple(args.set)))
-    figures.update(bench_perception_live(args.live_seconds, args.rounds))
+    figures.update(bench_perception_live(args.live_seconds, args.rounds, args.live_fps))
     if not args.no_eval:
         figures.update(bench_int8(args.rounds))
         if (TUD / "gt.txt").is_file():

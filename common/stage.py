@@ -123,6 +123,12 @@ class Bus:
         if self.wire is not None and ordered:
             self._subscribe_ordered(list(wanted.values()))
         elif self.wire is not None:
+            for slot in self._slots:
+                # A stage that can work on threads of its own once its input comes live from the wire
+                # (never in lockstep) publishes what it makes with the bus's publish.
+                live = getattr(slot.stage, "live", None)
+                if callable(live):
+                    live(self.publish)
             for t in wanted.values():
                 self.wire.subscribe(t, self._from_wire(t))
         return list(wanted.values())

@@ -11,6 +11,7 @@ a loss (the robot's link-loss latch waits for one).
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from typing import Any, Iterable
 
@@ -29,6 +30,7 @@ from workstation_side.detection.oracle import OracleDetector
 from workstation_side.detection.types import Detections
 from workstation_side.identifier import Observation, TargetIdentifier, Verdict
 from workstation_side.perception.messages import target_state
+from workstation_side.perception.overlap import Overlap
 from workstation_side.perception.report import FrameResult, PerceptionTiming, perception_status
 from workstation_side.perception.selection import CLEAR, NEAREST, PIXEL, TRACK, Selection
 from workstation_side.perception.truth import TruthPairing
@@ -84,6 +86,25 @@ class PerceptionStage:
         self.on_frame: Any = None  # called with each FrameResult (lockstep evaluation, plots)
         self._last_state = "waiting"
         self._after_gap = False  # frames stopped for reconfirm_gap_s: the next tracking verdict re-confirms
+        # Held while a frame is tracked and identified, and while a selection or odometry is taken in: with
+        # ``live()`` those run on different threads.
+        self._lock = threading.Lock()
+        self.overlap: Overlap | None = None
+        self._last_cpu: float | None = None
+
+    def live(self, publish: Any) -> None:
+        """Frames come from the wire from now on (the bus calls this once it has subscribed; never in
+        lockstep): with ``detector.overlap``, detect each frame on a thread of its own while the one
+        before is tracked and identified on another, publishing with ``publish(topic, msg)``
+        (:mod:`.overlap`). The oracle detector (the simulator's truth, paired by stamp) stays in line."""
+        if self.overlap is None and self.cfg.detector.overlap and not self.uses_truth:
+            self.overlap = Overlap(self._detect, self._finish_locked, publish, on_done=self._count,
+                                   name=self.name)
+
+    def close(self) -> None:
+        """Stop the overlap threads, if any (tests and benches; the processes' threads end with them)."""
+        if self.overlap is not None:
+            self.overlap.close()
 
     # -- the stage ---------------------------------------------------------------------------------
     def handle(self, topic: Any, msg: Any, now_ns: int) -> Iterable[Output]:
@@ -91,10 +112,15 @@ class PerceptionStage:
             waiting = self.truth.add_truth(msg)
             return self._timed(waiting) if waiting is not None else ()
         if topic.name == keys.ODOM.name:
-            self.odometry.add_message(msg)
+            with self._lock:
+                self.odometry.add_message(msg)
             return ()
         if topic.name == keys.SELECT.name:
-            self.selection.request(msg, self.identifier)
+            with self._lock:
+                self.selection.request(msg, self.identifier)
+            return ()
+        if self.overlap is not None:
+            self.overlap.offer(msg)
             return ()
         return self._timed(msg)
 
@@ -114,10 +140,30 @@ class PerceptionStage:
         truth = self.truth.truth_of(frame)
         return None if truth is None else self.detector.detect(truth)
 
+    def _count(self, started: float) -> None:
+        """A frame finished by the overlap threads: its wall time from the start of its detection (its
+        latency in perception), and the process's CPU since the frame before (the threads overlap, so
+        per frame the process's CPU is what counts)."""
+        now_cpu = time.process_time()
+        t = self.timing
+        t.frames += 1
+        t.wall_s += time.perf_counter() - started
+        if self._last_cpu is not None:
+            t.cpu_s += now_cpu - self._last_cpu
+        self._last_cpu = now_cpu
+
     def _frame(self, frame: CameraFrame) -> list[Output]:
         found = self._detect(frame)
         if found is None:
             return []
+        return self._finish_locked(frame, found)
+
+    def _finish_locked(self, frame: CameraFrame, found: Detections) -> list[Output]:
+        with self._lock:
+            return self._finish(frame, found)
+
+    def _finish(self, frame: CameraFrame, found: Detections) -> list[Output]:
+        """Track, identify and say so: everything of a frame after its detection."""
         pose = self.odometry.pose_at(frame.stamp_ns)
         tracks = self.tracker.update(found, FrameContext(frame.stamp_ns, frame.color, frame.depth, pose))
         people = [t for t in tracks if t.visible and (t.confirmed or not self.pcfg.confirmed_only)]
