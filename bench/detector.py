@@ -73,10 +73,9 @@ FIGURES = {
     "detector.live.cpu_over_detector_cpu": "{:.2f}",
     "detector.live.frame_ms": "{:.1f} ms",
     "detector.live.latency_ms": "{:.1f} ms",
-    "detector.live.inline.perception_over_detector": "{:.2f}",
-    "detector.live.inline.cpu_over_detector_cpu": "{:.2f}",
-    "detector.live.inline.frame_ms": "{:.1f} ms",
-    "detector.live.inline.latency_ms": "{:.1f} ms",
+    **{f"detector.live.{'inline' if load_config(None).detector.overlap else 'overlap'}.{k}": fmt
+       for k, fmt in (("perception_over_detector", "{:.2f}"), ("cpu_over_detector_cpu", "{:.2f}"),
+                      ("frame_ms", "{:.1f} ms"), ("latency_ms", "{:.1f} ms"))},
     "detector.int8.infer_over_float": "{:.2f}",
     "detector.int8.recall_drop": "{:.3f}",
     "detector.int8.recall_drop_held_out": "{:.3f}",
@@ -396,14 +395,13 @@ def bench_perception_live(seconds: float, rounds: int, fps: float = 60.0,
               f"{c / alone_cpu:6.2f} {1e3 * lat:11.1f}")
     if set(paths) != {"overlap", "inline"}:
         return {}
-    return {"detector.live.perception_over_detector": per["overlap"][0] / alone_wall,
-            "detector.live.cpu_over_detector_cpu": per["overlap"][1] / alone_cpu,
-            "detector.live.frame_ms": 1e3 * per["overlap"][0],
-            "detector.live.latency_ms": 1e3 * per["overlap"][2],
-            "detector.live.inline.perception_over_detector": per["inline"][0] / alone_wall,
-            "detector.live.inline.cpu_over_detector_cpu": per["inline"][1] / alone_cpu,
-            "detector.live.inline.frame_ms": 1e3 * per["inline"][0],
-            "detector.live.inline.latency_ms": 1e3 * per["inline"][2]}
+    default, other = ("overlap", "inline") if load_config(None).detector.overlap else ("inline", "overlap")
+    out = {}
+    for prefix, name in (("detector.live", default), (f"detector.live.{other}", other)):
+        w, c, lat = per[name]
+        out.update({f"{prefix}.perception_over_detector": w / alone_wall, f"{prefix}.cpu_over_detector_cpu": c / alone_cpu,
+                    f"{prefix}.frame_ms": 1e3 * w, f"{prefix}.latency_ms": 1e3 * lat})
+    return out
 
 
 def bench_int8(rounds: int) -> dict:

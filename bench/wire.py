@@ -12,7 +12,12 @@
    off), through the workstation's own path (latest-only subscriptions, the bus, the FramePairer),
    at the camera rate: the default (each image decoded on arrival, on its own subscription's thread)
    and the previous path (OpenCV PNG, both decoded one after the other once the pair is complete)
-   alternate in blocks of 100 frames so both see the same machine load.
+   alternate in blocks of 100 frames so both see the same machine load, with a third path in the
+   rotation: the floor, the same two payloads to a bare Zenoh subscriber that only notes when each
+   arrived (no CDR, no hand-off, no decoding): what the transport and the machine's scheduling alone
+   cost. For the default path the time of the pair's later image is split into published → received
+   (Zenoh's callback starts), received → its decoding starts (CDR, the latest-only hand-off to the
+   subscription's thread) and decoding, at p50 and p99: what the p99 pairs wait for.
 """
 
 from __future__ import annotations
@@ -42,7 +47,8 @@ from common.transport import Wire  # noqa: E402
 
 DATA = Path(os.environ.get("HEELER_DATA", REPO.parent / "shared" / "data"))
 PCL = DATA / "pcl_five_people"
-BLOCK = 100  # latency frames per block before the two paths swap
+BLOCK = 100  # latency frames per block before the next path takes over
+PATHS = ("default", "previous", "floor")
 
 #: Figures this bench reports (bench/all.py checks them; README figures name these keys).
 FIGURES = {
@@ -74,6 +80,11 @@ FIGURES = {
     "wire.latency.previous.p50_ms": "{:.1f} ms",
     "wire.latency.previous.p99_ms": "{:.1f} ms",
     "wire.latency.default.pairs_per_sent": "{:.3f}",
+    "wire.latency.floor.p50_ms": "{:.1f} ms",
+    "wire.latency.floor.p99_ms": "{:.1f} ms",
+    "wire.latency.default.p99_transport_ms": "{:.1f} ms",
+    "wire.latency.default.p99_handoff_ms": "{:.1f} ms",
+    "wire.latency.default.p99_decode_ms": "{:.1f} ms",
     "wire.load_avg": "{:.1f}",
 }
 
@@ -214,35 +225,57 @@ class _LatencySink:
 
     def __init__(self) -> None:
         self.ms: list[float] = []
+        self.done: dict[int, int] = {}  # stamp → when its frame was out (ns)
 
     def handle(self, topic, frame, now_ns):
-        self.ms.append((time.time_ns() - frame.stamp_ns) / 1e6)
+        now = time.time_ns()
+        self.ms.append((now - frame.stamp_ns) / 1e6)
+        self.done[frame.stamp_ns] = now
         return ()
+
+
+class _Marks:
+    """Per image (stream, stamp): when Zenoh's callback began, when the subscription's thread handed it to
+    the bus (the pairer decodes at once), for the breakdown of the default path."""
+
+    def __init__(self) -> None:
+        self.received: dict[tuple[str, int], int] = {}
+        self.delivered: dict[tuple[str, int], int] = {}
+
+    def observe(self, topic, msg, info) -> None:
+        k = (topic.name, m.stamp_ns(msg.header.stamp))
+        self.received[k] = info.receive_ns
+        self.delivered[k] = time.time_ns()
 
 
 def _subscriber(port: int, q: mp.Queue) -> None:
     cfg = load_config(None, overrides=[f'zenoh.workstation.connect=["tcp/127.0.0.1:{port}"]',
                                        "zenoh.shared_memory=false"])
     wire = Wire.open(cfg, "bench", namespace="default")
-    sinks = {}
+    sinks, marks = {}, _Marks()
     for path, pairer in (("default", FramePairer), ("previous", PreviousPairer)):
-        bus = Bus(wire if path == "default" else wire.sharing("previous"))
+        bus = Bus(wire if path == "default" else wire.sharing(path), observer=marks.observe if path == "default" else None)
         bus.add(pairer(tolerance_s=cfg.streams.pair_tolerance_s, window=cfg.streams.pair_window,
                        shape=(cfg.camera.height, cfg.camera.width)))
         sinks[path] = bus.add(_LatencySink())
         bus.connect()
+    floor: dict[int, list[int]] = {}  # frame number → when each of its two images arrived (ns)
+    floor_wire = wire.sharing("floor")
+    floor_wire.subscribe_raw(floor_wire.pattern("camera/**"),
+                             lambda payload, info: floor.setdefault(info.frame, []).append(info.receive_ns))
     q.put("ready")
     q.get()  # the publisher is done
     time.sleep(0.5)
-    q.put({k: s.ms for k, s in sinks.items()})
+    q.put({"ms": {k: s.ms for k, s in sinks.items()}, "floor": floor, "done": sinks["default"].done,
+           "received": marks.received, "delivered": marks.delivered})
     wire.close()
 
 
 def latency(color: np.ndarray, depth: np.ndarray, *, frames: int, fps: float, port: int) -> dict:
-    """Publish → decoded pair latency of both paths, alternating in blocks (see the module docstring)."""
+    """Publish → decoded pair latency of the paths, in turn in blocks (see the module docstring)."""
     cfg = load_config(None, overrides=[f'zenoh.robot.listen=["tcp/127.0.0.1:{port}"]', "zenoh.shared_memory=false"])
     wire = Wire.open(cfg, "robot", namespace="default")
-    wires = {"default": wire, "previous": wire.sharing("previous")}
+    wires = {"default": wire, "previous": wire.sharing("previous"), "floor": wire.sharing("floor")}
     ctx = mp.get_context("spawn")
     q: mp.Queue = ctx.Queue()
     proc = ctx.Process(target=_subscriber, args=(port, q))
@@ -250,31 +283,56 @@ def latency(color: np.ndarray, depth: np.ndarray, *, frames: int, fps: float, po
     assert q.get(timeout=120) == "ready"
     time.sleep(1.0)
     payloads = {"default": ImageCodec.from_config(cfg.codecs), "previous": OpenCvPngCodec(png_level=1)}
+    payloads["floor"] = payloads["default"]
     data = {k: (c.encode_color(color), c.encode_depth(depth), c.depth_format_string()) for k, c in payloads.items()}
     sent = {k: 0 for k in wires}
+    stamps: dict[int, int] = {}        # floor frame number → stamp
+    depth_sent: dict[int, int] = {}    # default path: stamp → when the depth image's publish began
     period = 1.0 / fps
     start = time.monotonic()
     for i in range(frames):
-        path = ("default", "previous")[(i // BLOCK) % 2]
+        path = PATHS[(i // BLOCK) % len(PATHS)]
         delay = start + i * period - time.monotonic()
         if delay > 0:
             time.sleep(delay)
         jpeg, depth_bytes, fmt = data[path]
         stamp = m.now_ns()
         wires[path].publish(keys.COLOR, m.compressed_image(stamp, "cam", "jpeg", jpeg), frame=i + 1)
+        depth_sent[stamp] = time.time_ns()
         wires[path].publish(keys.DEPTH, m.compressed_image(stamp, "cam", fmt, depth_bytes), frame=i + 1)
+        stamps[i + 1] = stamp
         sent[path] += 1
     q.put("done")
     result = q.get(timeout=120)
     proc.join(timeout=10)
     wire.close()
+    values = dict(result["ms"])
+    values["floor"] = [(max(t) - stamps[f]) / 1e6 for f, t in result["floor"].items() if len(t) == 2 and f in stamps]
     summary = {}
-    for name, values in result.items():
-        v = np.array(values) if values else np.array([np.nan])
+    for name, v in values.items():
+        v = np.array(v) if len(v) else np.array([np.nan])
         summary[name] = {"p50_ms": float(np.percentile(v, 50)), "p99_ms": float(np.percentile(v, 99)),
-                         "mean_ms": float(np.mean(v)), "pairs": len(values), "sent": sent[name],
-                         "pairs_per_sent": len(values) / max(sent[name], 1)}
+                         "mean_ms": float(np.mean(v)), "pairs": len(values[name]), "sent": sent[name],
+                         "pairs_per_sent": len(values[name]) / max(sent[name], 1)}
+    summary["default"]["breakdown"] = _breakdown(result, depth_sent)
     return summary
+
+
+def _breakdown(result: dict, depth_sent: dict[int, int]) -> dict[str, dict[str, float]]:
+    """The default path's pairs, by their later image: published → received → decoding begins → out (ms)."""
+    rows = []
+    received, delivered = result["received"], result["delivered"]
+    for stamp, done in result["done"].items():
+        c, d = (keys.COLOR.name, stamp), (keys.DEPTH.name, stamp)
+        if c not in received or d not in received or stamp not in depth_sent:
+            continue
+        later = c if delivered[c] > delivered[d] else d
+        sent_ns = stamp if later == c else depth_sent[stamp]
+        rows.append(((received[later] - sent_ns) / 1e6, (delivered[later] - received[later]) / 1e6,
+                     (done - delivered[later]) / 1e6))
+    a = np.array(rows) if rows else np.full((1, 3), np.nan)
+    return {part: {"p50_ms": float(np.percentile(a[:, j], 50)), "p99_ms": float(np.percentile(a[:, j], 99))}
+            for j, part in enumerate(("transport", "handoff", "decode"))}
 
 
 def flat_figures(report: dict) -> dict[str, float]:
@@ -304,6 +362,10 @@ def flat_figures(report: dict) -> dict[str, float]:
         for k in ("p50_ms", "p99_ms"):
             out[f"wire.latency.{path}.{k}"] = lat[path][k]
     out["wire.latency.default.pairs_per_sent"] = lat["default"]["pairs_per_sent"]
+    for k in ("p50_ms", "p99_ms"):
+        out[f"wire.latency.floor.{k}"] = lat["floor"][k]
+    for part in ("transport", "handoff", "decode"):
+        out[f"wire.latency.default.p99_{part}_ms"] = lat["default"]["breakdown"][part]["p99_ms"]
     return out
 
 
@@ -349,10 +411,15 @@ def main() -> int:
     lat = latency(color, depth, frames=args.frames, fps=args.fps, port=free_port())
     report["latency"] = lat
     print(f"publish → decoded pair over loopback TCP, no shared memory, {args.fps:g} fps, {args.frames} frames "
-          f"in blocks of {BLOCK} alternating:")
+          f"in blocks of {BLOCK}, the paths in turn:")
     print(f"{'path':<10}{'pairs':>7}{'sent':>7}{'p50 ms':>8}{'p99 ms':>8}{'mean ms':>9}")
     for name, r in lat.items():
         print(f"{name:<10}{r['pairs']:>7}{r['sent']:>7}{r['p50_ms']:>8.2f}{r['p99_ms']:>8.2f}{r['mean_ms']:>9.2f}")
+    print("(floor: the same payloads to a bare Zenoh subscriber that only notes their arrival)")
+    print("default path, the pair's later image: " + ", ".join(
+        f"{part} p50 {b['p50_ms']:.2f} / p99 {b['p99_ms']:.2f} ms" for part, b in lat["default"]["breakdown"].items()))
+    print("  (transport: its publish began → Zenoh's callback; handoff: → its subscription thread hands it to "
+          "the bus; decode: → the pair is out)")
     report["load_avg"] = (load0 + os.getloadavg()[0]) / 2
     print(f"\nload average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end")
     report["figures"] = flat_figures(report)
