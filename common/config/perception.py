@@ -29,9 +29,9 @@ class DetectorSection:
     overlap: bool = setting(False, doc="Live (frames from the wire, not lockstep): detect the newest frame on a "
                                        "thread of its own while the frame detected before it is tracked and "
                                        "identified on another. Off by default: on the shared two-core machine at "
-                                       "load 11-17 it cost more CPU a frame and gave no more frames "
-                                       "(bench/detector.py --live-only; docs/detection.md); it pays where a core "
-                                       "is idle while the detector runs")
+                                       "load 11-17 it cost more CPU a frame and its frames per second moved both "
+                                       "ways with the load (bench/detector.py --live-only; docs/detection.md); "
+                                       "it pays where a core is idle while the detector runs")
     score_threshold: float = setting(0.3, gt=0.0, lt=1.0, doc="Keep boxes whose person score is at least this")
     nms_iou: float = setting(0.6, gt=0.0, le=1.0, doc="Non-maximum suppression drops a box overlapping a "
                                                       "better one by more than this IoU (0.6 as the original graph)")
