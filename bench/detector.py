@@ -347,6 +347,7 @@ def bench_perception_live(seconds: float, rounds: int, fps: float = 60.0,
         stages[name] = bus.add(PerceptionStage(load_config(None, overrides=[
             'perception.auto_select="nearest"', *LIVE_PATHS[name]])))
         bus.connect()
+        assert (stages[name].overlap is not None) == name.startswith("overlap"), name  # the bus made it live
     decoded = cv2.imread(str(PCL / "rgb.png"))
     totals = {k: {"wall": 0.0, "cpu": 0.0, "frames": 0, "latency": 0.0} for k in (*paths, "alone")}
     try:
