@@ -167,7 +167,11 @@ def test_target_state_carries_every_persons_features_for_a_viewer() -> None:
     target = next(p for p in msg.people if p.is_target)
     assert target.height_m == pytest.approx(1.75, abs=0.05) and msg.target_height_m == pytest.approx(1.75, abs=0.05)
     assert msg.distance_m == pytest.approx(3.0 - 0.115, abs=0.05)  # forward depth of the back of the torso
-    assert all(0.0 <= f <= 1.0 for f in (target.color, target.height, target.location, target.iou))
+    assert all(0.0 <= f <= 1.0 for f in (target.color, target.height))
+    if rig.stage.cfg.identifier.mode == "paper":  # the identity mode has no location or IoU feature: NaN
+        assert all(0.0 <= f <= 1.0 for f in (target.location, target.iou))
+    else:
+        assert np.isnan(target.location) and np.isnan(target.iou)
     b_person = max(msg.people, key=lambda p: p.u_max - p.u_min)  # B, the nearest, is the biggest box
     assert b_person.height < 0.7 and b_person.score < target.score  # 185 cm: 10 cm off
 

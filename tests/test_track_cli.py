@@ -77,15 +77,18 @@ def test_tud_through_heeler_track_reports_the_in_loop_benchs_figures(tud: Path, 
     """The acceptance: the whole sequence through the command gives the bench's figures for the person it
     follows, and the annotated video opens in OpenCV with one frame per input frame."""
     images, truth = tud_loop.load(tud)
-    cfg = tud_loop.sequence_config(load_config(None), tud)  # the camera heeler track reads from calib.xml
+    # the paper mode: named, someone else and named-out-of-view all happen to person 2 there (docs/benches.md's
+    # table); the identity mode names nobody while they are out of view
+    paper = 'identifier.mode="paper"'
+    cfg = tud_loop.sequence_config(load_config(None, overrides=[paper]), tud)  # the camera heeler track reads
     people = tud_loop.detected_people(cfg, images)
-    person = 2  # named, someone else and named-out-of-view all happen to them (docs/benches.md's table)
+    person = 2
     bench = tud_loop.follow_person(cfg, person, images, people, truth)
     start = bench.selected_frame
     ids, boxes = people[start]
     track = int(ids[np.argmax(tud_loop.box_iou(truth[start][1][truth[start][0].tolist().index(person)], boxes))])
     code, out, _ = run(capsys, tud, "--track", f"{track}@{start}", "--gt", tud / "gt.txt", "--fps", "25",
-                       "--out", tmp_path / "a.mp4", "--jsonl", tmp_path / "a.jsonl")
+                       "--out", tmp_path / "a.mp4", "--jsonl", tmp_path / "a.jsonl", "--set", paper)
     assert code == 0, out
     assert "179 frames, 640x480 at 25.00 fps (--fps)" in out
     states = lines(tmp_path / "a.jsonl")

@@ -80,7 +80,7 @@ class IdentifierSection:
     """Features, the online-boosting classifier and the decision rules of the target identifier."""
 
     mode: Literal["paper", "identity"] = setting(
-        "paper", doc="paper: OzaBoost over color, height, location and IoU with heeler's rules (the paper's "
+        "identity", doc="paper: OzaBoost over color, height, location and IoU with heeler's rules (the paper's "
                      "comparison); identity: continuity of the floor track, reachability after a loss, "
                      "re-identification by appearance (DESIGN §3b)")
     identity: IdentitySection = section(IdentitySection, doc="The identity mode's reachability and appearance decisions")
