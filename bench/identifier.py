@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+#: River's AdaBoostClassifier stands in for the paper mode's OzaBoost: the bench times that mode, whatever the default.
+PAPER_MODE = ('identifier.mode="paper"',)
 REF_ROOT = "HEELER_BENCH_ROOT"  # the worker of --ref DIR imports heeler from DIR
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 if os.environ.get(REF_ROOT):  # the --ref worker: this checkout's bench modules (a package: they stay these), DIR's heeler
@@ -208,7 +210,7 @@ class RefWorker:
 
 def serve() -> None:
     """The ``--ref`` worker: set up the identifier on the frames it is sent, then time a round on request."""
-    cfg = load_config(None)
+    cfg = load_config(None, overrides=list(PAPER_MODE))
     camera = CameraModel.from_config(cfg.camera)
     cases: dict = {}
     for line in sys.stdin:
@@ -315,7 +317,7 @@ def main(argv: list[str] | None = None) -> dict:
     if args.serve:
         serve()
         return {}
-    cfg = load_config(None)
+    cfg = load_config(None, overrides=list(PAPER_MODE))
     camera = CameraModel.from_config(cfg.camera)
     load0 = os.getloadavg()[0]
     rows = []
