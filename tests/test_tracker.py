@@ -162,6 +162,21 @@ def test_assign_minimises_total_cost_not_the_number_of_pairs():
     assert pairs.shape == (0, 2) and lone_cols.tolist() == [0, 1, 2]
 
 
+def test_assign_leaves_alone_cheaply_the_rows_that_are_cheap_to_leave_alone():
+    # One detection, two tracks: track 0 fits it better, but track 0's person is likely missed this frame
+    # (leaving it alone is cheap) while track 1's is not: the detection goes to track 1.
+    cost = np.array([[0.2], [0.3]])
+    pairs, lone_rows, _ = assign(cost, 0.8)
+    assert pairs.tolist() == [[0, 0]] and lone_rows.tolist() == [1]
+    pairs, lone_rows, _ = assign(cost, 0.8, lone_rows=np.array([0.05, 0.6]))
+    assert pairs.tolist() == [[1, 0]] and lone_rows.tolist() == [0]
+    # A pair matches only below the sum of its two costs of being alone, whatever the limit.
+    pairs, _, _ = assign(np.array([[0.85]]), 0.8, lone_rows=np.array([0.6]))           # 0.85 < 0.6 + 0.4
+    assert pairs.tolist() == [[0, 0]]
+    pairs, _, _ = assign(np.array([[0.3]]), 0.8, lone_rows=np.array([0.0]), lone_cols=np.array([0.25]))
+    assert pairs.size == 0
+
+
 def test_kalman_learns_a_constant_velocity():
     k = BoxKalman(np.array(box(100.0)), KalmanNoise(0.05, 0.00625, 0.15))
     for i in range(1, 30):

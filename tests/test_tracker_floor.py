@@ -161,3 +161,31 @@ def test_a_box_across_two_people_does_not_keep_the_track_when_the_persons_own_bo
     first = tracked[14][0]                          # A's track, on the wide box
     assert all(frame.get(0) == first for frame in tracked[15:]), tracked[15:]
     assert {tid for frame in tracked for tid in frame.values()} == {first, tracked[14][1]}   # no new track
+
+
+def newcomer_beside_a_seldom_found_person(tracker) -> list[dict[int, int]]:
+    """B (red) stands 6 m ahead; the detector finds B in the first 6 frames, then in every third frame only.
+    From frame 40, A, in the same shirt but darker trousers, stands 0.5 m behind B and 0.2 m aside, and is
+    found in every frame; frame 40 is one in which B is missed. Without depth (as on TUD-Stadtmitte)."""
+    out = []
+    for k in range(50):
+        b, a = Person(2, 6.0, 0.0, RED), Person(1, 6.5, 0.2, RED, trousers=(40, 40, 40))
+        dets, color, _, ids = view([b] + ([a] if k >= 40 else []))
+        keep = np.array([i != 2 or k < 6 or k % 3 == 0 for i in ids], dtype=bool)
+        d = Detections(dets.boxes[keep], dets.scores[keep], truth_ids=dets.truth_ids[keep])
+        out.append(ids_by_person(tracker.update(d, FrameContext(k * PERIOD_NS, color, None))))
+    return out
+
+
+def test_a_newcomer_does_not_take_the_track_of_a_seldom_found_person_in_a_frame_they_are_missed():
+    """B's track has learnt that B is often missed, so in a frame without B's box it is cheap to leave it
+    without one: A's box, which overlaps B's predicted box, at B's floor place within the gate, in B's shirt,
+    starts A's own track, and B keeps theirs. With every track's miss costed alike (``miss_weight`` 0, the
+    rule before), A's box takes B's track in frame 40 and keeps it."""
+    frames = newcomer_beside_a_seldom_found_person(floor_tracker())
+    b_track = frames[39][2]
+    assert all(f.get(1) != b_track for f in frames[40:]), frames[40:]
+    assert {f[2] for f in frames if 2 in f} == {b_track}
+    assert any(1 in f for f in frames[40:])
+    before = newcomer_beside_a_seldom_found_person(floor_tracker("tracker.miss_weight=0"))
+    assert before[40].get(1) == before[39][2]

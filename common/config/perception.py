@@ -132,3 +132,13 @@ class TrackerSection:
                                      "wider than this is the background's, not the person's")
     height_samples: int = setting(30, ge=1, le=10000,
                                   doc="floor: a track's height is the median of its last this-many measured heights")
+    detection_rate_prior: float = setting(0.8, gt=0.0, lt=1.0,
+                                          doc="floor: how often the detector finds a person in full view, before a "
+                                              "track has shown its own rate (its frames seen, weighted by how visible it was)")
+    detection_rate_gain: float = setting(0.1, gt=0.0, le=1.0,
+                                         doc="floor: how fast a track's detection rate follows its fully visible frames "
+                                             "(the weight of one frame in the running rate)")
+    miss_weight: float = setting(0.1, ge=0.0, le=10.0, unit="cost per unit log-odds",
+                                 doc="floor: how much a track's chance of being missed this frame (hidden behind a nearer "
+                                     "person, cut by the image border, seldom detected) lowers its cost of taking no box; "
+                                     "a track likely missed takes only a box that fits it well. 0: every track alike")

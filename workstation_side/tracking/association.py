@@ -66,7 +66,8 @@ def cost_from_config(cfg: TrackerSection) -> Cost:
     return CentreDistanceCost(cfg.max_centre_distance)
 
 
-def assign(cost: np.ndarray, limit: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def assign(cost: np.ndarray, limit: float, *, lone_rows: np.ndarray | None = None,
+           lone_cols: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Optimal matching where leaving a track or a detection alone costs ``limit / 2``.
 
     Returns ``(pairs (K, 2) of row, column; unmatched rows; unmatched columns)``. A pair is
@@ -75,22 +76,29 @@ def assign(cost: np.ndarray, limit: float) -> tuple[np.ndarray, np.ndarray, np.n
     take it away from a track that fits it well just so that one more pair is formed (the
     extended assignment of lapjv's ``cost_limit``, as ByteTrack uses it). Infinite costs
     never match.
+
+    ``lone_rows`` (R,) and ``lone_cols`` (C,) replace ``limit / 2`` by each row's and column's own cost
+    of being left alone: a track whose person is likely missed this frame is cheap to leave alone, so it
+    takes a box only if that box fits it well. A pair then matches only below the sum of its two.
     """
     rows, cols = cost.shape
     if rows == 0 or cols == 0:
         return np.zeros((0, 2), dtype=np.intp), np.arange(rows), np.arange(cols)
-    never = limit * 4.0 + 1.0
+    row_alone = np.full(rows, limit / 2.0) if lone_rows is None else np.asarray(lone_rows, dtype=np.float64)
+    col_alone = np.full(cols, limit / 2.0) if lone_cols is None else np.asarray(lone_cols, dtype=np.float64)
+    worth = row_alone[:, None] + col_alone[None, :]
+    never = float(worth.max()) * 4.0 + limit * 4.0 + 1.0
     square = np.zeros((rows + cols, rows + cols))
-    square[:rows, :cols] = np.where(np.isfinite(cost) & (cost < limit), cost, never)
-    square[:rows, cols:] = limit / 2.0       # a track left alone
-    square[rows:, :cols] = limit / 2.0       # a detection left alone
+    square[:rows, :cols] = np.where(np.isfinite(cost) & (cost < worth), cost, never)
+    square[:rows, cols:] = row_alone[:, None]       # a track left alone
+    square[rows:, :cols] = col_alone[None, :]       # a detection left alone
     r, c = linear_sum_assignment(square)
     real = (r < rows) & (c < cols)
     r, c = r[real], c[real]
     ok = square[r, c] < never
     pairs = np.stack([r[ok], c[ok]], axis=1)
-    lone_rows = np.ones(rows, dtype=bool)
-    lone_rows[pairs[:, 0]] = False
-    lone_cols = np.ones(cols, dtype=bool)
-    lone_cols[pairs[:, 1]] = False
-    return pairs, np.flatnonzero(lone_rows), np.flatnonzero(lone_cols)
+    lone_r = np.ones(rows, dtype=bool)
+    lone_r[pairs[:, 0]] = False
+    lone_c = np.ones(cols, dtype=bool)
+    lone_c[pairs[:, 1]] = False
+    return pairs, np.flatnonzero(lone_r), np.flatnonzero(lone_c)

@@ -47,6 +47,7 @@ from workstation_side.tracking.kalman import BoxKalman, KalmanNoise
 from workstation_side.tracking.tracker import Track
 
 _NO_POSE = Pose2D()
+_GRID = 8          # samples per side of a predicted box, for its visible share
 
 
 def floor_noise(cfg: TrackerSection) -> FloorNoise:
@@ -118,6 +119,8 @@ class _FloorTrack:
         self.descriptor: Descriptor | None = None
         self.heights: collections.deque[float] = collections.deque(maxlen=cfg.height_samples)
         self.height_m = float("nan")          # the median of ``heights``, kept as they come
+        self.detection_rate = cfg.detection_rate_prior   # how often its person is found when in full view
+        self.visible_share = 1.0              # of its predicted box, this frame: in the image, not behind anyone nearer
         self._observe(frame, row)
 
     @staticmethod
@@ -198,6 +201,12 @@ class _FloorTrack:
         self.misses += 1
         self.detection_index = -1
 
+    def learn_detection_rate(self) -> None:
+        """After the frame's association: the running rate of being found, each frame weighted by how much of
+        the person was in view (a frame behind someone else says nothing of how often the detector finds them)."""
+        seen = 1.0 if self.misses == 0 else 0.0
+        self.detection_rate += self.cfg.detection_rate_gain * self.visible_share * (seen - self.detection_rate)
+
     def snapshot(self) -> Track:
         k = self.kalman
         nan2 = np.full(2, np.nan)
@@ -245,6 +254,7 @@ class FloorTracker:
         _FloorTrack.predict_all(self._tracks, dt)
         frame = self._measure(detections, context)
         frame.pairs = self._pair_cues(frame)
+        self._see_visibility(frame)
         # A box that puts a person where a more confident one already does is weak evidence (ByteTrack's
         # second pass only, and no new track): a box across two people, a duplicate.
         confident = (detections.scores >= self.cfg.new_track_score) & ~self._crowded(frame)
@@ -260,6 +270,8 @@ class FloorTracker:
         waiting = [i for i in waiting if i not in still_recent] + left
         for i in waiting:
             self._tracks[i].miss()
+        for t in self._tracks:
+            t.learn_detection_rate()
         for d in newcomers:
             self._tracks.append(_FloorTrack(self._next_id, frame, int(d), stamp, self.cfg, self.box_noise, self.rate))
             self._next_id += 1
@@ -449,7 +461,7 @@ class FloorTracker:
         if not track_rows or det_rows.size == 0:
             return track_rows, det_rows
         cost = cost_of(track_rows, det_rows, frame)
-        pairs, lone_tracks, lone_dets = assign(cost, limit)
+        pairs, lone_tracks, lone_dets = assign(cost, limit, lone_rows=self._miss_costs(track_rows, limit))
         if len(pairs):
             matched = [self._tracks[track_rows[r]] for r, _ in pairs]
             rows = np.array([det_rows[col] for _, col in pairs], dtype=np.intp)
@@ -479,6 +491,61 @@ class FloorTracker:
             return frame.xy[row], frame.cov[row]
         xy, cov = frame.pose.to_world(xy, cov)
         return xy[0], cov[0]
+
+    def _see_visibility(self, frame: _FrameDetections) -> None:
+        """Each recent track's visible share this frame: the part of its predicted box inside the image and
+        not behind the predicted box of a recent track known to be nearer (nearer on the floor where both are
+        on it, else lower in the image). Sampled on a grid of the box (a union of boxes has no closed form)."""
+        tracks = self._tracks
+        for t in tracks:
+            t.visible_share = 0.0             # a coasting track's box means nothing: not known to be in view
+        recent = [t for t in tracks if t.misses <= self.cfg.max_misses]
+        if not recent:
+            return
+        boxes = np.stack([t.box for t in recent])                                     # (R, 4)
+        g = (np.arange(_GRID) + 0.5) / _GRID
+        u = boxes[:, None, 0] + g[None, :] * (boxes[:, 2] - boxes[:, 0])[:, None]     # (R, G)
+        v = boxes[:, None, 1] + g[None, :] * (boxes[:, 3] - boxes[:, 1])[:, None]
+        pu = np.repeat(u, _GRID, axis=1)                                              # (R, G·G)
+        pv = np.tile(v, (1, _GRID))
+        k = self.camera.intrinsics
+        inside = (pu >= 0) & (pu <= k.width - 1) & (pv >= 0) & (pv <= k.height - 1)
+        if len(recent) > 1:
+            near = self._nearer(recent, frame)                                       # (R, R): [i, j] j nearer than i
+            within = ((pu[:, :, None] >= boxes[None, None, :, 0]) & (pu[:, :, None] <= boxes[None, None, :, 2])
+                      & (pv[:, :, None] >= boxes[None, None, :, 1]) & (pv[:, :, None] <= boxes[None, None, :, 3]))
+            inside &= ~(within & near[:, None, :]).any(axis=2)
+        for t, share in zip(recent, inside.mean(axis=1)):
+            t.visible_share = float(share)
+
+    def _nearer(self, tracks: list[_FloorTrack], frame: _FrameDetections) -> np.ndarray:
+        """(R, R): ``[i, j]`` when track j stands nearer the camera than track i: by their floor ranges where
+        both have a floor state, else by their predicted boxes' bottoms (the lower one is nearer on a floor)."""
+        n = len(tracks)
+        rng = np.full(n, np.nan)
+        on = [i for i, t in enumerate(tracks) if t.kalman is not None]
+        if on:
+            xy = np.stack([tracks[i].kalman.x[:2] for i in on])               # type: ignore[union-attr]
+            rng[on] = np.linalg.norm(frame.pose.to_local(xy) - self.geometry.mount, axis=1)
+        bottom = np.array([t.box[3] for t in tracks])
+        both = np.isfinite(rng)[:, None] & np.isfinite(rng)[None, :]
+        by_floor = rng[None, :] < rng[:, None]
+        by_image = bottom[None, :] > bottom[:, None]
+        return np.where(both, by_floor, by_image) & ~np.eye(n, dtype=bool)
+
+    def _miss_costs(self, track_rows: list[int], limit: float) -> np.ndarray:
+        """(T,) each track's cost of taking no box: ``limit / 2`` for a track found as often as the prior
+        (``detection_rate_prior``), more or less by ``miss_weight`` per unit of log-odds of its own detection
+        rate over the prior. A track whose person is seldom found is cheap to leave without a box, so in a frame
+        where its person is missed it does not take a neighbour's box that only fits it fairly; a track whose
+        person is found in every frame is dear to leave without one, so it keeps its person through a frame
+        whose box fits it less well, against a track that fits it better but is often missed. The assignment
+        weighs both: a track takes a box only where that costs less than the two left alone."""
+        c = self.cfg
+        found = np.clip([self._tracks[i].detection_rate for i in track_rows], 0.02, 0.98)
+        prior = c.detection_rate_prior
+        odds = np.log(found / (1.0 - found)) - np.log(prior / (1.0 - prior))
+        return np.maximum(limit / 2.0 + c.miss_weight * odds, 0.0)
 
     def _alive(self, t: _FloorTrack, stamp: int) -> bool:
         if t.misses == 0:
