@@ -69,6 +69,7 @@ class _FrameDetections:
         self.alt_xy, self.alt_cov = pose.to_world(floor.alt_xy, floor.alt_cov)   # the second readings
         self.descriptors = descriptors
         self.pairs: _PairCues | None = None   # every track × every detection, once the tracks have predicted
+        self.states: _FloorStates | None = None   # the tracks' floor states, stacked with the pairs
 
 
 class _PairCues:
@@ -378,11 +379,11 @@ class FloorTracker:
         """Every track × every detection of the frame, in one pass each."""
         tracks, n = self._tracks, len(frame.detections.boxes)
         rows = np.arange(n, dtype=np.intp)
+        states = frame.states = _FloorStates(tracks)
         if not tracks or not n:
             empty = np.zeros((len(tracks), n))
             return _PairCues(empty, empty, empty.astype(bool), empty, empty)
         iou = iou_matrix(np.stack([t.box for t in tracks]), frame.detections.boxes)
-        states = _FloorStates(tracks)
         d2, second = self._floor_d2(states, rows, frame)
         return _PairCues(iou, d2, second, self._bearing_d2(states, rows, frame), self._appearance(tracks, rows, frame))
 
@@ -495,39 +496,42 @@ class FloorTracker:
     def _see_visibility(self, frame: _FrameDetections) -> None:
         """Each recent track's visible share this frame: the part of its predicted box inside the image and
         not behind the predicted box of a recent track known to be nearer (nearer on the floor where both are
-        on it, else lower in the image). Sampled on a grid of the box (a union of boxes has no closed form)."""
+        on it, else lower in the image). Sampled on a grid of the box (a union of boxes has no closed form);
+        the grid is columns × rows, so a sample is covered where its column and its row both lie in a nearer
+        box: one batched product of the two (R, G, R) tables."""
         tracks = self._tracks
         for t in tracks:
             t.visible_share = 0.0             # a coasting track's box means nothing: not known to be in view
-        recent = [t for t in tracks if t.misses <= self.cfg.max_misses]
+        recent = [i for i, t in enumerate(tracks) if t.misses <= self.cfg.max_misses]
         if not recent:
             return
-        boxes = np.stack([t.box for t in recent])                                     # (R, 4)
+        boxes = np.stack([tracks[i].box for i in recent])                             # (R, 4)
         g = (np.arange(_GRID) + 0.5) / _GRID
-        u = boxes[:, None, 0] + g[None, :] * (boxes[:, 2] - boxes[:, 0])[:, None]     # (R, G)
-        v = boxes[:, None, 1] + g[None, :] * (boxes[:, 3] - boxes[:, 1])[:, None]
-        pu = np.repeat(u, _GRID, axis=1)                                              # (R, G·G)
-        pv = np.tile(v, (1, _GRID))
+        u = boxes[:, None, 0] + g[None, :] * (boxes[:, 2] - boxes[:, 0])[:, None]     # (R, G) sample columns
+        v = boxes[:, None, 1] + g[None, :] * (boxes[:, 3] - boxes[:, 1])[:, None]     # (R, G) sample rows
         k = self.camera.intrinsics
-        inside = (pu >= 0) & (pu <= k.width - 1) & (pv >= 0) & (pv <= k.height - 1)
+        in_u, in_v = (u >= 0) & (u <= k.width - 1), (v >= 0) & (v <= k.height - 1)
+        clear = in_u[:, :, None] & in_v[:, None, :]                                   # (R, G, G) in the image
         if len(recent) > 1:
-            near = self._nearer(recent, frame)                                       # (R, R): [i, j] j nearer than i
-            within = ((pu[:, :, None] >= boxes[None, None, :, 0]) & (pu[:, :, None] <= boxes[None, None, :, 2])
-                      & (pv[:, :, None] >= boxes[None, None, :, 1]) & (pv[:, :, None] <= boxes[None, None, :, 3]))
-            inside &= ~(within & near[:, None, :]).any(axis=2)
-        for t, share in zip(recent, inside.mean(axis=1)):
-            t.visible_share = float(share)
+            near = self._nearer(recent, boxes, frame)                # (R, R): [i, j] when j is nearer than i
+            cols = (u[:, :, None] >= boxes[None, None, :, 0]) & (u[:, :, None] <= boxes[None, None, :, 2])
+            rows = (v[:, :, None] >= boxes[None, None, :, 1]) & (v[:, :, None] <= boxes[None, None, :, 3])
+            covers = (cols & near[:, None, :]).astype(np.float64) @ rows.transpose(0, 2, 1).astype(np.float64)
+            clear &= covers == 0.0
+        for i, share in zip(recent, clear.mean(axis=(1, 2))):
+            tracks[i].visible_share = float(share)
 
-    def _nearer(self, tracks: list[_FloorTrack], frame: _FrameDetections) -> np.ndarray:
-        """(R, R): ``[i, j]`` when track j stands nearer the camera than track i: by their floor ranges where
-        both have a floor state, else by their predicted boxes' bottoms (the lower one is nearer on a floor)."""
-        n = len(tracks)
-        rng = np.full(n, np.nan)
-        on = [i for i, t in enumerate(tracks) if t.kalman is not None]
-        if on:
-            xy = np.stack([tracks[i].kalman.x[:2] for i in on])               # type: ignore[union-attr]
-            rng[on] = np.linalg.norm(frame.pose.to_local(xy) - self.geometry.mount, axis=1)
-        bottom = np.array([t.box[3] for t in tracks])
+    def _nearer(self, recent: list[int], boxes: np.ndarray, frame: _FrameDetections) -> np.ndarray:
+        """(R, R) for the tracks ``recent`` with predicted ``boxes``: ``[i, j]`` when track j stands nearer the
+        camera than track i: by their floor ranges where both have a floor state (the frame's stacked states),
+        else by their boxes' bottoms (the lower one is nearer on a floor)."""
+        n = len(recent)
+        rng = np.full(len(self._tracks), np.nan)
+        states = frame.states
+        if states is not None and len(states.rows):       # update() stacks them with the pair cues
+            rng[states.rows] = np.linalg.norm(frame.pose.to_local(states.xy) - self.geometry.mount, axis=1)
+        rng = rng[recent]
+        bottom = boxes[:, 3]
         both = np.isfinite(rng)[:, None] & np.isfinite(rng)[None, :]
         by_floor = rng[None, :] < rng[:, None]
         by_image = bottom[None, :] > bottom[:, None]
