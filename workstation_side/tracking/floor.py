@@ -16,7 +16,9 @@ Per frame (one entry point, :meth:`FloorTracker.update`, with the frame's :class
    optimally (:func:`~workstation_side.tracking.association.assign`); confident leftovers start tracks. A
    detection that puts a person where a more confident one already does (closer across the view than two
    people can stand, at the same distance within the noise) counts as weak: it is a box across two people
-   or a duplicate, not someone new.
+   or a duplicate, not someone new. Each assignment weighs a track's taking a box against its taking none:
+   a track whose person the detector seldom finds (its running detection rate, learnt from the frames in
+   which it was in view) is cheap to leave without a box, one whose person is found in every frame is dear.
 
 A confirmed track that is hidden or leaves the view coasts on the floor for ``coast_s``: its gate grows
 with the time unseen (the filter's white-acceleration noise), so when the person reappears where they
