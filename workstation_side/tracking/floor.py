@@ -546,9 +546,11 @@ class FloorTracker:
         where its person is missed it does not take a neighbour's box that only fits it fairly; a track whose
         person is found in every frame is dear to leave without one, so it keeps its person through a frame
         whose box fits it less well, against a track that fits it better but is often missed. The assignment
-        weighs both: a track takes a box only where that costs less than the two left alone."""
+        weighs both: a track takes a box only where that costs less than the two left alone. A tentative track
+        is not yet known to be anyone: until it is confirmed, its rate counts ``hits / min_hits`` of itself."""
         c = self.cfg
-        found = np.clip([self._tracks[i].detection_rate for i in track_rows], 0.02, 0.98)
+        tracks = [self._tracks[i] for i in track_rows]     # a tentative track is not yet known to be anyone
+        found = np.clip([t.detection_rate * (1.0 if t.confirmed else t.hits / c.min_hits) for t in tracks], 0.02, 0.98)
         prior = c.detection_rate_prior
         odds = np.log(found / (1.0 - found)) - np.log(prior / (1.0 - prior))
         return np.maximum(limit / 2.0 + c.miss_weight * odds, 0.0)
