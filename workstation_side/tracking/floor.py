@@ -16,7 +16,9 @@ Per frame (one entry point, :meth:`FloorTracker.update`, with the frame's :class
    optimally (:func:`~workstation_side.tracking.association.assign`); confident leftovers start tracks. A
    detection that puts a person where a more confident one already does (closer across the view than two
    people can stand, at the same distance within the noise) counts as weak: it is a box across two people
-   or a duplicate, not someone new.
+   or a duplicate, not someone new. Each assignment weighs a track's taking a box against its taking none:
+   a track whose person the detector seldom finds (its running detection rate, learnt from the frames in
+   which it was in view) is cheap to leave without a box, one whose person is found in every frame is dear.
 
 A confirmed track that is hidden or leaves the view coasts on the floor for ``coast_s``: its gate grows
 with the time unseen (the filter's white-acceleration noise), so when the person reappears where they
@@ -47,6 +49,7 @@ from workstation_side.tracking.kalman import BoxKalman, KalmanNoise
 from workstation_side.tracking.tracker import Track
 
 _NO_POSE = Pose2D()
+_GRID = 8          # samples per side of a predicted box, for its visible share
 
 
 def floor_noise(cfg: TrackerSection) -> FloorNoise:
@@ -68,6 +71,7 @@ class _FrameDetections:
         self.alt_xy, self.alt_cov = pose.to_world(floor.alt_xy, floor.alt_cov)   # the second readings
         self.descriptors = descriptors
         self.pairs: _PairCues | None = None   # every track × every detection, once the tracks have predicted
+        self.states: _FloorStates | None = None   # the tracks' floor states, stacked with the pairs
 
 
 class _PairCues:
@@ -118,6 +122,8 @@ class _FloorTrack:
         self.descriptor: Descriptor | None = None
         self.heights: collections.deque[float] = collections.deque(maxlen=cfg.height_samples)
         self.height_m = float("nan")          # the median of ``heights``, kept as they come
+        self.detection_rate = cfg.detection_rate_prior   # how often its person is found when in full view
+        self.visible_share = 1.0              # of its predicted box, this frame: in the image, not behind anyone nearer
         self._observe(frame, row)
 
     @staticmethod
@@ -198,6 +204,12 @@ class _FloorTrack:
         self.misses += 1
         self.detection_index = -1
 
+    def learn_detection_rate(self) -> None:
+        """After the frame's association: the running rate of being found, each frame weighted by how much of
+        the person was in view (a frame behind someone else says nothing of how often the detector finds them)."""
+        seen = 1.0 if self.misses == 0 else 0.0
+        self.detection_rate += self.cfg.detection_rate_gain * self.visible_share * (seen - self.detection_rate)
+
     def snapshot(self) -> Track:
         k = self.kalman
         nan2 = np.full(2, np.nan)
@@ -245,6 +257,7 @@ class FloorTracker:
         _FloorTrack.predict_all(self._tracks, dt)
         frame = self._measure(detections, context)
         frame.pairs = self._pair_cues(frame)
+        self._see_visibility(frame)
         # A box that puts a person where a more confident one already does is weak evidence (ByteTrack's
         # second pass only, and no new track): a box across two people, a duplicate.
         confident = (detections.scores >= self.cfg.new_track_score) & ~self._crowded(frame)
@@ -260,6 +273,8 @@ class FloorTracker:
         waiting = [i for i in waiting if i not in still_recent] + left
         for i in waiting:
             self._tracks[i].miss()
+        for t in self._tracks:
+            t.learn_detection_rate()
         for d in newcomers:
             self._tracks.append(_FloorTrack(self._next_id, frame, int(d), stamp, self.cfg, self.box_noise, self.rate))
             self._next_id += 1
@@ -366,11 +381,11 @@ class FloorTracker:
         """Every track × every detection of the frame, in one pass each."""
         tracks, n = self._tracks, len(frame.detections.boxes)
         rows = np.arange(n, dtype=np.intp)
+        states = frame.states = _FloorStates(tracks)
         if not tracks or not n:
             empty = np.zeros((len(tracks), n))
             return _PairCues(empty, empty, empty.astype(bool), empty, empty)
         iou = iou_matrix(np.stack([t.box for t in tracks]), frame.detections.boxes)
-        states = _FloorStates(tracks)
         d2, second = self._floor_d2(states, rows, frame)
         return _PairCues(iou, d2, second, self._bearing_d2(states, rows, frame), self._appearance(tracks, rows, frame))
 
@@ -449,7 +464,7 @@ class FloorTracker:
         if not track_rows or det_rows.size == 0:
             return track_rows, det_rows
         cost = cost_of(track_rows, det_rows, frame)
-        pairs, lone_tracks, lone_dets = assign(cost, limit)
+        pairs, lone_tracks, lone_dets = assign(cost, limit, lone_rows=self._miss_costs(track_rows, limit))
         if len(pairs):
             matched = [self._tracks[track_rows[r]] for r, _ in pairs]
             rows = np.array([det_rows[col] for _, col in pairs], dtype=np.intp)
@@ -479,6 +494,66 @@ class FloorTracker:
             return frame.xy[row], frame.cov[row]
         xy, cov = frame.pose.to_world(xy, cov)
         return xy[0], cov[0]
+
+    def _see_visibility(self, frame: _FrameDetections) -> None:
+        """Each recent track's visible share this frame: the part of its predicted box inside the image and
+        not behind the predicted box of a recent track known to be nearer (nearer on the floor where both are
+        on it, else lower in the image). Sampled on a grid of the box (a union of boxes has no closed form);
+        the grid is columns × rows, so a sample is covered where its column and its row both lie in a nearer
+        box: one batched product of the two (R, G, R) tables."""
+        tracks = self._tracks
+        for t in tracks:
+            t.visible_share = 0.0             # a coasting track's box means nothing: not known to be in view
+        recent = [i for i, t in enumerate(tracks) if t.misses <= self.cfg.max_misses]
+        if not recent:
+            return
+        boxes = np.stack([tracks[i].box for i in recent])                             # (R, 4)
+        g = (np.arange(_GRID) + 0.5) / _GRID
+        u = boxes[:, None, 0] + g[None, :] * (boxes[:, 2] - boxes[:, 0])[:, None]     # (R, G) sample columns
+        v = boxes[:, None, 1] + g[None, :] * (boxes[:, 3] - boxes[:, 1])[:, None]     # (R, G) sample rows
+        k = self.camera.intrinsics
+        in_u, in_v = (u >= 0) & (u <= k.width - 1), (v >= 0) & (v <= k.height - 1)
+        clear = in_u[:, :, None] & in_v[:, None, :]                                   # (R, G, G) in the image
+        if len(recent) > 1:
+            near = self._nearer(recent, boxes, frame)                # (R, R): [i, j] when j is nearer than i
+            cols = (u[:, :, None] >= boxes[None, None, :, 0]) & (u[:, :, None] <= boxes[None, None, :, 2])
+            rows = (v[:, :, None] >= boxes[None, None, :, 1]) & (v[:, :, None] <= boxes[None, None, :, 3])
+            covers = (cols & near[:, None, :]).astype(np.float64) @ rows.transpose(0, 2, 1).astype(np.float64)
+            clear &= covers == 0.0
+        for i, share in zip(recent, clear.mean(axis=(1, 2))):
+            tracks[i].visible_share = float(share)
+
+    def _nearer(self, recent: list[int], boxes: np.ndarray, frame: _FrameDetections) -> np.ndarray:
+        """(R, R) for the tracks ``recent`` with predicted ``boxes``: ``[i, j]`` when track j stands nearer the
+        camera than track i: by their floor ranges where both have a floor state (the frame's stacked states),
+        else by their boxes' bottoms (the lower one is nearer on a floor)."""
+        n = len(recent)
+        rng = np.full(len(self._tracks), np.nan)
+        states = frame.states
+        if states is not None and len(states.rows):       # update() stacks them with the pair cues
+            rng[states.rows] = np.linalg.norm(frame.pose.to_local(states.xy) - self.geometry.mount, axis=1)
+        rng = rng[recent]
+        bottom = boxes[:, 3]
+        both = np.isfinite(rng)[:, None] & np.isfinite(rng)[None, :]
+        by_floor = rng[None, :] < rng[:, None]
+        by_image = bottom[None, :] > bottom[:, None]
+        return np.where(both, by_floor, by_image) & ~np.eye(n, dtype=bool)
+
+    def _miss_costs(self, track_rows: list[int], limit: float) -> np.ndarray:
+        """(T,) each track's cost of taking no box: ``limit / 2`` for a track found as often as the prior
+        (``detection_rate_prior``), more or less by ``miss_weight`` per unit of log-odds of its own detection
+        rate over the prior. A track whose person is seldom found is cheap to leave without a box, so in a frame
+        where its person is missed it does not take a neighbour's box that only fits it fairly; a track whose
+        person is found in every frame is dear to leave without one, so it keeps its person through a frame
+        whose box fits it less well, against a track that fits it better but is often missed. The assignment
+        weighs both: a track takes a box only where that costs less than the two left alone. A tentative track
+        is not yet known to be anyone: until it is confirmed, its rate counts ``hits / min_hits`` of itself."""
+        c = self.cfg
+        tracks = [self._tracks[i] for i in track_rows]     # a tentative track is not yet known to be anyone
+        found = np.clip([t.detection_rate * (1.0 if t.confirmed else t.hits / c.min_hits) for t in tracks], 0.02, 0.98)
+        prior = c.detection_rate_prior
+        odds = np.log(found / (1.0 - found)) - np.log(prior / (1.0 - prior))
+        return np.maximum(limit / 2.0 + c.miss_weight * odds, 0.0)
 
     def _alive(self, t: _FloorTrack, stamp: int) -> bool:
         if t.misses == 0:
