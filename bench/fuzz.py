@@ -310,9 +310,10 @@ class FuzzResult:
 
 
 # Who subscribes to what in the fuzzed set-up, and which status counts its bad input. The workstation
-# runs perception and control (color, depth, select, odom) and serves the browser page (--ui: target,
-# detections, scan, odom, status), so odometry is decoded — and its bad payloads counted — twice there.
-DECODED_TWICE = (keys.ODOM,)
+# runs perception and control (color, depth, select, odom, scan) and serves the browser page (--ui: target,
+# detections, scan, odom, status), so odometry and the scan are decoded — and their bad payloads counted —
+# twice there.
+DECODED_TWICE = (keys.ODOM, keys.SCAN)
 SUBSCRIBERS: dict[str, tuple[Topic, ...]] = {
     "robot/wire": (keys.CMD_VEL, keys.ESTOP, keys.RESUME),
     "workstation/streams": (keys.COLOR, keys.DEPTH, keys.SELECT, keys.TARGET, keys.DETECTIONS, keys.SCAN, keys.STATUS,

@@ -3,16 +3,21 @@ the distance without depth, the trail round a corner, and when it speaks at all.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from common import keys
 from common import messages as m
 from common.camera import CameraModel
 from common.config import load_config
+from common.finite import scan_problem
 from workstation_side.control import FollowController
+from workstation_side.control.free_space import ScanPoints
 from workstation_side.control.geometry import distance_from_box
 from workstation_side.control.trail import Pose, Trail
 from workstation_side.perception.messages import STATES
@@ -295,3 +300,113 @@ def test_the_trail_is_searched_at_the_pace_the_target_walked_it(walking: float) 
         c.feed(target(math.nan, state="lost"))
     _, v, _w = c.hold(target(math.nan, state="lost"), 0.5)  # the last sighting is ahead, along the trail
     assert v == pytest.approx(max(C.search_speed, walking), rel=0.05)
+
+
+def scan_of(walls: list[tuple[tuple[float, float], tuple[float, float]]], pose: Pose, beams: int = 360):
+    """The LaserScan a LiDAR at the base origin sees of wall segments ((x0, y0), (x1, y1)), odometry frame."""
+    a = pose.yaw - math.pi + 2 * math.pi * np.arange(beams) / beams
+    d = np.column_stack((np.cos(a), np.sin(a)))
+    ranges = np.full(beams, np.inf)
+    for (x0, y0), (x1, y1) in walls:
+        e = np.array([x1 - x0, y1 - y0])
+        w = np.array([x0 - pose.x, y0 - pose.y])
+        den = d[:, 0] * -e[1] + d[:, 1] * e[0]  # solve pose + r d = wall start + s e
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = (w[0] * -e[1] + w[1] * e[0]) / den
+            s = (d[:, 0] * w[1] - d[:, 1] * w[0]) / den
+        hit = (np.abs(den) > 1e-12) & (r > 0) & (s >= 0) & (s <= 1)
+        ranges[hit] = np.minimum(ranges[hit], r[hit])
+    return m.laser_scan(0, "laser", angle_min=-math.pi, angle_increment=2 * math.pi / beams, ranges=ranges,
+                        range_min=0.15, range_max=12.0)
+
+
+def lose_walker() -> Clock:
+    """A target walking across the robot's front, 2 m ahead, at 1 m/s (south and a little west), lost; searching."""
+    c = Clock()
+    c.feed(odom(), topic=keys.ODOM)
+    heading = math.radians(-100.0)
+    for k in range(19):
+        x, y = 2.0 + math.cos(heading) * k / 30.0, math.sin(heading) * k / 30.0
+        c.feed(target(math.hypot(x, y), math.degrees(math.atan2(y, x))))
+    c.hold(target(math.nan, state="lost"), C.coast_walking_s + C.search_delay_s + 0.1)
+    assert c.ctl.state.name == "searching"
+    return c
+
+
+@pytest.mark.parametrize("wall_ahead_m", [0.7, 3.0])
+def test_a_walk_on_into_a_wall_stops_asking_to_drive_there_and_turns_to_where_the_target_can_be(
+        wall_ahead_m: float) -> None:
+    """Out of a door the target's walk leads into the corridor's far wall: it turned along it. The walk-on toward
+    where it was walking ends where the scan shows the way closed inside the stop zone (the safety layer would hold
+    the robot there for as long as the walk-on lasts), and the robot turns toward where the target can be by now:
+    the way along the wall that is open (here left: a wall closes the right), not the side its walk pointed to."""
+    c = lose_walker()
+    robot = Pose(2.0, -0.5, -math.pi / 2)  # where it was last seen, facing the way it walked
+    south = -0.5 - wall_ahead_m
+    walls = [((-3.0, south), (8.0, south)), ((1.2, south), (1.2, 1.0))]  # ahead, and closing the right
+    lost = target(math.nan, state="lost")
+    for _ in range(round(1.0 / 0.05)):  # odometry and scans at 20 Hz, the robot held where it is
+        c.feed(odom(robot.x, robot.y, robot.yaw), topic=keys.ODOM, dt=0.0)
+        c.feed(scan_of(walls, robot), topic=keys.SCAN, dt=0.0)
+        c.feed(lost, dt=0.05)
+    _, v, w = c.sent[-1]
+    if wall_ahead_m > 1.0:  # the way on is open: on toward where it was walking, at its pace
+        assert v == pytest.approx(1.0, rel=0.05) and not c.ctl.sight(c.t).way_on_closed
+        return
+    assert c.ctl.sight(c.t).way_on_closed
+    assert v == 0.0 and w == pytest.approx(C.search_rate)  # stopped asking within a second, turning left
+    without = lose_walker()  # the same without a scan: on into the wall (odometry says it stands), then right
+    without.feed(odom(robot.x, robot.y, robot.yaw), topic=keys.ODOM, dt=0.0)
+    _, v, _w = without.hold(lost, 1.0)
+    assert v > 0.5
+    _, v, w = without.hold(lost, C.search_blocked_s + 0.5)
+    assert v == 0.0 and w == pytest.approx(-C.search_rate)
+
+
+def test_the_scan_is_placed_in_the_odometry_frame_and_only_returns_block_the_way() -> None:
+    """REP 117: ±inf and NaN are no return (they promise nothing, and block nothing); a return is placed from the
+    robot's pose when it was measured and the LiDAR's mount; a scan whose geometry is not finite is refused."""
+    points = ScanPoints(Pose(0.1, 0.0, 0.0))  # mounted 0.1 m ahead of the base origin
+    ranges = np.array([np.nan, 1.0, np.inf, -np.inf])  # behind, right, ahead, left of the LiDAR
+    scan = m.laser_scan(0, "laser", angle_min=-math.pi, angle_increment=math.pi / 2, ranges=ranges,
+                        range_min=0.15, range_max=12.0)
+    assert points.update(scan, Pose(2.0, 1.0, math.pi / 2), 5.0)  # the robot at (2, 1) facing +y
+    assert points.xy == pytest.approx(np.array([[3.0, 1.1]]))  # the one return: 1 m to the robot's right (+x)
+    assert points.free_m(2.0, 1.1, 0.0, 0.3) == pytest.approx(1.0) and points.free_m(2.0, 1.1, math.pi, 0.3) == math.inf
+    assert points.fresh(5.4, 0.5) and not points.fresh(5.6, 0.5)
+    scan.angle_increment = math.nan
+    assert not points.update(scan, Pose(0.0, 0.0, 0.0), 6.0) and points.stamp_s == 5.0
+
+
+ANY_FLOAT = st.one_of(st.sampled_from([math.nan, -math.nan, math.inf, -math.inf, 0.0, -0.0, 5e-324, 3.4e38, -3.4e38]),
+                      st.floats(allow_nan=True, allow_infinity=True, width=32), st.floats(-20.0, 20.0, width=32))
+SCAN = st.tuples(st.lists(ANY_FLOAT, min_size=0, max_size=64),  # ranges
+                 st.one_of(st.just((-math.pi, 2 * math.pi / 64, 0.15, 12.0)),
+                           st.tuples(ANY_FLOAT, ANY_FLOAT, ANY_FLOAT, ANY_FLOAT)))  # angle_min, increment, range limits
+SEARCHING = lose_walker()
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scans=st.lists(SCAN, min_size=1, max_size=12), poses=st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5),
+                                                                                 st.floats(-4, 4)), min_size=1))
+def test_whatever_the_scan_holds_the_search_commands_stay_finite_and_within_limits(scans, poses) -> None:
+    """The scan is a new input to control: ranges are any float32 REP 117 may or may not allow (NaN, ±inf, below
+    range_min, huge), the geometry any float (a scan whose geometry is not finite is refused and counted). Whatever
+    arrives, every command is finite and within the controller's limits."""
+    c = copy.deepcopy(SEARCHING)
+    sent, refused = len(c.sent), c.ctl.free.bad_scans
+    lost = target(math.nan, state="lost")
+    bad = 0
+    for k, (ranges, (a0, inc, rmin, rmax)) in enumerate(scans):
+        x, y, yaw = poses[k % len(poses)]
+        c.feed(odom(x, y, yaw), topic=keys.ODOM, dt=0.0)
+        scan = m.laser_scan(0, "laser", angle_min=a0, angle_increment=inc, ranges=np.array(ranges, dtype=np.float64),
+                            range_min=rmin, range_max=rmax)
+        bad += scan_problem(scan) is not None
+        c.feed(scan, topic=keys.SCAN, dt=0.0)
+        c.feed(lost, dt=0.05)
+    assert c.ctl.free.bad_scans - refused == bad
+    assert len(c.sent) > sent
+    for _t, v, w in c.sent[sent:]:
+        assert math.isfinite(v) and math.isfinite(w)
+        assert -C.max_reverse - 1e-9 <= v <= C.max_linear + 1e-9 and abs(w) <= C.max_angular + 1e-9

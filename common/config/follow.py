@@ -91,6 +91,12 @@ class ControlSection:
                                       doc="Searching along the trail, a robot that came no nearer where the target was "
                                           "last seen (by 0.1 m) for this long is blocked (a wall, someone standing "
                                           "there, the safety layer holding it): it turns and looks from there instead")
+    search_scan_age_s: float = setting(0.5, gt=0.0, le=10.0, unit="s",
+                                       doc="Searching, the LiDAR scan is read when it is at most this old (by the "
+                                           "robot's stamps): the walk-on toward where the target was walking ends "
+                                           "where the scan shows the way closed inside the stop zone, and the turn "
+                                           "is toward where the target can be, walking on past the wall; with no "
+                                           "scan that fresh, as without a LiDAR")
     search_max_s: float = setting(15.0, ge=0.0, le=600.0, unit="s",
                                   doc="Give up searching after this long of the robot's stamps (then stand still)")
     target_timeout_s: float = setting(0.5, gt=0.0, le=10.0, unit="s",

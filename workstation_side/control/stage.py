@@ -27,6 +27,7 @@ from common.config import HeelerConfig
 from common.ramps import ramp
 from common.stage import Output
 from common.status import OK, WARN
+from workstation_side.control.free_space import FreeSpace
 from workstation_side.control.geometry import distance_from_box
 from workstation_side.control.states import Idle, Sight, State
 from workstation_side.control.trail import Pose, PoseHistory, TargetMotion, Trail
@@ -39,10 +40,11 @@ WALKING_ON_S = 2.0  # the search looks toward where the target's last walk leads
 
 
 class FollowController:
-    """Stage: TargetState (and odometry, for the rate) in, geometry_msgs/Twist on cmd_vel out."""
+    """Stage: TargetState (and odometry, for the rate; the LiDAR scan, for the search) in, geometry_msgs/Twist on
+    cmd_vel out."""
 
     name = "control"
-    inputs = (keys.TARGET, keys.ODOM)
+    inputs = (keys.TARGET, keys.ODOM, keys.SCAN)
     outputs = (keys.CMD_VEL,)
 
     def __init__(self, cfg: HeelerConfig) -> None:
@@ -66,10 +68,14 @@ class FollowController:
         self.poses = PoseHistory()      # from odometry; without it the robot steers straight at the target
         self.trail = Trail()
         self.motion = TargetMotion()
+        self.free = FreeSpace(cfg)      # from the LiDAR scan; without it the search goes by odometry alone
 
     def handle(self, topic: Any, msg: Any, now_ns: int) -> Iterable[Output]:
         """``now_ns`` (when the message arrived) is not used: the stamps are the clock (module docstring)."""
         stamp_ns = m.stamp_ns(msg.header.stamp)
+        if topic.name == keys.SCAN.name:
+            self._take_scan(msg, stamp_ns)
+            return ()  # the scan informs the search; commands go out on the target and odometry
         if self.clock.advance(stamp_ns):
             self._forget_times()
         now = self.clock.now_ns / 1e9
@@ -93,6 +99,13 @@ class FollowController:
         self._seen_s = self._distance_s = -math.inf
         self.trail.clear()
         self.motion.clear()
+        self.free.clear()
+
+    def _take_scan(self, msg: Any, stamp_ns: int) -> None:
+        """Keep the scan's returns in the odometry frame, placed from the robot's pose when it was measured."""
+        pose = self.poses.at(stamp_ns)
+        if pose is not None:
+            self.free.take(msg, pose, stamp_ns / 1e9)
 
     def _observe(self, msg: Any, now: float) -> None:
         """``now``: the stamp of the frame the message judged."""
@@ -159,9 +172,16 @@ class FollowController:
                 aim = pose.bearing(px, py)
         walked = self.motion.walked()
         walked_speed = math.hypot(*walked[1]) if walked is not None else 0.0
+        walking = walked_speed >= WALKING_MIN_SPEED
+        closed, turned_to, turned_open = False, math.nan, False
+        if not seen and pose is not None and self.free.fresh(now):
+            closed = to is not None and self.free.way_closed(pose, *to)
+            on_to = self.free.walked_on_to(*walked, now - self.motion.last_s) if walking and walked else None
+            turned_to = pose.bearing(*on_to) if on_to is not None else math.nan
+            turned_open = on_to is not None and not self.free.way_closed(pose, *on_to)
         return Sight(now, fresh, self._selected, seen, now - self._seen_s, distance, aim,
                      last_seen, last_seen_m, speed, self._angle, to_rad, to_m, coasting,
-                     walked_speed if walked_speed >= WALKING_MIN_SPEED else 0.0)
+                     walked_speed if walking else 0.0, closed, turned_to, turned_open)
 
     def _walking_on(self, now: float) -> tuple[tuple[float, float], float] | None:
         """Where the target's walk has led it by ``now`` and its speed, while it has been out of sight for at most
@@ -207,4 +227,5 @@ class FollowController:
                                    f"{self.state.name}: {v:.2f} m/s, {w:.2f} rad/s",
                                    {"state": self.state.name, "vx": v, "wz": w, "commands": self.commands,
                                     "distance_m": self._distance, "estimated_distances": self.estimated,
-                                    "outlier_sightings": self.outliers})
+                                    "outlier_sightings": self.outliers,
+                                    "bad_scans": self.free.bad_scans})

@@ -38,6 +38,11 @@ class Sight:
     walking_to_m: float = math.nan    # distance to that point (NaN: standing, unknown)
     coasting: bool = False            # not seen, but followed on where its walk leads (distance and aim are there)
     walked_speed: float = 0.0         # how fast it was walking when last seen (m/s; 0: standing, unknown)
+    way_on_closed: bool = False       # the LiDAR shows something inside the robot's stop zone on its way to where
+                                      # the target was walking (the safety layer would hold the robot there)
+    turned_to_rad: float = math.nan   # its own way closed on the scan: bearing of where it can be by now, walked on
+                                      # at its pace along the free heading nearest its own (NaN: open, no scan, standing)
+    turned_to_open: bool = False      # the scan shows the robot's own way to that point open (nothing in its stop zone)
 
 
 def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float, speed: float = 0.0) -> tuple[float, float]:
@@ -108,9 +113,13 @@ class Searching(State):
     def __init__(self, lost_at_s: float) -> None:
         self.lost_at_s = lost_at_s
         self.turn = 0.0  # the way it turns at the last sighting, chosen once there (+1 left, -1 right)
+        self.looked = False  # the turn has been set toward where the target can be (once, when the walk-on ends)
         self.reached = False  # it has been where the target was last seen
-        self.nearest_m, self.progress_s = math.inf, math.nan  # how near it got along the trail, and when
+        self.along_trail = Progress()  # toward where the target was last seen
+        self.walking_on = Progress()   # toward where it was walking
         self.walked_on_until = math.nan  # walking on toward where the target was walking, until then (s)
+        self.redirected = False  # the walk-on's way was closed: it goes on toward where the target can be by now
+        self.walked_on = False  # the walk-on is over (reached, timed out, no way on): it does not start again
 
     def update(self, cfg: "ControlSection", s: Sight) -> State:
         if not (s.fresh and s.selected):
@@ -137,39 +146,74 @@ class Searching(State):
             # walking (through a door and round into a corridor it is often lost mid-image, hidden by the wall,
             # not at the side of the view), else the way it left the camera's view, and keep turning that way
             # until it is found or the search times out; never stand. The way is chosen once, on arriving.
+            # Where its walk led is behind a wall (out of a door, the corridor's far wall): it turned along the
+            # wall, so where the scan shows the way closed the walk-on goes on toward where it can be by now, and
+            # the turn after is toward there too, not by the sign of a bearing into that wall.
             self.reached = True
+            dead = math.radians(cfg.angle_deadband_deg)
             if not self.turn:
-                dead = math.radians(cfg.angle_deadband_deg)
                 walking = s.walking_to_rad if math.isfinite(s.walking_to_rad) and abs(s.walking_to_rad) > dead \
                     else math.nan
                 a = walking if math.isfinite(walking) else s.left_view_rad if math.isfinite(s.left_view_rad) else a
-                self.turn = -1.0 if math.isfinite(a) and a < 0 else 1.0
-            if self._walking_on(cfg, s):
-                return _creep(cfg, s.walking_to_rad, _pace(cfg, s))
+                self.turn = _sign(a)
+            aim = self._walking_on(cfg, s)
+            if math.isfinite(aim):
+                return _creep(cfg, aim, _pace(cfg, s))
+            if not self.looked:
+                self.looked = True
+                if math.isfinite(s.turned_to_rad) and abs(s.turned_to_rad) > dead:
+                    self.turn = _sign(s.turned_to_rad)
             return 0.0, self.turn * cfg.search_rate
         if math.isfinite(a) and abs(a) < math.radians(cfg.angle_deadband_deg):
             return 0.0, 0.0  # no trail, facing where it was: nothing to turn to
-        return 0.0, (-1.0 if math.isfinite(a) and a < 0 else 1.0) * cfg.search_rate
+        return 0.0, _sign(a) * cfg.search_rate
 
     def _blocked(self, cfg: "ControlSection", s: Sight) -> bool:
         """No way on along the trail: it has come no nearer where the target was last seen for
         ``search_blocked_s`` (a wall, or someone standing there, and the safety layer holding the robot: turn and
         look instead)."""
-        if s.last_seen_m < self.nearest_m - PROGRESS_M:
-            self.nearest_m, self.progress_s = s.last_seen_m, s.now_s
-        elif math.isnan(self.progress_s):
-            self.progress_s = s.now_s
-        return s.now_s - self.progress_s > cfg.search_blocked_s
+        return self.along_trail.stalled(s.last_seen_m, s.now_s, cfg.search_blocked_s)
 
-    def _walking_on(self, cfg: "ControlSection", s: Sight) -> bool:
-        """Whether to go on toward where the target was walking: it was walking, that point is not reached, and
-        the time it takes at the search speed (and a second more: the safety layer may slow the robot by a
-        wall) has not run out."""
-        if not (math.isfinite(s.walking_to_m) and s.walking_to_m > SEARCH_REACH_M):
-            return False
+    def _walking_on(self, cfg: "ControlSection", s: Sight) -> float:
+        """The bearing to go on toward, NaN when the walk-on is over (once over, it is over). It goes on while the
+        target was walking, that point is not reached, and the time it takes at the search speed (and a second
+        more: the safety layer may slow the robot by a wall) has not run out: toward where the target was walking
+        while the way there is open and the robot comes nearer within ``search_blocked_s`` (without a scan:
+        someone standing there, the safety layer holding it); once the scan shows that way closed inside the stop
+        zone (a wall the target turned along) toward where the target can be by now, for as long as the robot's
+        own way there is open."""
+        if self.walked_on or not (math.isfinite(s.walking_to_m) and s.walking_to_m > SEARCH_REACH_M):
+            self.walked_on = True
+            return math.nan
         if math.isnan(self.walked_on_until):
             self.walked_on_until = s.now_s + s.walking_to_m / max(_pace(cfg, s), 1e-3) + 1.0
-        return s.now_s < self.walked_on_until
+        self.redirected = self.redirected or s.way_on_closed
+        if self.redirected:
+            aim = s.turned_to_rad if s.turned_to_open else math.nan
+        else:
+            stalled = self.walking_on.stalled(s.walking_to_m, s.now_s, cfg.search_blocked_s)
+            aim = math.nan if stalled else s.walking_to_rad
+        self.walked_on = s.now_s >= self.walked_on_until or not math.isfinite(aim)
+        return math.nan if self.walked_on else aim
+
+
+class Progress:
+    """Whether a distance still to go has come down by ``PROGRESS_M`` within a given time."""
+
+    def __init__(self) -> None:
+        self.nearest_m, self.since_s = math.inf, math.nan  # how near it got, and when
+
+    def stalled(self, distance_m: float, now_s: float, within_s: float) -> bool:
+        if distance_m < self.nearest_m - PROGRESS_M:
+            self.nearest_m, self.since_s = distance_m, now_s
+        elif math.isnan(self.since_s):
+            self.since_s = now_s
+        return now_s - self.since_s > within_s
+
+
+def _sign(a: float) -> float:
+    """The way to turn toward bearing ``a``: -1 right, +1 left (also when it is not known)."""
+    return -1.0 if math.isfinite(a) and a < 0 else 1.0
 
 
 def _pace(cfg: "ControlSection", s: Sight) -> float:
