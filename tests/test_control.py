@@ -336,10 +336,10 @@ def lose_walker() -> Clock:
 @pytest.mark.parametrize("wall_ahead_m", [0.7, 3.0])
 def test_a_walk_on_into_a_wall_stops_asking_to_drive_there_and_turns_to_where_the_target_can_be(
         wall_ahead_m: float) -> None:
-    """Out of a door the target's walk leads into the corridor's far wall: it turned along it. The walk-on toward
-    where it was walking ends where the scan shows the way closed inside the stop zone (the safety layer would hold
-    the robot there for as long as the walk-on lasts), and the robot turns toward where the target can be by now:
-    the way along the wall that is open (here left: a wall closes the right), not the side its walk pointed to."""
+    """Out of a door the target's walk leads into the corridor's far wall: it turned along it. Where the scan shows
+    the way closed inside the stop zone (the safety layer holds the robot there for as long as the walk-on lasts)
+    the walk-on stops asking to drive, and then the robot turns toward where the target can be by now: along the
+    wall the way that is open (here left: a wall closes the right), not the side its walk pointed to."""
     c = lose_walker()
     robot = Pose(2.0, -0.5, -math.pi / 2)  # where it was last seen, facing the way it walked
     south = -0.5 - wall_ahead_m
@@ -354,7 +354,13 @@ def test_a_walk_on_into_a_wall_stops_asking_to_drive_there_and_turns_to_where_th
         assert v == pytest.approx(1.0, rel=0.05) and not c.ctl.sight(c.t).way_on_closed
         return
     assert c.ctl.sight(c.t).way_on_closed
-    assert v == 0.0 and w == pytest.approx(C.search_rate)  # stopped asking within a second, turning left
+    assert v == 0.0 and c.ctl.state.name == "searching"  # it stopped asking to drive into the wall within a second
+    for _ in range(round(2.5 / 0.05)):  # the walk-on's time runs out: it turns toward where the target can be
+        c.feed(odom(robot.x, robot.y, robot.yaw), topic=keys.ODOM, dt=0.0)
+        c.feed(scan_of(walls, robot), topic=keys.SCAN, dt=0.0)
+        c.feed(lost, dt=0.05)
+    _, v, w = c.sent[-1]
+    assert v == 0.0 and w == pytest.approx(C.search_rate)  # left, along the wall, where the way is open
     without = lose_walker()  # the same without a scan: on into the wall (odometry says it stands), then right
     without.feed(odom(robot.x, robot.y, robot.yaw), topic=keys.ODOM, dt=0.0)
     _, v, _w = without.hold(lost, 1.0)

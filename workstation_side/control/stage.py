@@ -173,15 +173,14 @@ class FollowController:
         walked = self.motion.walked()
         walked_speed = math.hypot(*walked[1]) if walked is not None else 0.0
         walking = walked_speed >= WALKING_MIN_SPEED
-        closed, turned_to, turned_open = False, math.nan, False
+        closed, turned_to = False, math.nan
         if not seen and pose is not None and self.free.fresh(now):
             closed = to is not None and self.free.way_closed(pose, *to)
             on_to = self.free.walked_on_to(*walked, now - self.motion.last_s) if walking and walked else None
             turned_to = pose.bearing(*on_to) if on_to is not None else math.nan
-            turned_open = on_to is not None and not self.free.way_closed(pose, *on_to)
         return Sight(now, fresh, self._selected, seen, now - self._seen_s, distance, aim,
                      last_seen, last_seen_m, speed, self._angle, to_rad, to_m, coasting,
-                     walked_speed if walking else 0.0, closed, turned_to, turned_open)
+                     walked_speed if walking else 0.0, closed, turned_to)
 
     def _walking_on(self, now: float) -> tuple[tuple[float, float], float] | None:
         """Where the target's walk has led it by ``now`` and its speed, while it has been out of sight for at most

@@ -42,7 +42,6 @@ class Sight:
                                       # the target was walking (the safety layer would hold the robot there)
     turned_to_rad: float = math.nan   # its own way closed on the scan: bearing of where it can be by now, walked on
                                       # at its pace along the free heading nearest its own (NaN: open, no scan, standing)
-    turned_to_open: bool = False      # the scan shows the robot's own way to that point open (nothing in its stop zone)
 
 
 def pursue(cfg: "ControlSection", distance_m: float, aim_rad: float, speed: float = 0.0) -> tuple[float, float]:
@@ -118,8 +117,7 @@ class Searching(State):
         self.along_trail = Progress()  # toward where the target was last seen
         self.walking_on = Progress()   # toward where it was walking
         self.walked_on_until = math.nan  # walking on toward where the target was walking, until then (s)
-        self.redirected = False  # the walk-on's way was closed: it goes on toward where the target can be by now
-        self.walked_on = False  # the walk-on is over (reached, timed out, no way on): it does not start again
+        self.walked_on = False  # the walk-on is over (reached, timed out, or blocked): it does not start again
 
     def update(self, cfg: "ControlSection", s: Sight) -> State:
         if not (s.fresh and s.selected):
@@ -146,9 +144,10 @@ class Searching(State):
             # walking (through a door and round into a corridor it is often lost mid-image, hidden by the wall,
             # not at the side of the view), else the way it left the camera's view, and keep turning that way
             # until it is found or the search times out; never stand. The way is chosen once, on arriving.
-            # Where its walk led is behind a wall (out of a door, the corridor's far wall): it turned along the
-            # wall, so where the scan shows the way closed the walk-on goes on toward where it can be by now, and
-            # the turn after is toward there too, not by the sign of a bearing into that wall.
+            # Where its walk led is behind a wall (out of a door, the corridor's far wall): where the scan shows
+            # the way closed the walk-on stops asking to drive there (it stands where it sees round the corner),
+            # and the turn after it is toward where the target can be by now (it turned along the wall), not by
+            # the sign of a bearing into that wall.
             self.reached = True
             dead = math.radians(cfg.angle_deadband_deg)
             if not self.turn:
@@ -158,7 +157,7 @@ class Searching(State):
                 self.turn = _sign(a)
             aim = self._walking_on(cfg, s)
             if math.isfinite(aim):
-                return _creep(cfg, aim, _pace(cfg, s))
+                return _creep(cfg, aim, 0.0 if s.way_on_closed else _pace(cfg, s))
             if not self.looked:
                 self.looked = True
                 if math.isfinite(s.turned_to_rad) and abs(s.turned_to_rad) > dead:
@@ -175,26 +174,19 @@ class Searching(State):
         return self.along_trail.stalled(s.last_seen_m, s.now_s, cfg.search_blocked_s)
 
     def _walking_on(self, cfg: "ControlSection", s: Sight) -> float:
-        """The bearing to go on toward, NaN when the walk-on is over (once over, it is over). It goes on while the
-        target was walking, that point is not reached, and the time it takes at the search speed (and a second
-        more: the safety layer may slow the robot by a wall) has not run out: toward where the target was walking
-        while the way there is open and the robot comes nearer within ``search_blocked_s`` (without a scan:
-        someone standing there, the safety layer holding it); once the scan shows that way closed inside the stop
-        zone (a wall the target turned along) toward where the target can be by now, for as long as the robot's
-        own way there is open."""
+        """The bearing of where the target was walking while the walk-on lasts, NaN when it is over (once over, it
+        is over): the target was walking, that point is not reached, the time it takes at the search speed (and a
+        second more: the safety layer may slow the robot by a wall) has not run out, and the robot came nearer
+        within ``search_blocked_s`` (someone standing there, the safety layer holding it). Where the scan shows
+        the way closed the robot is held anyway: it is not asked to drive (``command``), the time is kept."""
         if self.walked_on or not (math.isfinite(s.walking_to_m) and s.walking_to_m > SEARCH_REACH_M):
             self.walked_on = True
             return math.nan
         if math.isnan(self.walked_on_until):
             self.walked_on_until = s.now_s + s.walking_to_m / max(_pace(cfg, s), 1e-3) + 1.0
-        self.redirected = self.redirected or s.way_on_closed
-        if self.redirected:
-            aim = s.turned_to_rad if s.turned_to_open else math.nan
-        else:
-            stalled = self.walking_on.stalled(s.walking_to_m, s.now_s, cfg.search_blocked_s)
-            aim = math.nan if stalled else s.walking_to_rad
-        self.walked_on = s.now_s >= self.walked_on_until or not math.isfinite(aim)
-        return math.nan if self.walked_on else aim
+        stalled = not s.way_on_closed and self.walking_on.stalled(s.walking_to_m, s.now_s, cfg.search_blocked_s)
+        self.walked_on = s.now_s >= self.walked_on_until or stalled
+        return math.nan if self.walked_on else s.walking_to_rad
 
 
 class Progress:
