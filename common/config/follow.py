@@ -93,10 +93,10 @@ class ControlSection:
                                           "there, the safety layer holding it): it turns and looks from there instead")
     search_scan_age_s: float = setting(0.5, gt=0.0, le=10.0, unit="s",
                                        doc="Searching, the LiDAR scan is read when it is at most this old (by the "
-                                           "robot's stamps): the walk-on toward where the target was walking ends "
-                                           "where the scan shows the way closed inside the stop zone, and the turn "
-                                           "is toward where the target can be, walking on past the wall; with no "
-                                           "scan that fresh, as without a LiDAR")
+                                           "robot's stamps): the walk-on toward where the target was walking stops "
+                                           "asking to drive where the scan shows the way closed inside the stop "
+                                           "zone, and the turn after it is toward where the target can be, walked "
+                                           "on past the wall; with no scan that fresh, as without a LiDAR")
     search_max_s: float = setting(15.0, ge=0.0, le=600.0, unit="s",
                                   doc="Give up searching after this long of the robot's stamps (then stand still)")
     target_timeout_s: float = setting(0.5, gt=0.0, le=10.0, unit="s",

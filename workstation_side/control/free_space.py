@@ -2,9 +2,9 @@
 person who walked out of sight can have gone.
 
 The search drives on toward where a lost target was walking and then turns to look for it. Out of a door, the
-target's walk leads into the corridor's far wall: it turned along the wall. So the walk-on ends where the scan
-shows the robot's way closed (inside its stop zone: the safety layer would only hold it there), and the search
-looks toward the free heading nearest the target's own.
+target's walk leads into the corridor's far wall: it turned along the wall. So where the scan shows the robot's
+way closed (inside its stop zone: the safety layer only holds it there) the walk-on stops asking to drive, and
+the search then looks toward the free heading nearest the target's own.
 
 The scan is read as REP 117 says (as the safety layer reads it): a finite range within [range_min, range_max]
 is a return; anything else (±inf, NaN, out of range) is no return and blocks nothing. A scan whose geometry is
