@@ -406,8 +406,9 @@ def test_whatever_the_scan_holds_the_search_commands_stay_finite_and_within_limi
     for k, (ranges, (a0, inc, rmin, rmax)) in enumerate(scans):
         x, y, yaw = poses[k % len(poses)]
         c.feed(odom(x, y, yaw), topic=keys.ODOM, dt=0.0)
-        scan = m.laser_scan(0, "laser", angle_min=a0, angle_increment=inc, ranges=np.array(ranges, dtype=np.float64),
-                            range_min=rmin, range_max=rmax)
+        with np.errstate(over="ignore"):  # a value beyond float32 is +-inf on the wire, as it is here
+            scan = m.laser_scan(0, "laser", angle_min=a0, angle_increment=inc, ranges=np.array(ranges, dtype=np.float64),
+                                range_min=rmin, range_max=rmax)
         bad += scan_problem(scan) is not None
         c.feed(scan, topic=keys.SCAN, dt=0.0)
         c.feed(lost, dt=0.05)
